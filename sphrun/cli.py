@@ -1,0 +1,177 @@
+"""Command-line interface: a thin layer over :mod:`sphrun.runner` and friends.
+
+Exit codes: 0 completed, 1 internal failure, 2 bad input, 3 unstable,
+130/143 interrupted by SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+import yaml
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from . import __version__
+from . import config as C
+from .errors import SphrunError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="sphrun: batch SPH experiments (gas / stiff gas) with H5MD output.")
+err = Console(stderr=True, highlight=False)
+out = Console(highlight=False)
+
+
+def _fail(exc: SphrunError) -> "typer.Exit":
+    err.print(f"[bold red]error:[/] {exc}", markup=True, soft_wrap=True)
+    return typer.Exit(exc.exit_code)
+
+
+def _overrides(items: List[str]) -> dict:
+    result = {}
+    for item in items:
+        if "=" not in item:
+            raise SphrunError(f"--set {item}: expected KEY=VALUE, e.g. time.end=0.5")
+        k, v = item.split("=", 1)
+        try:
+            result[k.strip()] = yaml.safe_load(v)
+        except yaml.YAMLError:
+            raise SphrunError(f"--set {item}: value is not valid YAML") from None
+    return result
+
+
+def _load(path: Path, sets: List[str]) -> C.SceneConfig:
+    return C.load_config(path, _overrides(sets))
+
+
+@app.command()
+def run(
+    configs: List[Path] = typer.Argument(..., help="scene YAML file(s)"),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="output folder (one config only)"),
+    results: Path = typer.Option(Path("results"), "--results", help="root of per-config output folders"),
+    overwrite: bool = typer.Option(False, "--overwrite", help="replace an earlier run in the folder"),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="stop after this many steps"),
+    threads: Optional[int] = typer.Option(None, "--threads", min=1, help="numba threads"),
+    sets: List[str] = typer.Option([], "--set", help="override a config key: KEY=VALUE (dotted path)"),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar"),
+):
+    """Run scene(s); each writes trajectory.h5 (+ .xmf), config.yaml and summary.json."""
+    from .runner import default_outdir, run as run_scene
+
+    if output is not None and len(configs) > 1:
+        raise _fail(SphrunError("-o/--output takes one config; use --results for several"))
+    worst = 0
+    for path in configs:
+        try:
+            cfg = _load(path, sets + ([f"run.threads={threads}"] if threads else []))
+            outdir = output if output is not None else default_outdir(cfg, results)
+            with _progress(quiet) as prog:
+                task = prog.add_task(cfg.name or path.stem, total=cfg.time.end, info="compiling engine")
+
+                def on_progress(p, task=task, prog=prog):
+                    prog.update(task, completed=p.time,
+                                info=f"t={p.time:.4g}s step {p.step} dt={p.dt:.3g} CFL={p.cfl:.3g}")
+
+                res = run_scene(cfg, outdir, overwrite=overwrite, max_steps=max_steps, source=str(path),
+                                config_path=path, on_progress=on_progress)
+                prog.update(task, completed=res.time)
+        except SphrunError as exc:
+            raise _fail(exc)
+        _summary(res)
+        worst = max(worst, res.exit_code)
+    raise typer.Exit(worst)
+
+
+def _progress(quiet: bool) -> Progress:
+    return Progress(
+        TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
+        TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+        console=err, disable=quiet, transient=False,
+    )
+
+
+def _summary(r) -> None:
+    colour = {"completed": "green", "unstable": "red", "interrupted": "yellow"}.get(r.status, "red")
+    lines = [
+        f"[bold]run[/]           {r.outdir}",
+        f"[bold]status[/]        [{colour}]{r.status}[/]" + (f"  ({r.reason})" if r.reason else ""),
+        f"particles     {r.particles:,}   mean neighbours {r.mean_neighbours:.1f}",
+        f"steps         {r.steps:,}   simulated time {r.time:.6g} s",
+        f"wall time     {r.wall_time:.2f} s   (engine set-up + first evaluation {r.compile_time:.2f} s)",
+        f"speed         {r.particle_steps_per_second:,.0f} particle-steps/s",
+        f"max CFL       {r.max_cfl:.3g}  (u_max dt / dx, bound {r.cfl_bound:g})",
+        f"dt limits     " + ", ".join(f"{k} {v}" for k, v in r.limit_counts.items()),
+        f"energy drift  {r.energy_drift:+.3e}  (dE = {r.energy_change:+.4g} J)",
+        f"momentum      |dP| = {r.momentum_drift:.3e} kg m/s",
+        f"max |rho-rho0|/rho0  {r.max_density_deviation:.3e}",
+    ]
+    if r.failed_particles:
+        lines.append(f"particles at fault  {r.failed_particles}")
+    out.print("\n".join(lines), markup=True, soft_wrap=True)
+
+
+@app.command()
+def check(
+    configs: List[Path] = typer.Argument(..., help="scene YAML file(s)"),
+    sets: List[str] = typer.Option([], "--set", help="override a config key: KEY=VALUE"),
+):
+    """Validate scene(s) without running them; print what each would run."""
+    from .boundaries import build_walls
+    from .engine import EngineSpec, bytes_per_particle
+    from .scenes import count_particles
+
+    for path in configs:
+        try:
+            cfg = _load(path, sets)
+            walls = build_walls(cfg, str(path))
+            spec = EngineSpec.from_config(cfg, walls.count)
+            n = count_particles(cfg)
+        except SphrunError as exc:
+            raise _fail(exc)
+        h = cfg.kernel.hdx * cfg.particles.spacing
+        out.print(f"[green]ok[/] {path}: {cfg.dimension}D, {n:,} particles, h = {h:.4g} m, "
+                  f"{walls.count} wall(s), ~{n * bytes_per_particle(spec) / 2**20:.1f} MiB", markup=True)
+        for t in spec.active_terms():
+            out.print(f"    {t}")
+
+
+@app.command()
+def info(run_path: Path = typer.Argument(..., help="a run folder or its trajectory.h5")):
+    """Print a run's status, provenance and frames."""
+    from .io import load
+
+    path = run_path / "trajectory.h5" if run_path.is_dir() else run_path
+    if not path.exists():
+        raise _fail(SphrunError(f"{run_path}: no trajectory.h5 here"))
+    try:
+        tr = load(path)
+    except OSError as exc:
+        raise _fail(SphrunError(f"{path}: cannot read ({exc})"))
+    out.print(f"{path}: status {tr.status}" + (f" ({tr.status_reason})" if tr.status_reason else ""))
+    out.print(f"  {tr.dim}D, {tr.n} particles, {len(tr.time)} frames, t = {tr.time[0]:.4g} .. {tr.time[-1]:.4g} s, "
+              f"{len(tr.observables['time'])} steps recorded")
+    for k in ("sphrun_version", "numpy_version", "numba_version", "h5py_version", "seed", "git_commit",
+              "host", "command_line", "created"):
+        out.print(f"  {k:15s} {tr.parameters.get(k, '')}")
+    out.print("  terms: " + "; ".join(tr.terms))
+
+
+@app.command()
+def version():
+    """Print the sphrun version."""
+    out.print(f"sphrun {__version__}")
+
+
+def main() -> None:
+    try:
+        app()
+    except KeyboardInterrupt:
+        err.print("interrupted")
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,549 @@
+"""Scene configuration: the one typed schema for every sphrun experiment.
+
+This module is the only home of defaults, bounds and units.  A scene is a YAML
+mapping validated by the pydantic models below; unknown keys are errors, and
+every error is reported as one line naming the file, the key path and the
+problem, e.g. ``configs/x.yaml: material.eos.gamma: must be > 1, got 0.5``.
+
+Units are SI throughout (m, s, kg, Pa, J/kg, K).  The vertical axis is the
+last coordinate (x in 1D, y in 2D, z in 3D); gravity is given as a vector.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal, Optional, Union
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from .errors import ConfigError
+
+Vec = list[float]
+
+
+class _Strict(BaseModel):
+    """Base model: unknown keys are errors, numbers must be finite."""
+
+    model_config = ConfigDict(extra="forbid", validate_default=True)
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _finite(cls, value: Any) -> Any:
+        def bad(v: Any) -> bool:
+            if isinstance(v, float):
+                return not math.isfinite(v)
+            if isinstance(v, (list, tuple)):
+                return any(bad(u) for u in v)
+            return False
+
+        if bad(value):
+            raise ValueError("must be a finite number")
+        return value
+
+
+# --------------------------------------------------------------------------- domain
+class Domain(_Strict):
+    """Axis-aligned box that holds the scene; a particle leaving it ends the run."""
+
+    lo: Vec = Field(description="lower corner [m]")
+    hi: Vec = Field(description="upper corner [m]")
+
+
+# ------------------------------------------------------------------------ particles
+class Perturb(_Strict):
+    """Random initial perturbations (the paper's 'slightly different' initial state).
+
+    ``pressure`` and ``energy`` are relative amplitudes (uniform in [-a, a]),
+    ``velocity`` is an absolute amplitude [m/s] per component and ``position``
+    a fraction of the particle spacing.
+    """
+
+    pressure: float = Field(0.0, ge=0.0, le=0.5)
+    energy: float = Field(0.0, ge=0.0, le=0.5)
+    velocity: float = Field(0.0, ge=0.0)
+    position: float = Field(0.0, ge=0.0, le=0.5)
+
+
+class _BlockFields(_Strict):
+    velocity: Optional[Vec] = Field(None, description="initial velocity [m/s]; default 0")
+    density: Optional[float] = Field(None, gt=0.0, description="initial density [kg/m^3]; default material.rho0")
+    pressure: Optional[float] = Field(
+        None, description="initial pressure [Pa]; sets the energy (ideal gas) or the density (Tait)"
+    )
+    energy: Optional[float] = Field(None, ge=0.0, description="thermal energy per unit mass [J/kg]")
+    temperature: Optional[float] = Field(None, gt=0.0, description="initial temperature [K] (buoyancy)")
+    perturb: Perturb = Perturb()
+
+
+class LatticeBlock(_BlockFields):
+    """Particles on a regular lattice filling the box [lo, hi) at the given spacing."""
+
+    kind: Literal["lattice"]
+    lo: Vec
+    hi: Vec
+    spacing: Optional[float] = Field(None, gt=0.0, description="default: particles.spacing")
+
+
+class RandomBlock(_BlockFields):
+    """``count`` particles placed uniformly at random in the box [lo, hi]."""
+
+    kind: Literal["random"]
+    lo: Vec
+    hi: Vec
+    count: int = Field(gt=0)
+
+
+class PointsBlock(_BlockFields):
+    """Particles at explicit positions; mass rho * spacing^D unless given."""
+
+    kind: Literal["points"]
+    positions: list[Vec] = Field(min_length=1)
+    velocities: Optional[list[Vec]] = None
+    mass: Optional[float] = Field(None, gt=0.0)
+
+
+Block = Annotated[Union[LatticeBlock, RandomBlock, PointsBlock], Field(discriminator="kind")]
+
+
+class Particles(_Strict):
+    spacing: float = Field(gt=0.0, description="reference particle spacing dx [m]; h = kernel.hdx * dx")
+    blocks: list[Block] = Field(min_length=1)
+
+
+# --------------------------------------------------------------------------- kernel
+class Kernel(_Strict):
+    kind: Literal["cubic_spline"] = "cubic_spline"
+    hdx: float = Field(1.3, gt=0.5, le=4.0, description="smoothing length h in units of the spacing")
+
+
+# ------------------------------------------------------------------------- material
+class IdealGas(_Strict):
+    """p = (gamma - 1) rho E  (paper eq. 10); needs the energy equation."""
+
+    kind: Literal["ideal_gas"]
+    gamma: float = Field(1.4, gt=1.0)
+
+
+class Tait(_Strict):
+    """p = p0 ((rho/rho0)^gamma - 1), p0 = rho0 c0^2 / gamma  (paper eq. 11)."""
+
+    kind: Literal["tait"]
+    c0: float = Field(gt=0.0, description="reference sound speed [m/s]; Monaghan: c0 >= 10 |u|max")
+    gamma: float = Field(7.0, ge=1.0)
+
+
+EOS = Annotated[Union[IdealGas, Tait], Field(discriminator="kind")]
+
+
+class Material(_Strict):
+    rho0: float = Field(1000.0, gt=0.0, description="reference density [kg/m^3]")
+    eos: EOS
+    cv: float = Field(718.0, gt=0.0, description="specific heat at constant volume [J/(kg K)]; T = E / cv")
+    energy: float = Field(0.0, ge=0.0, description="default thermal energy per unit mass [J/kg]")
+    temperature: float = Field(293.15, gt=0.0, description="default temperature [K]")
+
+
+# -------------------------------------------------------------------------- physics
+class ArtificialViscosity(_Strict):
+    """Monaghan's artificial viscosity (paper eq. 17)."""
+
+    alpha: float = Field(1.0, ge=0.0)
+    beta: float = Field(2.0, ge=0.0)
+    eta: float = Field(0.1, gt=0.0, le=1.0, description="eta / h in mu_ij")
+
+
+class Viscosity(_Strict):
+    """Physical viscosity, Morris et al. 1997 form of the Laplacian (paper eq. 19)."""
+
+    model: Literal["morris1997"] = "morris1997"
+    nu: float = Field(gt=0.0, description="kinematic viscosity [m^2/s]")
+
+
+class Buoyancy(_Strict):
+    """Foster and Metaxas 1997 buoyancy (paper eq. 20): a = -beta (T - T0) g."""
+
+    beta: float = Field(gt=0.0, description="thermal expansion coefficient [1/K]")
+    T0: float = Field(293.15, gt=0.0, description="reference temperature [K]")
+
+
+class PushForce(_Strict):
+    """A scripted push: acceleration applied to particles inside a box over a time window.
+
+    It stands in for the paper's interactive mouse perturbation.
+    """
+
+    kind: Literal["push"] = "push"
+    lo: Vec
+    hi: Vec
+    t_start: float = Field(0.0, ge=0.0)
+    t_end: float = Field(gt=0.0)
+    acceleration: Vec = Field(description="[m/s^2]")
+
+
+class Physics(_Strict):
+    density: Literal["summation", "continuity"] = Field(
+        "continuity", description="summation (eq. 2) or continuity equation (eq. 15)"
+    )
+    energy_equation: bool = Field(False, description="evolve thermal energy with eq. 16")
+    artificial_viscosity: Optional[ArtificialViscosity] = ArtificialViscosity()
+    viscosity: Optional[Viscosity] = None
+    gravity: Optional[Vec] = Field(None, description="[m/s^2], e.g. [0, 0, -9.81]")
+    buoyancy: Optional[Buoyancy] = None
+    external_forces: list[PushForce] = []
+
+
+# ----------------------------------------------------------------------- boundaries
+class Response(_Strict):
+    """Collision response (section IV-D): the normal velocity is reflected and
+    scaled by ``restitution`` (bounce), the tangential velocity scaled by
+    ``1 - friction`` (repel/friction)."""
+
+    restitution: float = Field(0.5, ge=0.0, le=1.0)
+    friction: float = Field(0.0, ge=0.0, le=1.0)
+
+
+class PlaneBoundary(_Strict):
+    """Infinite plane; the fluid is on the side ``normal`` points to."""
+
+    kind: Literal["plane"]
+    point: Vec
+    normal: Vec
+    response: Response = Response()
+
+
+class BoxBoundary(_Strict):
+    """Closed box container: its faces as inward-facing planes."""
+
+    kind: Literal["box"]
+    lo: Vec
+    hi: Vec
+    response: Response = Response()
+
+
+class PolygonBoundary(_Strict):
+    """Closed 2D polygon (convex or concave) of segments; fluid inside or outside."""
+
+    kind: Literal["polygon"]
+    vertices: list[Vec] = Field(min_length=3)
+    fluid: Literal["inside", "outside"] = "inside"
+    response: Response = Response()
+
+
+class WallBoundary(_Strict):
+    """A finite wall: a segment (2D, two vertices) or a planar convex polygon (3D).
+
+    ``normal`` points to the fluid side; a ``two_sided`` wall blocks from both sides.
+    """
+
+    kind: Literal["wall"]
+    vertices: list[Vec] = Field(min_length=2)
+    normal: Optional[Vec] = None
+    two_sided: bool = False
+    response: Response = Response()
+
+
+class FunnelBoundary(_Strict):
+    """A funnel around a vertical axis, two-sided walls.
+
+    A downward funnel has ``bottom_half_width < top_half_width`` (the opening at
+    the bottom); an upward funnel the reverse.  In 3D it is a regular
+    ``sides``-gon frustum.
+    """
+
+    kind: Literal["funnel"]
+    axis: Vec = Field(description="horizontal coordinates of the axis (D-1 values)")
+    top: float
+    bottom: float
+    top_half_width: float = Field(gt=0.0)
+    bottom_half_width: float = Field(gt=0.0)
+    sides: int = Field(4, ge=3, le=64)
+    response: Response = Response()
+
+
+class PivotBoundary(_Strict):
+    """A pivot obstacle: a wedge (2D) or pyramid (3D) with its apex up, two-sided walls."""
+
+    kind: Literal["pivot"]
+    axis: Vec = Field(description="horizontal coordinates of the apex (D-1 values)")
+    apex: float = Field(description="height of the apex [m]")
+    base: float = Field(description="height of the base [m]")
+    half_width: float = Field(gt=0.0)
+    sides: int = Field(4, ge=3, le=64)
+    response: Response = Response()
+
+
+Boundary = Annotated[
+    Union[PlaneBoundary, BoxBoundary, PolygonBoundary, WallBoundary, FunnelBoundary, PivotBoundary],
+    Field(discriminator="kind"),
+]
+
+
+# ------------------------------------------------------------------ time and output
+class Time(_Strict):
+    """Time-step control: fixed ``dt`` or adaptive from named limits.
+
+    Adaptive dt = min(cfl h / (c + |u|)max      [convective],
+                      force_factor sqrt(h / |a|max) [force],
+                      viscous_factor h^2 / nu     [viscous]).
+    """
+
+    end: float = Field(gt=0.0, description="end time [s]")
+    dt: Optional[float] = Field(None, gt=0.0, description="fixed time step [s]; default adaptive")
+    cfl: float = Field(0.25, gt=0.0, le=10.0, description="Courant number of the convective limit")
+    force_factor: float = Field(0.25, gt=0.0, le=10.0)
+    viscous_factor: float = Field(0.125, gt=0.0, le=10.0)
+    dt_max: Optional[float] = Field(None, gt=0.0, description="upper bound on the adaptive dt [s]")
+    max_steps: Optional[int] = Field(None, gt=0)
+
+
+class Output(_Strict):
+    frames: int = Field(50, ge=1, le=100000, description="number of frames after the initial one")
+
+
+class Checks(_Strict):
+    """Stability checks run every step (a violation stops the run as unstable)."""
+
+    cfl_max: float = Field(1.0, gt=0.0, description="bound on the paper's CFL number u_max dt / dx")
+    density_factor: Optional[float] = Field(
+        None, gt=1.0, description="unstable if rho/rho0 leaves [1/f, f]; default off"
+    )
+
+
+class Run(_Strict):
+    threads: Optional[int] = Field(None, ge=1, description="numba threads; default all cores")
+
+
+class SceneConfig(_Strict):
+    """A complete sphrun scene."""
+
+    name: Optional[str] = Field(None, pattern=r"^[A-Za-z0-9_.\-]+$")
+    description: str = ""
+    dimension: Literal[1, 2, 3]
+    seed: int = Field(0, ge=0)
+    domain: Domain
+    particles: Particles
+    kernel: Kernel = Kernel()
+    material: Material
+    physics: Physics = Physics()
+    boundaries: list[Boundary] = []
+    time: Time
+    output: Output = Output()
+    checks: Checks = Checks()
+    run: Run = Run()
+
+
+# ----------------------------------------------------------------- semantic checks
+def _check_semantics(cfg: SceneConfig) -> None:
+    """Cross-field rules the field types cannot express; raise (path, message)."""
+    d = cfg.dimension
+
+    def vec(path: str, v: Optional[Vec], n: int = d) -> None:
+        if v is not None and len(v) != n:
+            raise _Semantic(path, f"must have {n} components for dimension {d}, got {len(v)}")
+
+    def box(path: str, lo: Vec, hi: Vec) -> None:
+        vec(path + ".lo", lo)
+        vec(path + ".hi", hi)
+        for k in range(d):
+            if not hi[k] > lo[k]:
+                raise _Semantic(path + ".hi", f"must exceed lo in every component, got lo={lo} hi={hi}")
+
+    box("domain", cfg.domain.lo, cfg.domain.hi)
+    for i, b in enumerate(cfg.particles.blocks):
+        p = f"particles.blocks.{i}"
+        vec(p + ".velocity", b.velocity)
+        if isinstance(b, (LatticeBlock, RandomBlock)):
+            box(p, b.lo, b.hi)
+        if isinstance(b, PointsBlock):
+            for j, x in enumerate(b.positions):
+                vec(f"{p}.positions.{j}", x)
+            if b.velocities is not None:
+                if len(b.velocities) != len(b.positions):
+                    raise _Semantic(p + ".velocities", "must have one entry per position")
+                for j, u in enumerate(b.velocities):
+                    vec(f"{p}.velocities.{j}", u)
+        if b.pressure is not None and b.energy is not None:
+            raise _Semantic(p + ".pressure", "give either pressure or energy, not both")
+        if b.pressure is not None and isinstance(cfg.material.eos, IdealGas) and b.pressure <= 0:
+            raise _Semantic(p + ".pressure", f"must be > 0 for an ideal gas, got {b.pressure}")
+        if b.pressure is not None and isinstance(cfg.material.eos, Tait):
+            p0 = cfg.material.rho0 * cfg.material.eos.c0**2 / cfg.material.eos.gamma
+            if b.pressure <= -p0:
+                raise _Semantic(p + ".pressure", f"must be > -p0 = {-p0:g} Pa for this Tait EOS, got {b.pressure}")
+    ph = cfg.physics
+    vec("physics.gravity", ph.gravity)
+    for i, f in enumerate(ph.external_forces):
+        box(f"physics.external_forces.{i}", f.lo, f.hi)
+        vec(f"physics.external_forces.{i}.acceleration", f.acceleration)
+        if not f.t_end > f.t_start:
+            raise _Semantic(f"physics.external_forces.{i}.t_end", "must exceed t_start")
+    if isinstance(cfg.material.eos, IdealGas) and not ph.energy_equation:
+        raise _Semantic("physics.energy_equation", "must be true for material.eos.kind = ideal_gas")
+    if ph.buoyancy is not None and ph.gravity is None:
+        raise _Semantic("physics.buoyancy", "needs physics.gravity (buoyancy acts against gravity)")
+    for i, b in enumerate(cfg.boundaries):
+        p = f"boundaries.{i}"
+        if isinstance(b, PlaneBoundary):
+            vec(p + ".point", b.point)
+            vec(p + ".normal", b.normal)
+            if math.hypot(*b.normal) == 0.0:
+                raise _Semantic(p + ".normal", "must be non-zero")
+        elif isinstance(b, BoxBoundary):
+            box(p, b.lo, b.hi)
+        elif isinstance(b, PolygonBoundary):
+            if d != 2:
+                raise _Semantic(p + ".kind", "polygon boundaries are 2D; use walls in 3D")
+            for j, v in enumerate(b.vertices):
+                vec(f"{p}.vertices.{j}", v)
+        elif isinstance(b, WallBoundary):
+            for j, v in enumerate(b.vertices):
+                vec(f"{p}.vertices.{j}", v)
+            vec(p + ".normal", b.normal)
+            if d == 1:
+                raise _Semantic(p + ".kind", "walls need dimension 2 or 3; use a plane in 1D")
+            if d == 2 and len(b.vertices) != 2:
+                raise _Semantic(p + ".vertices", "a 2D wall is a segment: give exactly 2 vertices")
+            if d == 3 and len(b.vertices) < 3:
+                raise _Semantic(p + ".vertices", "a 3D wall is a polygon: give at least 3 vertices")
+        elif isinstance(b, (FunnelBoundary, PivotBoundary)):
+            if d == 1:
+                raise _Semantic(p + ".kind", f"a {b.kind} needs dimension 2 or 3")
+            vec(p + ".axis", b.axis, d - 1)
+        if isinstance(b, FunnelBoundary) and not b.top > b.bottom:
+            raise _Semantic(p + ".top", f"must exceed bottom, got top={b.top} bottom={b.bottom}")
+        if isinstance(b, PivotBoundary) and not b.apex > b.base:
+            raise _Semantic(p + ".apex", f"must exceed base, got apex={b.apex} base={b.base}")
+
+
+class _Semantic(Exception):
+    def __init__(self, path: str, message: str):
+        super().__init__(path, message)
+        self.path = path
+        self.message = message
+
+
+# ----------------------------------------------------------------------- loading
+_TAGS = {
+    "lattice", "random", "points", "ideal_gas", "tait", "plane", "box", "polygon",
+    "wall", "funnel", "pivot", "push",
+}
+
+
+def _format_validation_error(err: ValidationError) -> tuple[str, str]:
+    e = err.errors()[0]
+    loc = [str(x) for x in e["loc"] if not (isinstance(x, str) and x in _TAGS)]
+    path = ".".join(loc) if loc else "(top level)"
+    msg = e["msg"]
+    kind = e["type"]
+    if kind == "extra_forbidden":
+        return path, "unknown key" + _valid_keys_hint(err, e)
+    msg = msg.replace("Value error, ", "")
+    msg = msg.replace("Input should be greater than", "must be >")
+    msg = msg.replace("Input should be less than", "must be <")
+    msg = msg.replace("Input should be", "must be")
+    msg = msg.replace("Field required", "missing required key")
+    if kind != "missing" and "input" in e and not isinstance(e["input"], (dict, list)):
+        msg += f", got {e['input']!r}"
+    return path, msg
+
+
+def _valid_keys_hint(err: ValidationError, e: dict) -> str:
+    """List the valid keys of the model that rejected an unknown key."""
+    model = SceneConfig
+    for part in e["loc"][:-1]:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(part) if hasattr(model, "model_fields") else None
+        if field is None:
+            # a discriminator tag: pick the union member of that name
+            model = _MEMBERS.get(part, model)
+            continue
+        ann = field.annotation
+        model = _model_of(ann) or model
+    keys = sorted(getattr(model, "model_fields", {}).keys())
+    return f" (valid keys: {', '.join(keys)})" if keys else ""
+
+
+def _model_of(ann: Any) -> Any:
+    import typing
+
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return ann
+    for arg in typing.get_args(ann):
+        m = _model_of(arg)
+        if m is not None:
+            return m
+    return None
+
+
+_MEMBERS = {
+    "lattice": LatticeBlock, "random": RandomBlock, "points": PointsBlock,
+    "ideal_gas": IdealGas, "tait": Tait, "plane": PlaneBoundary, "box": BoxBoundary,
+    "polygon": PolygonBoundary, "wall": WallBoundary, "funnel": FunnelBoundary,
+    "pivot": PivotBoundary, "push": PushForce,
+}
+
+
+def parse_config(data: Any, source: str = "<config>") -> SceneConfig:
+    """Validate a mapping (already parsed YAML) into a SceneConfig or raise ConfigError."""
+    if not isinstance(data, dict):
+        raise ConfigError(source, "(top level)", f"must be a mapping of keys, got {type(data).__name__}")
+    try:
+        cfg = SceneConfig.model_validate(data)
+    except ValidationError as err:
+        path, msg = _format_validation_error(err)
+        raise ConfigError(source, path, msg) from None
+    try:
+        _check_semantics(cfg)
+    except _Semantic as s:
+        raise ConfigError(source, s.path, s.message) from None
+    return cfg
+
+
+def load_config(path: str | Path, overrides: Optional[dict[str, Any]] = None) -> SceneConfig:
+    """Read and validate a YAML scene file.  ``overrides`` maps dotted keys to values."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(source, None, "file not found") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+        raise ConfigError(source, None, f"cannot read: {exc.__class__.__name__}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark is not None else ""
+        problem = getattr(exc, "problem", None) or "syntax error"
+        raise ConfigError(source, None, f"not valid YAML: {where}{problem}") from None
+    if data is None:
+        raise ConfigError(source, None, "file is empty")
+    if isinstance(data, dict) and data.get("name") is None:
+        data["name"] = path.stem
+    for key, value in (overrides or {}).items():
+        set_dotted(data, key, value)
+    return parse_config(data, source)
+
+
+def set_dotted(data: dict, key: str, value: Any) -> None:
+    """Set ``data['a']['b'][0]['c'] = value`` for key ``a.b.0.c``, creating mappings."""
+    parts = key.split(".")
+    node: Any = data
+    for part in parts[:-1]:
+        if isinstance(node, list):
+            node = node[int(part)]
+        else:
+            node = node.setdefault(part, {})
+    last = parts[-1]
+    if isinstance(node, list):
+        node[int(last)] = value
+    else:
+        node[last] = value
+
+
+def dump_config(cfg: SceneConfig) -> str:
+    """The resolved config (all defaults filled in) as YAML text."""
+    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)

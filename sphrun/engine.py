@@ -1,0 +1,354 @@
+"""The compiled SPH engine, built for the terms a scene switches on.
+
+A scene's physics terms (dimension, density mode, EOS, artificial viscosity,
+viscosity, gravity, buoyancy, pushes, walls, energy equation) form an
+:class:`EngineSpec`.  For each spec, sphrun writes a small Python module that
+starts with the switches as module constants followed by the engine body
+(``engine_template.pyt``), and imports it.  numba treats module globals as
+compile-time constants, so a disabled term is absent from the machine code,
+not skipped by a branch per pair; ``cache=True`` keeps each variant's machine
+code on disk, shared by every run with the same spec.
+
+:class:`Simulation` owns the struct-of-arrays state of one run and drives the
+compiled ``initialize``/``advance`` functions; it holds no global state, so many
+runs can share one process.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+from dataclasses import asdict, dataclass
+from importlib import resources
+from pathlib import Path
+from types import ModuleType
+from typing import Optional
+
+import numpy as np
+
+from . import config as C
+from . import layout as L
+from .boundaries import Walls, build_walls
+from .eos import IDEAL_GAS, TAIT
+from .kernels import SUPPORT, sigma
+from .neighbors import make_grid
+from .scenes import ParticleSet
+
+
+@dataclass(frozen=True)
+class EngineSpec:
+    """Compile-time switches of an engine variant."""
+
+    dim: int
+    summation: bool
+    energy: bool
+    eos: int
+    av: bool
+    visc: bool
+    gravity: bool
+    buoyancy: bool
+    temp_field: bool
+    external: bool
+    walls: bool
+
+    @classmethod
+    def from_config(cls, cfg: C.SceneConfig, n_walls: int) -> "EngineSpec":
+        ph = cfg.physics
+        buoy = ph.buoyancy is not None
+        return cls(
+            dim=cfg.dimension,
+            summation=ph.density == "summation",
+            energy=bool(ph.energy_equation),
+            eos=IDEAL_GAS if isinstance(cfg.material.eos, C.IdealGas) else TAIT,
+            av=ph.artificial_viscosity is not None,
+            visc=ph.viscosity is not None,
+            gravity=ph.gravity is not None,
+            buoyancy=buoy,
+            temp_field=buoy and not ph.energy_equation,
+            external=len(ph.external_forces) > 0,
+            walls=n_walls > 0,
+        )
+
+    def active_terms(self) -> list[str]:
+        """Names of the terms this variant computes, for output files and reports."""
+        terms = [
+            f"kernel: cubic B-spline, {self.dim}D (eqs. 3-4)",
+            "density: summation (eq. 2)" if self.summation else "density: continuity (eq. 15)",
+            "eos: ideal gas (eq. 10)" if self.eos == IDEAL_GAS else "eos: Tait stiff gas (eq. 11)",
+            "momentum: pressure gradient (eqs. 13-14)",
+        ]
+        if self.av:
+            terms.append("artificial viscosity: Monaghan (eq. 17)")
+        if self.energy:
+            terms.append("thermal energy equation (eq. 16)")
+        if self.visc:
+            terms.append("viscosity: Morris et al. 1997 (eq. 19)")
+        if self.gravity:
+            terms.append("gravity")
+        if self.buoyancy:
+            terms.append("buoyancy: Foster and Metaxas 1997 (eq. 20)")
+        if self.external:
+            terms.append("scripted pushes (external force F)")
+        if self.walls:
+            terms.append("boundaries: point/plane collision (section IV-D)")
+        terms.append("integrator: leap-frog kick-drift-kick (eqs. 21-22)")
+        return terms
+
+    def header(self) -> str:
+        c = {
+            "DIM": self.dim,
+            "SUMMATION": self.summation,
+            "CONTINUITY": not self.summation,
+            "ENERGY": self.energy,
+            "EOS": self.eos,
+            "AV": self.av,
+            "VISC": self.visc,
+            "GRAVITY": self.gravity,
+            "BUOYANCY": self.buoyancy,
+            "TEMP_FIELD": self.temp_field,
+            "EXTERNAL": self.external,
+            "WALLS": self.walls,
+        }
+        lines = [f"# sphrun engine variant {asdict(self)}", "# generated file: do not edit"]
+        lines += [f"{k} = {v!r}" for k, v in c.items()]
+        return "\n".join(lines) + "\n"
+
+
+def cache_dir() -> Path:
+    """Where generated engine modules (and their numba cache) live."""
+    env = os.environ.get("SPHRUN_CACHE_DIR")
+    base = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sphrun"
+    path = base / "engines"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".write-test"
+        probe.touch()
+        probe.unlink()
+    except OSError:
+        path = Path(tempfile.gettempdir()) / f"sphrun-engines-{os.getuid()}"
+        path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+_loaded: dict[EngineSpec, ModuleType] = {}
+_ENGINE_DEPS = ("kernels.py", "eos.py", "neighbors.py", "boundaries.py", "layout.py")
+
+
+def engine_module(spec: EngineSpec) -> ModuleType:
+    """The compiled engine module for ``spec`` (generated once, cached on disk)."""
+    mod = _loaded.get(spec)
+    if mod is not None:
+        return mod
+    pkg = resources.files("sphrun")
+    body = pkg.joinpath("engine_template.pyt").read_text()
+    source = spec.header() + body
+    # numba's cache does not notice changes in called functions: key the module
+    # on the source of everything the engine calls as well
+    h = hashlib.sha256(source.encode())
+    for dep in _ENGINE_DEPS:
+        h.update(pkg.joinpath(dep).read_bytes())
+    digest = h.hexdigest()[:16]
+    name = f"sphrun_engine_{digest}"
+    path = cache_dir() / f"{name}.py"
+    if not path.exists() or path.read_text() != source:
+        # write atomically: concurrent runs (sweeps) may generate the same variant
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(source)
+        os.replace(tmp, path)
+    spec_ = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec_)
+    sys.modules[name] = mod
+    spec_.loader.exec_module(mod)
+    _loaded[spec] = mod
+    return mod
+
+
+def bytes_per_particle(spec: EngineSpec) -> int:
+    """Engine memory per particle (state, rates, scratch, grid), in bytes."""
+    d = spec.dim
+    f8 = 8
+    state = 3 * d * f8 + 2 * f8 + 2 * 8      # x, v, a; rho, m; ids, cell
+    if not spec.summation:
+        state += f8                           # drho
+    if spec.energy:
+        state += 2 * f8                       # E, dE
+    if spec.temp_field:
+        state += f8                           # T
+    scratch = 2 * d * f8 + 3 * f8 + 4 + 8     # xo, vp; rhop, p, c; nnb; order
+    if spec.energy:
+        scratch += f8                         # Ep
+    return 2 * state + scratch                # state is double-buffered for the reorder
+
+
+@dataclass
+class StepReport:
+    """What one call to :meth:`Simulation.advance` did."""
+
+    steps: int
+    status: int
+    particle: int  # sorted index at fault, -1 if none
+    obs: np.ndarray  # (steps, N_OBS)
+
+
+class Simulation:
+    """State and compiled engine of one run."""
+
+    def __init__(self, cfg: C.SceneConfig, particles: ParticleSet, walls: Optional[Walls] = None,
+                 source: str = "<config>", obs_rows: int = 4096):
+        self.cfg = cfg
+        self.walls = walls if walls is not None else build_walls(cfg, source)
+        self.spec = EngineSpec.from_config(cfg, self.walls.count)
+        self.engine = engine_module(self.spec)
+        d = cfg.dimension
+        n = particles.n
+        self.n = n
+        self.dim = d
+        sp = self.spec
+        f8 = np.float64
+
+        def arr(size, *shape, dtype=f8):
+            return np.zeros((size, *shape) if size else (0, *shape), dtype=dtype)
+
+        x = np.ascontiguousarray(particles.x, dtype=f8)
+        v = np.ascontiguousarray(particles.v, dtype=f8)
+        rho = particles.rho.astype(f8).copy()
+        E = particles.energy.astype(f8).copy() if sp.energy else arr(0)
+        T = particles.temperature.astype(f8).copy() if sp.temp_field else arr(0)
+        m = particles.mass.astype(f8).copy()
+        ids = np.arange(n, dtype=np.int64)
+        a = arr(n, d)
+        drho = arr(0 if sp.summation else n)
+        dE = arr(n if sp.energy else 0)
+        cell = np.zeros(n, np.int64)
+        self.S = (x, v, rho, E, T, m, ids, a, drho, dE, cell)
+        self.B = tuple(np.empty_like(q) for q in self.S)  # reorder buffer
+
+        h = cfg.kernel.hdx * cfg.particles.spacing
+        self.h = h
+        self.grid = make_grid(cfg.domain.lo, cfg.domain.hi, SUPPORT * h, max_cells=max(8 * n, 1 << 16))
+        nblk = max(1, -(-n // self.engine.BLOCK))
+        self.K = (arr(n, d), arr(n, d), rho.copy(), E.copy(), arr(n), arr(n), np.zeros(n, np.int32),
+                  np.zeros((nblk, self.engine.N_PART)))
+        g = self.grid
+        self.G = (g.lo, np.asarray(cfg.domain.hi, f8), g.inv_cell, g.ncell,
+                  np.zeros(g.total + 1, np.int64), np.zeros(g.total, np.int64), np.zeros(n, np.int64))
+        self.W = self.walls.as_tuple()
+        pushes = cfg.physics.external_forces
+        self.X = (
+            np.array([f.lo for f in pushes], f8).reshape(-1, d),
+            np.array([f.hi for f in pushes], f8).reshape(-1, d),
+            np.array([f.t_start for f in pushes], f8),
+            np.array([f.t_end for f in pushes], f8),
+            np.array([f.acceleration for f in pushes], f8).reshape(-1, d),
+        )
+        self.prm = self._params(h)
+        self.sc = np.zeros(3)  # t, next dt, next dt's limit
+        self.obs = np.zeros((obs_rows, L.N_OBS))
+        self.step = 0
+        self.initialized = False
+
+    # -- parameters -------------------------------------------------------------
+    def _params(self, h: float) -> np.ndarray:
+        cfg = self.cfg
+        d = cfg.dimension
+        prm = np.zeros(L.N_PRM)
+        prm[L.P_H] = h
+        prm[L.P_SUPPORT2] = (SUPPORT * h) ** 2
+        prm[L.P_WNORM] = sigma(d) / h**d
+        prm[L.P_GNORM] = sigma(d) / h ** (d + 1)
+        mat = cfg.material
+        prm[L.P_RHO0] = mat.rho0
+        prm[L.P_GAMMA] = mat.eos.gamma
+        if isinstance(mat.eos, C.Tait):
+            prm[L.P_C0] = mat.eos.c0
+            prm[L.P_P0] = mat.rho0 * mat.eos.c0**2 / mat.eos.gamma
+        ph = cfg.physics
+        if ph.artificial_viscosity is not None:
+            prm[L.P_ALPHA] = ph.artificial_viscosity.alpha
+            prm[L.P_BETA] = ph.artificial_viscosity.beta
+            prm[L.P_ETA2] = (ph.artificial_viscosity.eta * h) ** 2
+        else:
+            prm[L.P_ETA2] = (0.1 * h) ** 2
+        if ph.viscosity is not None:
+            prm[L.P_NU] = ph.viscosity.nu
+        if ph.gravity is not None:
+            prm[L.P_G:L.P_G + d] = ph.gravity
+        if ph.buoyancy is not None:
+            prm[L.P_BUOY_BETA] = ph.buoyancy.beta
+            prm[L.P_T0] = ph.buoyancy.T0
+        prm[L.P_CV] = mat.cv
+        prm[L.P_DX] = cfg.particles.spacing
+        tm = cfg.time
+        prm[L.P_CFL] = tm.cfl
+        prm[L.P_FORCE_C] = tm.force_factor
+        prm[L.P_VISC_C] = tm.viscous_factor
+        prm[L.P_DT_FIXED] = tm.dt if tm.dt is not None else 0.0
+        prm[L.P_DT_MAX] = tm.dt_max if tm.dt_max is not None else tm.end / 10.0
+        prm[L.P_T_END] = tm.end
+        prm[L.P_CFL_MAX] = cfg.checks.cfl_max
+        prm[L.P_RHO_FACTOR] = cfg.checks.density_factor or 0.0
+        return prm
+
+    # -- driving ------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self.sc[0])
+
+    @property
+    def dt_next(self) -> float:
+        return float(self.sc[1])
+
+    def initialize(self) -> StepReport:
+        """Sort, density, EOS, rates and the first dt at t = 0."""
+        status, bad = self.engine.initialize(self.S, self.B, self.K, self.G, self.X, self.prm, self.sc,
+                                             self.obs)
+        self.initialized = True
+        return StepReport(0, int(status), int(bad), self.obs[:1].copy())
+
+    def advance(self, t_stop: float, max_steps: int) -> StepReport:
+        """Take steps until ``t_stop`` or ``max_steps`` (at most the obs buffer rows)."""
+        if not self.initialized:
+            self.initialize()
+        max_steps = int(min(max_steps, self.obs.shape[0]))
+        steps, status, bad = self.engine.advance(self.S, self.B, self.K, self.G, self.W, self.X,
+                                                 self.prm, self.sc, float(t_stop), max_steps, self.obs)
+        self.step += int(steps)
+        return StepReport(int(steps), int(status), int(bad), self.obs[:steps].copy())
+
+    # -- fields in particle-id order -------------------------------------------------
+    def field(self, name: str) -> np.ndarray:
+        """A per-particle field in the original particle order."""
+        x, v, rho, E, T, m, ids, a, drho, dE, cell = self.S
+        K = self.K
+        src = {
+            "position": x, "velocity": v, "density": rho, "mass": m, "acceleration": a,
+            "pressure": K[4], "sound_speed": K[5], "neighbours": K[6],
+        }
+        if self.spec.energy:
+            src["internal_energy"] = E
+        if self.spec.buoyancy:
+            src["temperature"] = E / self.cfg.material.cv if self.spec.energy else T
+        data = src[name]
+        out = np.empty_like(data)
+        out[ids] = data
+        return out
+
+    @property
+    def ids(self) -> np.ndarray:
+        return self.S[6]
+
+    def frame(self) -> dict[str, np.ndarray]:
+        """The output fields of the current state, in particle-id order."""
+        return {name: self.field(name) for name in self.frame_fields()}
+
+    def frame_fields(self) -> list[str]:
+        names = ["position", "velocity", "density", "pressure"]
+        if self.spec.energy:
+            names.append("internal_energy")
+        if self.spec.buoyancy:
+            names.append("temperature")
+        return names

@@ -1,0 +1,595 @@
+
+# ---------------------------------------------------------------------------
+# Body of a generated sphrun engine module.  sphrun.engine prepends the scene's
+# term switches (DIM, SUMMATION, ENERGY, ...) as module constants, so numba
+# folds every disabled term out of the compiled code; see sphrun/engine.py.
+#
+# Serial orchestrators (initialize, advance, observe) take tuples of arrays:
+#   S = (x, v, rho, E, T, m, ids, a, drho, dE, cell)  particle state, sorted by cell
+#   B = a second S: the state is gathered into it in cell order, then swapped
+#   K = (xo, vp, rhop, Ep, p, c, nnb, part)           scratch
+#   G = (lo, hi, inv_cell, ncell, cell_start, fill, order)
+#   W = (point, normal, nvert, verts, restitution, friction, two_sided)
+#   X = (lo, hi, t_start, t_end, acceleration)       scripted pushes
+# Parallel kernels take plain arrays: numba 0.68 loses prange writes into
+# arrays unpacked from a tuple argument.  Arrays of a term that is off have
+# length 0.
+# ---------------------------------------------------------------------------
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from sphrun.boundaries import collide_particle
+from sphrun.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
+                        tait_pressure, tait_sound_speed)
+from sphrun.kernels import cubic_dwdr, cubic_w
+from sphrun.layout import *  # noqa: F401,F403  (slot and code constants)
+from sphrun.neighbors import bin_particles, row_range
+
+OYR = 1 if DIM >= 2 else 0
+OZR = 1 if DIM >= 3 else 0
+BLOCK = 2048  # particles per reduction block (fixed: sums do not depend on threads)
+N_PART = 14   # partial observables per block
+
+
+# ------------------------------------------------------------------ reordering
+@njit(cache=True, parallel=True)
+def _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell,
+            x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2):
+    """Copy the state into the second buffer in cell order: slot k <- particle order[k]."""
+    for k in prange(x.shape[0]):
+        o = order[k]
+        for d in range(DIM):
+            x2[k, d] = x[o, d]
+            v2[k, d] = v[o, d]
+            a2[k, d] = a[o, d]
+        rho2[k] = rho[o]
+        m2[k] = m[o]
+        ids2[k] = ids[o]
+        cell2[k] = cell[o]
+        if CONTINUITY:
+            drho2[k] = drho[o]
+        if ENERGY:
+            E2[k] = E[o]
+            dE2[k] = dE[o]
+        if TEMP_FIELD:
+            T2[k] = T[o]
+
+
+@njit(cache=True, parallel=True)
+def _copy_state(x, v, rho, E, T, m, ids, a, drho, dE, cell,
+                x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2):
+    """x2... <- x... (used once per call to advance, to hand the state back)."""
+    for k in prange(x.shape[0]):
+        for d in range(DIM):
+            x2[k, d] = x[k, d]
+            v2[k, d] = v[k, d]
+            a2[k, d] = a[k, d]
+        rho2[k] = rho[k]
+        m2[k] = m[k]
+        ids2[k] = ids[k]
+        cell2[k] = cell[k]
+        if CONTINUITY:
+            drho2[k] = drho[k]
+        if ENERGY:
+            E2[k] = E[k]
+            dE2[k] = dE[k]
+        if TEMP_FIELD:
+            T2[k] = T[k]
+
+
+@njit(cache=True)
+def _sort(S, B, G):
+    """Counting sort by cell into B (the caller then swaps S and B)."""
+    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
+    x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2 = B
+    lo, hi, inv_cell, ncell, cell_start, fill, order = G
+    bin_particles(x, lo, inv_cell, ncell, cell, cell_start, fill, order)
+    _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell,
+            x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2)
+
+
+@njit(cache=True)
+def _hand_back(S, B):
+    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
+    x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2 = B
+    _copy_state(x, v, rho, E, T, m, ids, a, drho, dE, cell,
+                x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2)
+
+
+# ------------------------------------------------------------------ SPH sums
+@njit(cache=True, parallel=True)
+def _summation_density(x, m, rhop, cell, cell_start, ncell, prm):
+    """Density by summation, paper eq. (2): rho_i = sum_j m_j W_ij (self included)."""
+    hinv = 1.0 / prm[P_H]
+    sup2 = prm[P_SUPPORT2]
+    wn = prm[P_WNORM]
+    for i in prange(x.shape[0]):
+        xi0 = x[i, 0]
+        xi1 = x[i, 1] if DIM >= 2 else 0.0
+        xi2 = x[i, 2] if DIM >= 3 else 0.0
+        s = m[i] * cubic_w(0.0, wn)
+        for oz in range(-OZR, OZR + 1):
+            for oy in range(-OYR, OYR + 1):
+                j0, j1 = row_range(cell[i], oy, oz, ncell, cell_start)
+                for j in range(j0, j1):
+                    d0 = xi0 - x[j, 0]
+                    d1 = xi1 - x[j, 1] if DIM >= 2 else 0.0
+                    d2 = xi2 - x[j, 2] if DIM >= 3 else 0.0
+                    r2 = d0 * d0 + d1 * d1 + d2 * d2
+                    if r2 < sup2 and j != i:
+                        s += m[j] * cubic_w(math.sqrt(r2) * hinv, wn)
+        rhop[i] = s
+
+
+@njit(cache=True, parallel=True)
+def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, dt):
+    """Leap-frog predictor, paper eq. (22): velocity, density and energy at the
+    new whole step from the half step and the previous rates."""
+    hdt = 0.5 * dt
+    for i in prange(v.shape[0]):
+        for d in range(DIM):
+            vp[i, d] = v[i, d] + hdt * a[i, d]
+        if CONTINUITY:
+            rhop[i] = rho[i] + hdt * drho[i]
+        if ENERGY:
+            Ep[i] = E[i] + hdt * dE[i]
+
+
+@njit(cache=True, parallel=True)
+def _equation_of_state(rhop, Ep, p, c, prm):
+    """Pressure and sound speed from the predicted density and energy:
+    ideal gas eqs. (10)/(18), or Tait eq. (11) with c^2 = dp/drho."""
+    gam = prm[P_GAMMA]
+    rho0 = prm[P_RHO0]
+    p0 = prm[P_P0]
+    c0 = prm[P_C0]
+    for i in prange(rhop.shape[0]):
+        if EOS == IDEAL_GAS:
+            p[i] = ideal_gas_pressure(rhop[i], Ep[i], gam)
+            c[i] = ideal_gas_sound_speed(Ep[i], gam)
+        else:
+            p[i] = tait_pressure(rhop[i], rho0, p0, gam)
+            c[i] = tait_sound_speed(rhop[i], rho0, c0, gam)
+
+
+@njit(cache=True, parallel=True)
+def _rates(x, vp, rhop, Ep, T, m, p, c, cell, cell_start, ncell, a, drho, dE, nnb,
+           flo, fhi, ft0, ft1, facc, prm, t):
+    """Rates of change by gathering over each particle's neighbours.
+
+    Momentum, eq. (14), with the symmetric pressure term (13) and Monaghan's
+    artificial viscosity (17):
+        a_i = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) grad_i W_ij
+    Pi_ij = (-alpha cbar_ij mu_ij + beta mu_ij^2) / rhobar_ij if u_ij.r_ij < 0,
+        mu_ij = h u_ij.r_ij / (r_ij^2 + eta^2), eta = 0.1 h by default.
+    Continuity, eq. (15):  drho_i/dt = sum_j m_j u_ij . grad_i W_ij
+    Energy, eq. (16):      dE_i/dt = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) u_ij . grad_i W_ij
+    Viscosity, eq. (19) in the form of Morris, Fox & Zhu 1997 (J. Comput. Phys. 136):
+        a_i += sum_j m_j (mu_i + mu_j)/(rho_i rho_j) r_ij . grad_i W_ij / (r_ij^2 + eta^2) u_ij,
+        mu = rho nu, with its dissipation added to dE_i/dt so total energy is kept.
+    Body forces: gravity g; buoyancy eq. (20) (Foster & Metaxas 1997)
+        a_i += -beta_T (T_i - T0) g, T = E / cv; scripted pushes in a box and time window.
+    Each particle sums its own pairs (gather): no atomics, results independent
+    of the thread count.
+    """
+    h = prm[P_H]
+    hinv = 1.0 / h
+    sup2 = prm[P_SUPPORT2]
+    gn = prm[P_GNORM]
+    alpha = prm[P_ALPHA]
+    beta = prm[P_BETA]
+    eta2 = prm[P_ETA2]
+    nu = prm[P_NU]
+    g0 = prm[P_G]
+    g1 = prm[P_G + 1]
+    g2 = prm[P_G + 2]
+    bb = prm[P_BUOY_BETA]
+    T0 = prm[P_T0]
+    cv = prm[P_CV]
+    for i in prange(x.shape[0]):
+        xi0 = x[i, 0]
+        xi1 = x[i, 1] if DIM >= 2 else 0.0
+        xi2 = x[i, 2] if DIM >= 3 else 0.0
+        vi0 = vp[i, 0]
+        vi1 = vp[i, 1] if DIM >= 2 else 0.0
+        vi2 = vp[i, 2] if DIM >= 3 else 0.0
+        rhoi = rhop[i]
+        pri = p[i] / (rhoi * rhoi)
+        ci = c[i]
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        dr = 0.0
+        de = 0.0
+        cnt = 0
+        for oz in range(-OZR, OZR + 1):
+            for oy in range(-OYR, OYR + 1):
+                j0, j1 = row_range(cell[i], oy, oz, ncell, cell_start)
+                for j in range(j0, j1):
+                    d0 = xi0 - x[j, 0]
+                    d1 = xi1 - x[j, 1] if DIM >= 2 else 0.0
+                    d2 = xi2 - x[j, 2] if DIM >= 3 else 0.0
+                    r2 = d0 * d0 + d1 * d1 + d2 * d2
+                    if r2 >= sup2 or j == i:
+                        continue
+                    cnt += 1
+                    if r2 == 0.0:
+                        continue  # coincident particles: grad W = 0 by symmetry
+                    r = math.sqrt(r2)
+                    f = cubic_dwdr(r * hinv, gn) / r  # grad_i W_ij = f * r_ij
+                    u0 = vi0 - vp[j, 0]
+                    u1 = vi1 - vp[j, 1] if DIM >= 2 else 0.0
+                    u2 = vi2 - vp[j, 2] if DIM >= 3 else 0.0
+                    udotr = u0 * d0 + u1 * d1 + u2 * d2
+                    rhoj = rhop[j]
+                    pij = pri + p[j] / (rhoj * rhoj)
+                    if AV:
+                        if udotr < 0.0:
+                            mu = h * udotr / (r2 + eta2)
+                            pij += (-alpha * 0.5 * (ci + c[j]) * mu + beta * mu * mu) / (0.5 * (rhoi + rhoj))
+                    fac = m[j] * pij * f
+                    a0 -= fac * d0
+                    a1 -= fac * d1
+                    a2 -= fac * d2
+                    if CONTINUITY:
+                        dr += m[j] * f * udotr
+                    if ENERGY:
+                        de += 0.5 * fac * udotr
+                    if VISC:
+                        kv = m[j] * nu * (rhoi + rhoj) / (rhoi * rhoj) * f * r2 / (r2 + eta2)
+                        a0 += kv * u0
+                        a1 += kv * u1
+                        a2 += kv * u2
+                        if ENERGY:
+                            de -= 0.5 * kv * (u0 * u0 + u1 * u1 + u2 * u2)
+        if GRAVITY:
+            a0 += g0
+            a1 += g1
+            a2 += g2
+        if BUOYANCY:
+            Ti = Ep[i] / cv if ENERGY else T[i]
+            bf = -bb * (Ti - T0)
+            a0 += bf * g0
+            a1 += bf * g1
+            a2 += bf * g2
+        if EXTERNAL:
+            for k in range(ft0.shape[0]):
+                if t >= ft0[k] and t <= ft1[k]:
+                    inside = xi0 >= flo[k, 0] and xi0 <= fhi[k, 0]
+                    if DIM >= 2:
+                        inside = inside and xi1 >= flo[k, 1] and xi1 <= fhi[k, 1]
+                    if DIM >= 3:
+                        inside = inside and xi2 >= flo[k, 2] and xi2 <= fhi[k, 2]
+                    if inside:
+                        a0 += facc[k, 0]
+                        if DIM >= 2:
+                            a1 += facc[k, 1]
+                        if DIM >= 3:
+                            a2 += facc[k, 2]
+        a[i, 0] = a0
+        if DIM >= 2:
+            a[i, 1] = a1
+        if DIM >= 3:
+            a[i, 2] = a2
+        if CONTINUITY:
+            drho[i] = dr
+        if ENERGY:
+            dE[i] = de
+        nnb[i] = cnt
+
+
+@njit(cache=True)
+def _evaluate(S, K, G, X, prm, t, dt):
+    """Predict, then density, EOS and rates at time t on the sorted state.
+
+    dt is the step that led to t (0 at the start: the predictor is the identity).
+    """
+    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
+    xo, vp, rhop, Ep, p, c, nnb, part = K
+    lo, hi, inv_cell, ncell, cell_start, fill, order = G
+    flo, fhi, ft0, ft1, facc = X
+    _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, dt)
+    if SUMMATION:
+        _summation_density(x, m, rhop, cell, cell_start, ncell, prm)
+        rho[:] = rhop
+    _equation_of_state(rhop, Ep, p, c, prm)
+    _rates(x, vp, rhop, Ep, T, m, p, c, cell, cell_start, ncell, a, drho, dE, nnb,
+           flo, fhi, ft0, ft1, facc, prm, t)
+
+
+# ------------------------------------------------------------ observables
+@njit(cache=True, parallel=True)
+def _reduce_blocks(x, v, rho, E, m, a, c, nnb, part, lo, hi, prm):
+    """Per-block partial observables and first offending particle per check
+    (fixed blocks: the sums do not depend on the thread count)."""
+    n = x.shape[0]
+    nblk = part.shape[0]
+    g0 = prm[P_G]
+    g1 = prm[P_G + 1]
+    g2 = prm[P_G + 2]
+    rho0 = prm[P_RHO0]
+    p0 = prm[P_P0]
+    gam = prm[P_GAMMA]
+    rf = prm[P_RHO_FACTOR]
+    for b in prange(nblk):
+        ek = 0.0
+        et = 0.0
+        ep = 0.0
+        m0 = 0.0
+        m1 = 0.0
+        m2 = 0.0
+        u2max = 0.0
+        cmax = 0.0
+        a2max = 0.0
+        rdev = 0.0
+        nsum = 0.0
+        bad_nf = -1
+        bad_dom = -1
+        bad_rho = -1
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            u2 = 0.0
+            aa = 0.0
+            for d in range(DIM):
+                u2 += v[i, d] * v[i, d]
+                aa += a[i, d] * a[i, d]
+                if bad_nf < 0 and not (math.isfinite(x[i, d]) and math.isfinite(v[i, d])):
+                    bad_nf = i
+                if bad_dom < 0 and (x[i, d] < lo[d] or x[i, d] > hi[d]):
+                    bad_dom = i
+            mi = m[i]
+            ek += 0.5 * mi * u2
+            if ENERGY:
+                et += mi * E[i]
+                if bad_nf < 0 and not math.isfinite(E[i]):
+                    bad_nf = i
+            elif EOS == TAIT:
+                if rho[i] > 0.0:
+                    et += mi * tait_energy(rho[i], rho0, p0, gam)
+            if GRAVITY:
+                ep -= mi * (g0 * x[i, 0] + (g1 * x[i, 1] if DIM >= 2 else 0.0)
+                            + (g2 * x[i, 2] if DIM >= 3 else 0.0))
+            m0 += mi * v[i, 0]
+            if DIM >= 2:
+                m1 += mi * v[i, 1]
+            if DIM >= 3:
+                m2 += mi * v[i, 2]
+            u2max = max(u2max, u2)
+            a2max = max(a2max, aa)
+            cmax = max(cmax, c[i])
+            rdev = max(rdev, abs(rho[i] - rho0) / rho0)
+            nsum += nnb[i]
+            if bad_nf < 0 and not math.isfinite(rho[i]):
+                bad_nf = i
+            if bad_rho < 0:
+                if rho[i] <= 0.0 or (rf > 0.0 and (rho[i] > rf * rho0 or rho[i] * rf < rho0)):
+                    bad_rho = i
+        part[b, 0] = ek
+        part[b, 1] = et
+        part[b, 2] = ep
+        part[b, 3] = m0
+        part[b, 4] = m1
+        part[b, 5] = m2
+        part[b, 6] = u2max
+        part[b, 7] = cmax
+        part[b, 8] = a2max
+        part[b, 9] = rdev
+        part[b, 10] = nsum
+        part[b, 11] = bad_nf
+        part[b, 12] = bad_dom
+        part[b, 13] = bad_rho
+
+
+@njit(cache=True)
+def observe(S, K, G, prm, obs, row):
+    """Fill obs[row] (all but time, dt, limit, CFL); return (status, particle, |a|max).
+
+    Checks, in order: non-finite values, particles outside the domain, density
+    out of bounds.  The CFL check is done by the caller, which knows dt.
+    """
+    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
+    xo, vp, rhop, Ep, p, c, nnb, part = K
+    lo, hi, inv_cell, ncell, cell_start, fill, order = G
+    _reduce_blocks(x, v, rho, E, m, a, c, nnb, part, lo, hi, prm)
+    nblk = part.shape[0]
+    ek = 0.0
+    et = 0.0
+    ep = 0.0
+    m0 = 0.0
+    m1 = 0.0
+    m2 = 0.0
+    u2max = 0.0
+    cmax = 0.0
+    a2max = 0.0
+    rdev = 0.0
+    nsum = 0.0
+    for b in range(nblk):
+        ek += part[b, 0]
+        et += part[b, 1]
+        ep += part[b, 2]
+        m0 += part[b, 3]
+        m1 += part[b, 4]
+        m2 += part[b, 5]
+        u2max = max(u2max, part[b, 6])
+        cmax = max(cmax, part[b, 7])
+        a2max = max(a2max, part[b, 8])
+        rdev = max(rdev, part[b, 9])
+        nsum += part[b, 10]
+    status = S_OK
+    bad = -1
+    for code, col in ((S_NONFINITE, 11), (S_DOMAIN, 12), (S_DENSITY, 13)):
+        if status == S_OK:
+            for b in range(nblk):
+                if part[b, col] >= 0:
+                    status = code
+                    bad = int(part[b, col])
+                    break
+    obs[row, O_EKIN] = ek
+    obs[row, O_ETHERM] = et
+    obs[row, O_EPOT] = ep
+    obs[row, O_MOM] = m0
+    obs[row, O_MOM + 1] = m1
+    obs[row, O_MOM + 2] = m2
+    obs[row, O_UMAX] = math.sqrt(u2max)
+    obs[row, O_CMAX] = cmax
+    obs[row, O_RHO_DEV] = rdev
+    obs[row, O_NEIGHBOURS] = nsum / x.shape[0]
+    return status, bad, math.sqrt(a2max)
+
+
+@njit(cache=True)
+def next_dt(prm, umax, cmax, amax):
+    """Time step from the named limits (Monaghan 1992; Morris et al. 1997):
+    convective C h/(c + |u|)max, force C_f sqrt(h/|a|max), viscous C_v h^2/nu,
+    capped at dt_max.  Returns (dt, limit code)."""
+    if prm[P_DT_FIXED] > 0.0:
+        return prm[P_DT_FIXED], LIMIT_FIXED
+    h = prm[P_H]
+    dt = np.inf
+    lim = LIMIT_CONVECTIVE
+    if cmax + umax > 0.0:
+        dt = prm[P_CFL] * h / (cmax + umax)
+    if amax > 0.0:
+        dtf = prm[P_FORCE_C] * math.sqrt(h / amax)
+        if dtf < dt:
+            dt = dtf
+            lim = LIMIT_FORCE
+    if VISC:
+        dtv = prm[P_VISC_C] * h * h / prm[P_NU]
+        if dtv < dt:
+            dt = dtv
+            lim = LIMIT_VISCOUS
+    if dt > prm[P_DT_MAX]:
+        dt = prm[P_DT_MAX]
+        lim = LIMIT_MAX
+    return dt, lim
+
+
+# ------------------------------------------------------------ time stepping
+@njit(cache=True)
+def initialize(S, B, K, G, X, prm, sc, obs):
+    """Sort, density, EOS and rates at t = sc[0] and the first dt; obs[0]
+    describes the initial state.  Returns (status, particle at fault)."""
+    _sort(S, B, G)
+    _evaluate(B, K, G, X, prm, sc[0], 0.0)
+    _hand_back(B, S)
+    status, bad, amax = observe(S, K, G, prm, obs, 0)
+    dt, lim = next_dt(prm, obs[0, O_UMAX], obs[0, O_CMAX], amax)
+    sc[1] = dt
+    sc[2] = lim
+    obs[0, O_TIME] = sc[0]
+    obs[0, O_DT] = 0.0
+    obs[0, O_LIMIT] = lim
+    obs[0, O_CFL] = 0.0
+    obs[0, O_COURANT] = 0.0
+    return status, bad
+
+
+@njit(cache=True, parallel=True)
+def _kick(v, rho, E, a, drho, dE, dt):
+    """Leap-frog half kick, paper eq. (21): u, rho, E advanced dt/2 with their rates."""
+    hdt = 0.5 * dt
+    for i in prange(v.shape[0]):
+        for d in range(DIM):
+            v[i, d] += hdt * a[i, d]
+        if CONTINUITY:
+            rho[i] += hdt * drho[i]
+        if ENERGY:
+            E[i] += hdt * dE[i]
+
+
+@njit(cache=True, parallel=True)
+def _drift(x, v, xo, wp, wn, wnv, wv, wr, wf, w2, dt, gap):
+    """Positions advanced a whole step with the half-step velocity, then walls."""
+    for i in prange(x.shape[0]):
+        for d in range(DIM):
+            xo[i, d] = x[i, d]
+            x[i, d] += dt * v[i, d]
+        if WALLS:
+            collide_particle(i, x, xo, v, wp, wn, wnv, wv, wr, wf, w2, gap)
+
+
+@njit(cache=True)
+def _step(S, K, W, dt, gap):
+    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
+    xo, vp, rhop, Ep, p, c, nnb, part = K
+    wp, wn, wnv, wv, wr, wf, w2 = W
+    _kick(v, rho, E, a, drho, dE, dt)
+    _drift(x, v, xo, wp, wn, wnv, wv, wr, wf, w2, dt, gap)
+
+
+@njit(cache=True)
+def _kick_only(S, dt):
+    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
+    _kick(v, rho, E, a, drho, dE, dt)
+
+
+@njit(cache=True)
+def _fastest(v, umax):
+    """Index of the first particle moving at the maximum speed."""
+    for i in range(v.shape[0]):
+        u2 = 0.0
+        for d in range(DIM):
+            u2 += v[i, d] * v[i, d]
+        if math.sqrt(u2) >= umax:
+            return i
+    return 0
+
+
+@njit(cache=True)
+def advance(S, B, K, G, W, X, prm, sc, t_stop, max_steps, obs):
+    """Kick-drift-kick leap-frog steps until time t_stop or max_steps.
+
+    Per step (paper eqs. 21-22):
+      1. kick:    u, rho, E += dt/2 * rates(t)
+      2. drift:   x += dt * u(t + dt/2); boundary collisions
+      3. sort particles by cell (counting sort, into the second buffer)
+      4. predict u, rho, E at t + dt (eq. 22); density, EOS, rates at t + dt
+      5. kick:    u, rho, E += dt/2 * rates(t + dt)
+      6. observables and stability checks; next dt from the limits
+    sc = [t, dt_next, limit_next] is updated in place; the state is handed back
+    in S.  Returns (steps taken, status code, sorted index at fault or -1);
+    obs[k] holds step k's observables.
+    """
+    steps = 0
+    status = S_OK
+    bad = -1
+    t_end = prm[P_T_END]
+    gap = 1e-6 * prm[P_H]  # wall clearance after a contact
+    cur = S
+    buf = B
+    flipped = False
+    while steps < max_steps and sc[0] < t_stop * (1.0 - 1e-12) and status == S_OK:
+        t = sc[0]
+        dt = sc[1]
+        lim = sc[2]
+        if t + dt >= t_end * (1.0 - 1e-12):
+            dt = t_end - t
+            lim = LIMIT_END
+        _step(cur, K, W, dt, gap)                   # 1, 2
+        _sort(cur, buf, G)                          # 3
+        cur, buf = buf, cur
+        flipped = not flipped
+        _evaluate(cur, K, G, X, prm, t + dt, dt)    # 4
+        _kick_only(cur, dt)                         # 5
+        t = t + dt if lim != LIMIT_END else t_end
+        sc[0] = t
+        status, bad, amax = observe(cur, K, G, prm, obs, steps)  # 6
+        umax = obs[steps, O_UMAX]
+        cfl = umax * dt / prm[P_DX]
+        obs[steps, O_TIME] = t
+        obs[steps, O_DT] = dt
+        obs[steps, O_LIMIT] = lim
+        obs[steps, O_CFL] = cfl
+        obs[steps, O_COURANT] = (obs[steps, O_CMAX] + umax) * dt / prm[P_H]
+        if status == S_OK and not cfl <= prm[P_CFL_MAX]:
+            status = S_CFL
+            bad = _fastest(cur[1], umax)
+        dtn, limn = next_dt(prm, umax, obs[steps, O_CMAX], amax)
+        sc[1] = dtn
+        sc[2] = limn
+        steps += 1
+    if flipped:
+        _hand_back(cur, buf)
+    return steps, status, bad

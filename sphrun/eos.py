@@ -1,0 +1,62 @@
+r"""Equations of state and sound speeds.
+
+Ideal gas (paper eq. 10):  :math:`p = (\gamma - 1)\rho E`,
+sound speed (paper eq. 18) :math:`c = \sqrt{\gamma p / \rho} = \sqrt{\gamma(\gamma-1)E}`.
+
+Stiff gas / Tait (paper eq. 11; Monaghan 1994, "Simulating free surface flows
+with SPH", J. Comput. Phys. 110):
+
+.. math::  p = p_0\left[(\rho/\rho_0)^\gamma - 1\right],\qquad p_0 = \rho_0 c_0^2/\gamma,
+
+and (not eq. 18, which holds only for the ideal gas)
+:math:`c^2 = dp/d\rho = c_0^2 (\rho/\rho_0)^{\gamma - 1}`.
+
+The Tait fluid stores elastic energy per unit mass
+:math:`e(\rho) = \int_{\rho_0}^{\rho} p/\rho'^2 \, d\rho'`
+(:func:`tait_energy`), which sphrun counts as the thermal energy of a Tait
+scene without an energy equation so that total energy is meaningful.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+IDEAL_GAS = 0
+TAIT = 1
+
+
+@njit(cache=True, inline="always")
+def ideal_gas_pressure(rho, e, gamma):
+    return (gamma - 1.0) * rho * e
+
+
+@njit(cache=True, inline="always")
+def ideal_gas_sound_speed(e, gamma):
+    return math.sqrt(max(gamma * (gamma - 1.0) * e, 0.0))
+
+
+@njit(cache=True, inline="always")
+def tait_pressure(rho, rho0, p0, gamma):
+    return p0 * ((rho / rho0) ** gamma - 1.0)
+
+
+@njit(cache=True, inline="always")
+def tait_sound_speed(rho, rho0, c0, gamma):
+    return c0 * (rho / rho0) ** (0.5 * (gamma - 1.0))
+
+
+@njit(cache=True, inline="always")
+def tait_energy(rho, rho0, p0, gamma):
+    """Elastic energy per unit mass e(rho) = int_{rho0}^{rho} p/rho'^2 drho'."""
+    if gamma == 1.0:
+        first = p0 / rho0 * math.log(rho / rho0)
+    else:
+        first = p0 / ((gamma - 1.0) * rho0) * ((rho / rho0) ** (gamma - 1.0) - 1.0)
+    return first + p0 * (1.0 / rho - 1.0 / rho0)
+
+
+def tait_density(p: float, rho0: float, p0: float, gamma: float) -> float:
+    """Invert the Tait EOS: the density at which the pressure is ``p``."""
+    return rho0 * (p / p0 + 1.0) ** (1.0 / gamma)

@@ -1,0 +1,79 @@
+r"""Smoothing kernels.
+
+Cubic B-spline (paper eqs. 3-4; Monaghan & Lattanzio 1985), support 2h, s = r/h:
+
+.. math::
+
+    W(r, h) = \frac{\sigma_D}{h^D}
+    \begin{cases} 1 - \tfrac32 s^2 + \tfrac34 s^3 & 0 \le s \le 1 \\
+                  \tfrac14 (2 - s)^3 & 1 < s \le 2 \\ 0 & s > 2 \end{cases}
+
+    \frac{\partial W}{\partial r} = \frac{\sigma_D}{h^{D+1}}
+    \begin{cases} -3 s + \tfrac94 s^2 & 0 \le s \le 1 \\
+                  -\tfrac34 (2 - s)^2 & 1 < s \le 2 \\ 0 & s > 2 \end{cases}
+
+with :math:`\sigma_1 = 2/3`, :math:`\sigma_2 = 10/(7\pi)`, :math:`\sigma_3 = 1/\pi`
+(the paper gives only the 3D value).  The gradient with respect to particle i is
+:math:`\nabla_i W_{ij} = \partial_r W \, \mathbf r_{ij} / r_{ij}`,
+:math:`\mathbf r_{ij} = \mathbf r_i - \mathbf r_j`.
+
+The compiled functions take ``q = r/h`` and the prefactors ``sigma/h^D`` and
+``sigma/h^(D+1)`` so they are dimension-agnostic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+SUPPORT = 2.0  # kernel support radius in units of h
+
+_SIGMA = {1: 2.0 / 3.0, 2: 10.0 / (7.0 * math.pi), 3: 1.0 / math.pi}
+
+
+def sigma(dim: int) -> float:
+    """Normalisation constant sigma_D of the cubic spline."""
+    try:
+        return _SIGMA[dim]
+    except KeyError:
+        raise ValueError(f"dimension must be 1, 2 or 3, got {dim}") from None
+
+
+@njit(cache=True, inline="always")
+def cubic_w(q, w_norm):
+    """W at q = r/h; ``w_norm = sigma / h^D``."""
+    if q <= 1.0:
+        return w_norm * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+    if q <= 2.0:
+        t = 2.0 - q
+        return w_norm * 0.25 * t * t * t
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def cubic_dwdr(q, g_norm):
+    """dW/dr at q = r/h; ``g_norm = sigma / h^(D+1)``."""
+    if q <= 1.0:
+        return g_norm * (-3.0 * q + 2.25 * q * q)
+    if q <= 2.0:
+        t = 2.0 - q
+        return -g_norm * 0.75 * t * t
+    return 0.0
+
+
+def w(r: np.ndarray, h: float, dim: int) -> np.ndarray:
+    """Vectorised W(r, h) for analysis and tests."""
+    q = np.asarray(r, dtype=float) / h
+    s = sigma(dim) / h**dim
+    out = np.where(q <= 1.0, 1.0 - 1.5 * q**2 + 0.75 * q**3, 0.25 * np.clip(2.0 - q, 0.0, None) ** 3)
+    return s * out
+
+
+def dwdr(r: np.ndarray, h: float, dim: int) -> np.ndarray:
+    """Vectorised dW/dr for analysis and tests."""
+    q = np.asarray(r, dtype=float) / h
+    s = sigma(dim) / h ** (dim + 1)
+    out = np.where(q <= 1.0, -3.0 * q + 2.25 * q**2, -0.75 * np.clip(2.0 - q, 0.0, None) ** 2)
+    return s * out

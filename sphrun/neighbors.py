@@ -1,0 +1,184 @@
+"""Neighbour search on a uniform cell grid (paper sections IV-A and IV-E).
+
+The domain is divided into cells no smaller than the kernel support 2h, so all
+neighbours of a particle lie in its own cell or the 3^D - 1 adjacent ones.
+Particles are binned with a counting sort: one pass counts particles per cell,
+a prefix sum gives each cell's first slot, a second pass writes the particle
+indices in cell order.  The engine then reorders the particle arrays by this
+order, so each cell's particles are contiguous in memory and the cells of a row
+along x form one contiguous index range (:func:`row_range`).  The sort is
+stable, so the result does not depend on thread count.
+
+:func:`neighbor_lists` walks the grid exactly as the engine's pair loops do and
+:func:`brute_force_lists` checks every pair; tests assert they agree exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+
+@dataclass
+class Grid:
+    """A cell grid over an axis-aligned box; ``ncell`` is padded to 3 entries."""
+
+    lo: np.ndarray        # (D,)
+    inv_cell: np.ndarray  # (D,) 1 / cell size
+    ncell: np.ndarray     # (3,) int64 cells per axis (1 for unused axes)
+
+    @property
+    def total(self) -> int:
+        return int(np.prod(self.ncell))
+
+
+def make_grid(lo, hi, radius: float, max_cells: int | None = None) -> Grid:
+    """Grid over [lo, hi] with cells at least ``radius`` wide.
+
+    ``max_cells`` bounds memory for large, sparse domains: the grid is coarsened
+    (cells grow, correctness is kept) until it holds at most that many cells.
+    """
+    lo = np.asarray(lo, dtype=np.float64)
+    hi = np.asarray(hi, dtype=np.float64)
+    dim = lo.size
+    n = np.maximum(1, np.floor((hi - lo) / radius)).astype(np.int64)
+    if max_cells is not None:
+        while np.prod(n) > max_cells:
+            n = np.maximum(1, n // 2)
+    ncell = np.ones(3, dtype=np.int64)
+    ncell[:dim] = n
+    inv_cell = n / (hi - lo)
+    return Grid(lo=lo, inv_cell=inv_cell.astype(np.float64), ncell=ncell)
+
+
+@njit(cache=True)
+def bin_particles(x, lo, inv_cell, ncell, cell_of, cell_start, fill, order):
+    """Counting sort of particles into cells.
+
+    Writes ``cell_of[i]`` (linear cell index, x fastest), ``cell_start`` (size
+    ncells + 1, first sorted slot of each cell) and ``order`` (the particle at
+    each sorted slot).  Positions outside the grid are clamped to the edge cells.
+    ``fill`` is scratch of size ncells.
+    """
+    n = x.shape[0]
+    dim = x.shape[1]
+    nc = cell_start.shape[0] - 1
+    for c in range(nc + 1):
+        cell_start[c] = 0
+    for i in range(n):
+        c = 0
+        stride = 1
+        for k in range(dim):
+            f = (x[i, k] - lo[k]) * inv_cell[k]
+            if f < 0.0 or f != f:
+                ck = 0
+            elif f >= ncell[k]:
+                ck = ncell[k] - 1
+            else:
+                ck = int(f)
+            c += ck * stride
+            stride *= ncell[k]
+        cell_of[i] = c
+        cell_start[c + 1] += 1
+    for c in range(nc):
+        cell_start[c + 1] += cell_start[c]
+    for c in range(nc):
+        fill[c] = cell_start[c]
+    for i in range(n):
+        c = cell_of[i]
+        order[fill[c]] = i
+        fill[c] += 1
+
+
+@njit(cache=True)
+def row_range(c, oy, oz, ncell, cell_start):
+    """Sorted index range [start, end) of the 3 cells (x-1, x, x+1) of cell ``c``'s
+    row shifted by (oy, oz); empty outside the grid."""
+    nx = ncell[0]
+    ny = ncell[1]
+    nz = ncell[2]
+    cx = c % nx
+    cy = (c // nx) % ny + oy
+    cz = c // (nx * ny) + oz
+    if cy < 0 or cy >= ny or cz < 0 or cz >= nz:
+        return 0, 0
+    x0 = cx - 1 if cx > 0 else 0
+    x1 = cx + 1 if cx + 1 < nx else nx - 1
+    base = nx * (cy + ny * cz)
+    return cell_start[base + x0], cell_start[base + x1 + 1]
+
+
+@njit(cache=True)
+def _walk(xs, cell_of, cell_start, ncell, radius2, starts, out):
+    """Visit each particle's candidate neighbours as the engine does.
+
+    With an empty ``out`` it writes each particle's neighbour count into
+    ``starts[i]``; otherwise it writes the neighbours of i from ``out[starts[i]]``.
+    """
+    n = xs.shape[0]
+    dim = xs.shape[1]
+    oyr = 1 if dim >= 2 else 0
+    ozr = 1 if dim >= 3 else 0
+    write = out.shape[0] > 0
+    for i in range(n):
+        k = 0
+        for oz in range(-ozr, ozr + 1):
+            for oy in range(-oyr, oyr + 1):
+                j0, j1 = row_range(cell_of[i], oy, oz, ncell, cell_start)
+                for j in range(j0, j1):
+                    if j == i:
+                        continue
+                    r2 = 0.0
+                    for d in range(dim):
+                        dx = xs[i, d] - xs[j, d]
+                        r2 += dx * dx
+                    if r2 < radius2:
+                        if write:
+                            out[starts[i] + k] = j
+                        k += 1
+        if not write:
+            starts[i] = k
+
+
+def sort_by_cell(x: np.ndarray, grid: Grid):
+    """Return (order, cell_of_sorted, cell_start) for positions ``x``."""
+    n = x.shape[0]
+    cell_of = np.empty(n, dtype=np.int64)
+    cell_start = np.empty(grid.total + 1, dtype=np.int64)
+    fill = np.empty(grid.total, dtype=np.int64)
+    order = np.empty(n, dtype=np.int64)
+    bin_particles(np.ascontiguousarray(x, dtype=np.float64), grid.lo, grid.inv_cell, grid.ncell,
+                  cell_of, cell_start, fill, order)
+    return order, cell_of[order], cell_start
+
+
+def neighbor_lists(x: np.ndarray, lo, hi, radius: float) -> list[set[int]]:
+    """Neighbours (r < radius, excluding self) of each particle via the cell grid,
+    walked exactly as the engine walks it.  Indices refer to the input order."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    if x.ndim != 2:
+        raise ValueError("x must have shape (N, D)")
+    grid = make_grid(lo, hi, radius)
+    order, cell_sorted, cell_start = sort_by_cell(x, grid)
+    xs = x[order]
+    n = x.shape[0]
+    counts = np.zeros(n, dtype=np.int64)
+    _walk(xs, cell_sorted, cell_start, grid.ncell, radius * radius, counts, np.empty(0, np.int64))
+    starts = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=starts[1:])
+    out = np.empty(starts[-1], dtype=np.int64)
+    _walk(xs, cell_sorted, cell_start, grid.ncell, radius * radius, starts, out)
+    result: list[set[int]] = [set() for _ in range(n)]
+    for i in range(n):
+        result[order[i]] = {int(order[j]) for j in out[starts[i]:starts[i + 1]]}
+    return result
+
+
+def brute_force_lists(x: np.ndarray, radius: float) -> list[set[int]]:
+    """Reference: all pairs with r < radius (O(N^2))."""
+    x = np.asarray(x, dtype=np.float64)
+    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(axis=-1)
+    np.fill_diagonal(d2, np.inf)
+    return [set(map(int, np.nonzero(row < radius * radius)[0])) for row in d2]

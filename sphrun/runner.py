@@ -1,0 +1,322 @@
+"""Running a scene end to end: the library API the CLI, tests and sweeps call.
+
+``run(cfg, outdir)`` builds the particles and the engine, writes the resolved
+config, streams frames and per-step observables into ``trajectory.h5`` (H5MD)
+as it goes, checks stability every step, and ends with a :class:`RunResult`
+(also written to ``summary.json``).  Nothing is lost on the way out: an
+unstable step stops the run with status ``unstable`` after writing the last
+good state as a final frame; SIGINT/SIGTERM stop it at the next chunk boundary
+with status ``interrupted``; any other error marks the file ``failed``.
+"""
+
+from __future__ import annotations
+
+import getpass
+import json
+import math
+import platform
+import signal
+import subprocess
+import sys
+import time as _time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import __version__
+from . import config as C
+from . import layout as L
+from .boundaries import build_walls
+from .engine import EngineSpec, Simulation, bytes_per_particle
+from .errors import OutputError
+from .io import TrajectoryWriter
+from .scenes import build_particles, check_memory, count_particles
+
+EXIT_CODES = {"completed": 0, "unstable": 3, "interrupted": 130, "failed": 1}
+OUTPUT_FILES = ("trajectory.h5", "trajectory.xmf", "config.yaml", "summary.json")
+
+
+@dataclass
+class Progress:
+    """What a progress callback is told after each chunk of steps."""
+
+    time: float
+    end_time: float
+    step: int
+    dt: float
+    cfl: float
+    particles: int
+    wall: float
+
+
+@dataclass
+class RunResult:
+    status: str                 # completed | unstable | interrupted | failed
+    reason: str
+    exit_code: int
+    outdir: Path
+    particles: int
+    steps: int
+    time: float
+    wall_time: float
+    particle_steps_per_second: float
+    max_cfl: float
+    cfl_bound: float
+    energy_drift: float         # (E_end - E_0) / scale, see summary_metrics
+    energy_change: float        # E_end - E_0 [J]
+    momentum_drift: float       # |P_end - P_0| [kg m/s]
+    max_density_deviation: float
+    mean_neighbours: float
+    limit_counts: dict[str, int] = field(default_factory=dict)
+    failed_step: Optional[int] = None
+    failed_time: Optional[float] = None
+    failed_particles: list[int] = field(default_factory=list)
+    compile_time: float = 0.0   # wall time of engine set-up and the first rate evaluation
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["outdir"] = str(self.outdir)
+        return d
+
+
+def git_commit(path: Path) -> Optional[str]:
+    """The git commit of the folder holding ``path``, if it is in a repository."""
+    try:
+        out = subprocess.run(["git", "-C", str(path), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def provenance(cfg: C.SceneConfig, config_path: Optional[Path]) -> dict:
+    import h5py
+    import numba
+
+    try:
+        user = getpass.getuser()
+    except Exception:  # noqa: BLE001 - no user database in some containers
+        user = "unknown"
+    where = config_path.parent if config_path else Path.cwd()
+    return {
+        "sphrun_version": __version__, "numpy_version": np.__version__,
+        "numba_version": numba.__version__, "h5py_version": h5py.__version__,
+        "python_version": platform.python_version(), "seed": cfg.seed,
+        "command_line": " ".join(sys.argv), "host": platform.node(), "user": user,
+        "git_commit": git_commit(where) or "", "config_path": str(config_path or ""),
+        "created": _time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+
+def prepare_outdir(outdir: Path, overwrite: bool) -> None:
+    """Create the output folder; refuse to clobber an earlier run without ``overwrite``.
+
+    Only sphrun's own output files are ever removed."""
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise OutputError(f"{outdir}: exists and is not a folder")
+    existing = [f for f in OUTPUT_FILES if (outdir / f).exists()]
+    if existing and not overwrite:
+        raise OutputError(f"{outdir}: holds an earlier run ({', '.join(existing)}); "
+                          "use --overwrite or choose another folder with -o")
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        for f in existing:
+            (outdir / f).unlink()
+        probe = outdir / ".sphrun-write-test"
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        raise OutputError(f"{outdir}: cannot write here ({exc.strerror or exc})") from None
+
+
+class _StopFlag:
+    """SIGINT/SIGTERM set a flag that the run loop checks between chunks."""
+
+    def __init__(self):
+        self.signum: Optional[int] = None
+        self._old: dict[int, object] = {}
+
+    def __enter__(self):
+        try:
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._old[s] = signal.signal(s, self._handle)
+        except ValueError:  # not in the main thread (e.g. a worker): no handlers
+            self._old.clear()
+        return self
+
+    def _handle(self, signum, frame):
+        if self.signum is not None:  # second Ctrl-C: stop now
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        return False
+
+
+def _energy_metrics(obs0: np.ndarray, obs: np.ndarray) -> tuple[float, float, float, float]:
+    """(relative drift, change [J], |dP|, max |rho - rho0|/rho0) between the first and last rows.
+
+    The drift is relative to the larger of |E_0| and the largest kinetic energy
+    seen, so a scene starting at rest with E_0 ~ 0 still gets a meaningful scale.
+    """
+    def total(row):
+        return row[L.O_EKIN] + row[L.O_ETHERM] + row[L.O_EPOT]
+
+    e0 = total(obs0)
+    e1 = total(obs[-1])
+    scale = max(abs(e0), float(np.max(obs[:, L.O_EKIN])), 1e-300)
+    dp = float(np.linalg.norm(obs[-1, L.O_MOM:L.O_MOM + 3] - obs0[L.O_MOM:L.O_MOM + 3]))
+    return (e1 - e0) / scale, e1 - e0, dp, float(np.max(obs[:, L.O_RHO_DEV]))
+
+
+def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
+        max_steps: Optional[int] = None, source: str = "<config>",
+        config_path: Optional[Path] = None,
+        on_progress: Optional[Callable[[Progress], None]] = None,
+        on_start: Optional[Callable[[Simulation], None]] = None,
+        chunk_seconds: float = 0.2) -> RunResult:
+    """Run a scene and write its results into ``outdir``."""
+    import numba
+
+    t_wall0 = _time.perf_counter()
+    outdir = Path(outdir)
+    walls = build_walls(cfg, source)
+    spec = EngineSpec.from_config(cfg, walls.count)
+    n = count_particles(cfg)
+    check_memory(n, bytes_per_particle(spec) + 64, source)
+    particles = build_particles(cfg, source)
+    prepare_outdir(outdir, overwrite)
+    if cfg.run.threads is not None:
+        numba.set_num_threads(min(cfg.run.threads, numba.config.NUMBA_NUM_THREADS))
+    cfg_text = C.dump_config(cfg)
+    (outdir / "config.yaml").write_text(cfg_text)
+
+    sim = Simulation(cfg, particles, walls=walls, source=source)
+    writer = TrajectoryWriter(
+        outdir / "trajectory.h5", dim=cfg.dimension, mass=particles.mass, domain_lo=cfg.domain.lo,
+        domain_hi=cfg.domain.hi, fields=sim.frame_fields(), config_text=cfg_text,
+        terms=sim.spec.active_terms(), provenance=provenance(cfg, config_path),
+        creator_version=__version__,
+    )
+    if on_start is not None:
+        on_start(sim)
+    t_end = cfg.time.end
+    step_limit = min(x for x in (max_steps, cfg.time.max_steps, 2**62) if x is not None)
+    frame_times = [t_end * k / cfg.output.frames for k in range(1, cfg.output.frames + 1)]
+    status, reason = "running", ""
+    signum = signal.SIGINT
+    failed = {"step": None, "time": None, "particles": []}
+    obs_all: list[np.ndarray] = []
+    max_cfl = 0.0
+    compile_time = 0.0
+    try:
+        with _StopFlag() as stop:
+            t0 = _time.perf_counter()
+            rep = sim.initialize()
+            compile_time = _time.perf_counter() - t0
+            obs0 = rep.obs[0].copy()
+            writer.append_observables(0, rep.obs)
+            writer.write_frame(0, 0.0, sim.frame())
+            obs_all.append(rep.obs)
+            if rep.status != L.S_OK:
+                status = "unstable"
+                reason = f"initial state: {L.STATUS_NAMES[rep.status]}"
+                failed = {"step": 0, "time": 0.0, "particles": [int(sim.ids[rep.particle])]}
+            fi = 0
+            chunk = 8
+            t_run0 = _time.perf_counter()
+            while status == "running":
+                if sim.step >= step_limit:
+                    status = "completed"
+                    reason = f"stopped at max_steps = {step_limit} (t = {sim.time:.6g} of {t_end:g} s)"
+                    break
+                while fi < len(frame_times) - 1 and sim.time >= frame_times[fi] * (1 - 1e-12):
+                    fi += 1
+                good = sim.frame()
+                good_step, good_time = sim.step, sim.time
+                tc = _time.perf_counter()
+                rep = sim.advance(frame_times[fi], min(chunk, step_limit - sim.step))
+                elapsed = _time.perf_counter() - tc
+                # adapt the chunk so the progress display and Ctrl-C stay responsive
+                if rep.steps:
+                    per_step = elapsed / rep.steps
+                    chunk = int(max(1, min(sim.obs.shape[0], chunk_seconds / max(per_step, 1e-9))))
+                writer.append_observables(sim.step - rep.steps + 1, rep.obs)
+                obs_all.append(rep.obs)
+                if rep.steps:
+                    max_cfl = max(max_cfl, float(rep.obs[:, L.O_CFL].max()))
+                if rep.status != L.S_OK:
+                    status = "unstable"
+                    pid = int(sim.ids[rep.particle]) if rep.particle >= 0 else -1
+                    reason = (f"{L.STATUS_NAMES[rep.status]} at step {sim.step}, t = {sim.time:.6g} s"
+                              + (f", particle {pid}" if pid >= 0 else ""))
+                    if rep.status == L.S_CFL:
+                        reason += f" (CFL {rep.obs[-1, L.O_CFL]:.3g} > {cfg.checks.cfl_max:g})"
+                    failed = {"step": sim.step, "time": sim.time, "particles": [pid] if pid >= 0 else []}
+                    if good_step > int(writer._step[-1]):
+                        writer.write_frame(good_step, good_time, good)  # last good state
+                    break
+                if sim.time >= frame_times[fi] * (1 - 1e-12):
+                    writer.write_frame(sim.step, sim.time, sim.frame())
+                    if fi == len(frame_times) - 1:
+                        status = "completed"
+                if on_progress is not None:
+                    on_progress(Progress(sim.time, t_end, sim.step, float(rep.obs[-1, L.O_DT]) if rep.steps
+                                         else sim.dt_next, float(rep.obs[-1, L.O_CFL]) if rep.steps else 0.0,
+                                         sim.n, _time.perf_counter() - t_run0))
+                if stop.signum is not None and status == "running":
+                    status = "interrupted"
+                    reason = f"stopped by {signal.Signals(stop.signum).name} at step {sim.step}, t = {sim.time:.6g} s"
+                    signum = stop.signum
+                    if sim.step > int(writer._step[-1]):
+                        writer.write_frame(sim.step, sim.time, sim.frame())
+        run_wall = _time.perf_counter() - t_run0
+    except KeyboardInterrupt:
+        status, reason = "interrupted", f"stopped by SIGINT at step {sim.step}"
+        run_wall = _time.perf_counter() - t_wall0
+    except BaseException as exc:
+        writer.set_status("failed", f"{type(exc).__name__}: {exc}", sim.step, sim.time)
+        writer.close()
+        raise
+    obs = np.concatenate(obs_all) if obs_all else np.zeros((1, L.N_OBS))
+    drift, de, dp, rdev = _energy_metrics(obs0, obs)
+    counts = np.bincount(obs[1:, L.O_LIMIT].astype(int), minlength=len(L.LIMIT_NAMES)) if len(obs) > 1 \
+        else np.zeros(len(L.LIMIT_NAMES), int)
+    exit_code = 128 + int(signum) if status == "interrupted" else EXIT_CODES[status]
+    result = RunResult(
+        status=status, reason=reason, exit_code=exit_code, outdir=outdir, particles=sim.n,
+        steps=sim.step, time=sim.time, wall_time=_time.perf_counter() - t_wall0,
+        particle_steps_per_second=sim.n * sim.step / run_wall if run_wall > 0 and sim.step else 0.0,
+        max_cfl=max_cfl, cfl_bound=cfg.checks.cfl_max, energy_drift=float(drift), energy_change=float(de),
+        momentum_drift=dp, max_density_deviation=rdev,
+        mean_neighbours=float(np.mean(obs[:, L.O_NEIGHBOURS])),
+        limit_counts={L.LIMIT_NAMES[k]: int(c) for k, c in enumerate(counts) if c},
+        failed_step=failed["step"], failed_time=failed["time"], failed_particles=failed["particles"],
+        compile_time=compile_time,
+    )
+    writer.set_status(status, reason, failed["step"] if failed["step"] is not None else sim.step,
+                      failed["time"] if failed["time"] is not None else sim.time,
+                      np.asarray(failed["particles"], np.int64))
+    summary = result.to_dict()
+    writer.set_summary({k: v for k, v in summary.items() if not isinstance(v, (list, dict)) and v is not None})
+    writer.close()
+    (outdir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    return result
+
+
+def _json_default(v):
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.floating,)):
+        return float(v) if math.isfinite(v) else None
+    return str(v)
+
+
+def default_outdir(cfg: C.SceneConfig, results: str | Path = "results") -> Path:
+    return Path(results) / (cfg.name or "run")
+

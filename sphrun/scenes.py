@@ -1,0 +1,162 @@
+"""Initial particle sets from a scene's particle blocks.
+
+Blocks are lattices, uniform random boxes or explicit points.  Each block sets
+its particles' velocity, density, thermal energy and temperature, with optional
+random perturbations (the paper's "slightly different" initial state).  Masses
+follow from the density and the volume per particle: rho dx^D on a lattice,
+rho V / count in a random box.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import config as C
+from .eos import tait_density
+from .errors import ConfigError, SphrunError
+
+
+@dataclass
+class ParticleSet:
+    """Initial particle fields, in particle-id order."""
+
+    x: np.ndarray            # (N, D)
+    v: np.ndarray            # (N, D)
+    rho: np.ndarray          # (N,)
+    energy: np.ndarray       # (N,) thermal energy per unit mass
+    temperature: np.ndarray  # (N,)
+    mass: np.ndarray         # (N,)
+    block: np.ndarray        # (N,) index of the block each particle came from
+
+    @property
+    def n(self) -> int:
+        return int(self.x.shape[0])
+
+
+def _lattice_shape(lo, hi, dx) -> list[int]:
+    # a small tolerance so that (hi - lo) / dx = 10 - 1e-15 still gives 10 layers
+    return [max(1, int(math.floor((h - l) / dx + 1e-9))) for l, h in zip(lo, hi)]
+
+
+def count_particles(cfg: C.SceneConfig) -> int:
+    """Number of particles the scene will create (computed without allocating)."""
+    total = 0
+    for b in cfg.particles.blocks:
+        if isinstance(b, C.LatticeBlock):
+            total += math.prod(_lattice_shape(b.lo, b.hi, b.spacing or cfg.particles.spacing))
+        elif isinstance(b, C.RandomBlock):
+            total += b.count
+        else:
+            total += len(b.positions)
+    return total
+
+
+def available_memory() -> int:
+    """Bytes of memory available to this process (MemAvailable, else physical)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 1 << 62
+
+
+def check_memory(n: int, bytes_per_particle: int, source: str) -> None:
+    """Refuse, before allocating, a scene that will not fit in memory."""
+    need = n * bytes_per_particle
+    have = available_memory()
+    if need > 0.8 * have:
+        raise SphrunError(
+            f"{source}: particles: {n:,} particles need about {need / 2**30:.1f} GiB "
+            f"({bytes_per_particle} B/particle), more than 80% of the {have / 2**30:.1f} GiB available"
+        )
+
+
+def build_particles(cfg: C.SceneConfig, source: str = "<config>") -> ParticleSet:
+    """Create the initial particles of a scene (deterministic for a given seed)."""
+    rng = np.random.default_rng(cfg.seed)
+    d = cfg.dimension
+    mat = cfg.material
+    eos = mat.eos
+    parts = []
+    for bi, b in enumerate(cfg.particles.blocks):
+        path = f"particles.blocks.{bi}"
+        if isinstance(b, C.LatticeBlock):
+            dx = b.spacing or cfg.particles.spacing
+            shape = _lattice_shape(b.lo, b.hi, dx)
+            axes = [b.lo[k] + dx * (np.arange(shape[k]) + 0.5) for k in range(d)]
+            x = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
+            vol = dx**d
+        elif isinstance(b, C.RandomBlock):
+            lo = np.asarray(b.lo)
+            hi = np.asarray(b.hi)
+            x = lo + (hi - lo) * rng.random((b.count, d))
+            vol = float(np.prod(hi - lo)) / b.count
+            dx = vol ** (1.0 / d)
+        else:
+            x = np.asarray(b.positions, dtype=float).reshape(-1, d)
+            dx = cfg.particles.spacing
+            vol = dx**d
+        n = x.shape[0]
+        if b.perturb.position > 0:
+            x = x + b.perturb.position * dx * rng.uniform(-1.0, 1.0, x.shape)
+        # velocity
+        if isinstance(b, C.PointsBlock) and b.velocities is not None:
+            v = np.asarray(b.velocities, dtype=float).reshape(-1, d)
+        else:
+            v = np.tile(np.asarray(b.velocity or [0.0] * d, dtype=float), (n, 1))
+        if b.perturb.velocity > 0:
+            v = v + b.perturb.velocity * rng.uniform(-1.0, 1.0, v.shape)
+        # density, thermal energy, temperature
+        rho = np.full(n, b.density if b.density is not None else mat.rho0)
+        if isinstance(eos, C.Tait):
+            p0 = mat.rho0 * eos.c0**2 / eos.gamma
+            pressure = None if b.pressure is None else np.full(n, float(b.pressure))
+            if b.perturb.pressure > 0:
+                base = pressure if pressure is not None else p0 * ((rho / mat.rho0) ** eos.gamma - 1.0)
+                pressure = base + b.perturb.pressure * p0 * rng.uniform(-1.0, 1.0, n)
+            if pressure is not None:
+                if np.any(pressure <= -p0):
+                    raise ConfigError(source, path + ".perturb.pressure", "perturbed pressure falls below -p0")
+                rho = tait_density(pressure, mat.rho0, p0, eos.gamma)
+        if b.energy is not None:
+            energy = np.full(n, b.energy)
+        elif b.pressure is not None and isinstance(eos, C.IdealGas):
+            energy = b.pressure / ((eos.gamma - 1.0) * rho)
+        elif b.temperature is not None and cfg.physics.energy_equation:
+            energy = np.full(n, mat.cv * b.temperature)
+        else:
+            energy = np.full(n, mat.energy)
+        if isinstance(eos, C.IdealGas) and b.perturb.pressure > 0:
+            energy = energy * (1.0 + b.perturb.pressure * rng.uniform(-1.0, 1.0, n))
+        if b.perturb.energy > 0:
+            energy = energy * (1.0 + b.perturb.energy * rng.uniform(-1.0, 1.0, n))
+        if isinstance(eos, C.IdealGas) and not np.all(energy > 0):
+            raise ConfigError(source, path + ".energy",
+                              "an ideal gas needs a thermal energy > 0 (give energy, pressure or material.energy)")
+        temperature = np.full(n, b.temperature if b.temperature is not None else mat.temperature)
+        if isinstance(b, C.PointsBlock) and b.mass is not None:
+            mass = np.full(n, b.mass)
+        else:
+            mass = rho * vol
+        parts.append((x, v, rho, energy, temperature, mass, np.full(n, bi)))
+    cat = [np.concatenate([p[k] for p in parts]) for k in range(7)]
+    ps = ParticleSet(x=cat[0].reshape(-1, d), v=cat[1].reshape(-1, d), rho=cat[2], energy=cat[3],
+                     temperature=cat[4], mass=cat[5], block=cat[6].astype(np.int64))
+    lo = np.asarray(cfg.domain.lo)
+    hi = np.asarray(cfg.domain.hi)
+    outside = np.nonzero(np.any((ps.x < lo) | (ps.x > hi), axis=1))[0]
+    if outside.size:
+        k = int(outside[0])
+        raise ConfigError(source, f"particles.blocks.{int(ps.block[k])}",
+                          f"{outside.size} particle(s) start outside the domain, e.g. at {ps.x[k].tolist()}")
+    return ps
