@@ -356,9 +356,16 @@ def _check_semantics(cfg: SceneConfig) -> None:
         vec(p + ".velocity", b.velocity)
         if isinstance(b, (LatticeBlock, RandomBlock)):
             box(p, b.lo, b.hi)
+            for k in range(d):
+                if b.lo[k] < cfg.domain.lo[k] or b.hi[k] > cfg.domain.hi[k]:
+                    raise _Semantic(p, f"block [{b.lo}, {b.hi}] reaches outside the domain "
+                                       f"[{cfg.domain.lo}, {cfg.domain.hi}]")
         if isinstance(b, PointsBlock):
             for j, x in enumerate(b.positions):
                 vec(f"{p}.positions.{j}", x)
+                if any(x[k] < cfg.domain.lo[k] or x[k] > cfg.domain.hi[k] for k in range(d)):
+                    raise _Semantic(f"{p}.positions.{j}", f"{x} is outside the domain "
+                                                          f"[{cfg.domain.lo}, {cfg.domain.hi}]")
             if b.velocities is not None:
                 if len(b.velocities) != len(b.positions):
                     raise _Semantic(p + ".velocities", "must have one entry per position")
@@ -440,6 +447,8 @@ def _format_validation_error(err: ValidationError) -> tuple[str, str]:
     if kind == "extra_forbidden":
         return path, "unknown key" + _valid_keys_hint(err, e)
     msg = msg.replace("Value error, ", "")
+    msg = msg.replace("Input should be greater than or equal to", "must be >=")
+    msg = msg.replace("Input should be less than or equal to", "must be <=")
     msg = msg.replace("Input should be greater than", "must be >")
     msg = msg.replace("Input should be less than", "must be <")
     msg = msg.replace("Input should be", "must be")
@@ -499,6 +508,9 @@ def parse_config(data: Any, source: str = "<config>") -> SceneConfig:
         _check_semantics(cfg)
     except _Semantic as s:
         raise ConfigError(source, s.path, s.message) from None
+    from .boundaries import build_walls  # geometry checks: degenerate, non-planar, concave walls
+
+    build_walls(cfg, source)
     return cfg
 
 

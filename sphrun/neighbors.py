@@ -154,13 +154,13 @@ def sort_by_cell(x: np.ndarray, grid: Grid):
     return order, cell_of[order], cell_start
 
 
-def neighbor_lists(x: np.ndarray, lo, hi, radius: float) -> list[set[int]]:
+def neighbor_lists(x: np.ndarray, lo, hi, radius: float, max_cells: int | None = None) -> list[set[int]]:
     """Neighbours (r < radius, excluding self) of each particle via the cell grid,
     walked exactly as the engine walks it.  Indices refer to the input order."""
     x = np.ascontiguousarray(x, dtype=np.float64)
     if x.ndim != 2:
         raise ValueError("x must have shape (N, D)")
-    grid = make_grid(lo, hi, radius)
+    grid = make_grid(lo, hi, radius, max_cells)
     order, cell_sorted, cell_start = sort_by_cell(x, grid)
     xs = x[order]
     n = x.shape[0]
@@ -179,6 +179,8 @@ def neighbor_lists(x: np.ndarray, lo, hi, radius: float) -> list[set[int]]:
 def brute_force_lists(x: np.ndarray, radius: float) -> list[set[int]]:
     """Reference: all pairs with r < radius (O(N^2))."""
     x = np.asarray(x, dtype=np.float64)
-    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(axis=-1)
+    d2 = np.zeros((x.shape[0], x.shape[0]))
+    for k in range(x.shape[1]):  # summed in the engine's order, so ties compare alike
+        d2 = d2 + (x[:, None, k] - x[None, :, k]) ** 2
     np.fill_diagonal(d2, np.inf)
     return [set(map(int, np.nonzero(row < radius * radius)[0])) for row in d2]

@@ -1,0 +1,46 @@
+"""Shared helpers: small scenes built as dicts, validated through the real schema."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+
+from sphrun.config import parse_config, set_dotted
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def scene(dim: int = 2, **overrides):
+    """A small Tait scene: a lattice block at rest in a large, open domain."""
+    lo = [0.0] * dim
+    hi = [1.0] * dim
+    data = {
+        "name": "test",
+        "dimension": dim,
+        "seed": 3,
+        "domain": {"lo": [-1.0] * dim, "hi": [2.0] * dim},
+        "particles": {"spacing": 0.1, "blocks": [{"kind": "lattice", "lo": lo, "hi": hi}]},
+        "material": {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 10.0, "gamma": 7.0}},
+        "time": {"end": 0.05},
+        "output": {"frames": 2},
+    }
+    for key, value in overrides.items():
+        set_dotted(data, key.replace("__", "."), copy.deepcopy(value))
+    return data
+
+
+def cfg_of(data):
+    return parse_config(copy.deepcopy(data), "<test>")
+
+
+def write_yaml(path: Path, data) -> Path:
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.fixture
+def tmp_results(tmp_path):
+    return tmp_path / "results"

@@ -1,0 +1,117 @@
+"""Scene schema: one clear line naming the file and key for every kind of bad input."""
+
+import subprocess
+import sys
+
+import pytest
+
+from sphrun.config import load_config
+from sphrun.errors import ConfigError
+
+from conftest import cfg_of, scene, write_yaml
+
+
+def _err(data, tmp_path):
+    """The error of the whole front end: schema, geometry and initial particles."""
+    from sphrun.scenes import build_particles
+
+    path = write_yaml(tmp_path / "x.yaml", data)
+    with pytest.raises(ConfigError) as exc:
+        build_particles(load_config(path), str(path))
+    return str(exc.value)
+
+
+@pytest.mark.parametrize("override, key, words", [
+    ({"material__eos__gamma": 0.5}, "material.eos.gamma", "must be >= 1"),
+    ({"particles__spacing": -0.1}, "particles.spacing", "must be > 0"),
+    ({"particles__spacing": 0}, "particles.spacing", "must be > 0"),
+    ({"dimension": 4}, "dimension", "1, 2 or 3"),
+    ({"domain__lo": [0.0]}, "domain.lo", "must have 2 components"),
+    ({"domain__hi": [-2.0, 5.0]}, "domain.hi", "must exceed lo"),
+    ({"time__end": "soon"}, "time.end", "valid number"),
+    ({"time__end": float("nan")}, "time.end", "nan"),
+    ({"material__eos__kind": "water"}, "material.eos", "tait"),
+    ({"physics__gravity": [0, 0, -9.81]}, "physics.gravity", "2 components"),
+    ({"physics__buoyancy": {"beta": 0.1}}, "physics.buoyancy", "needs physics.gravity"),
+    ({"boundaries": [{"kind": "plane", "point": [0, 0], "normal": [0, 0]}]}, "boundaries.0.normal", "non-zero"),
+    ({"boundaries": [{"kind": "polygon", "vertices": [[0, 0], [1, 1], [2, 2]]}]}, "boundaries.0.vertices",
+     "degenerate"),
+    ({"boundaries": [{"kind": "wall", "vertices": [[0, 0], [0, 0]]}]}, "boundaries.0.vertices", "degenerate"),
+    ({"particles__blocks__0__kind": "cloud"}, "particles.blocks.0", "lattice"),
+    ({"particles__blocks__0__lo": [-5.0, 0.0]}, "particles.blocks.0", "outside the domain"),
+    ({"particles__blocks__0": {"kind": "points", "positions": [[0.5, 0.5], [9.0, 0.0]]}}, "particles.blocks.0",
+     "outside the domain"),
+])
+def test_bad_values_name_the_key(tmp_path, override, key, words):
+    msg = _err(scene(2, **override), tmp_path)
+    assert msg.startswith(str(tmp_path / "x.yaml") + ": " + key), msg
+    assert words in msg
+    assert "\n" not in msg
+
+
+def test_unknown_key_lists_the_valid_ones(tmp_path):
+    msg = _err(scene(2, material__eos__stiffness=3), tmp_path)
+    assert "material.eos.stiffness: unknown key" in msg
+    assert "c0" in msg and "gamma" in msg
+
+
+def test_unknown_top_level_key(tmp_path):
+    msg = _err(scene(2, solver="wcsph"), tmp_path)
+    assert "solver: unknown key" in msg and "particles" in msg
+
+
+def test_ideal_gas_needs_energy_equation(tmp_path):
+    msg = _err(scene(1, material__eos={"kind": "ideal_gas", "gamma": 1.4}), tmp_path)
+    assert "physics.energy_equation: must be true" in msg
+
+
+def test_not_yaml_missing_empty(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("dimension: [2\n  domain: {")
+    with pytest.raises(ConfigError, match="not valid YAML: line"):
+        load_config(bad)
+    with pytest.raises(ConfigError, match="file not found"):
+        load_config(tmp_path / "nope.yaml")
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("")
+    with pytest.raises(ConfigError, match="empty"):
+        load_config(empty)
+    lst = tmp_path / "list.yaml"
+    lst.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="mapping"):
+        load_config(lst)
+
+
+def test_defaults_are_filled_and_name_comes_from_file(tmp_path):
+    path = write_yaml(tmp_path / "mine.yaml", {k: v for k, v in scene(2).items() if k != "name"})
+    cfg = load_config(path)
+    assert cfg.name == "mine"
+    assert cfg.kernel.hdx == 1.3
+    assert cfg.physics.artificial_viscosity.alpha == 1.0
+    assert cfg.physics.density == "continuity"
+
+
+def test_overrides_by_dotted_key(tmp_path):
+    path = write_yaml(tmp_path / "s.yaml", scene(2))
+    cfg = load_config(path, {"material.eos.c0": 40.0, "time.end": 0.5})
+    assert cfg.material.eos.c0 == 40.0 and cfg.time.end == 0.5
+
+
+def test_cli_check_reports_one_line_and_exit_2(tmp_path):
+    path = write_yaml(tmp_path / "x.yaml", scene(2, material__eos__gamma=0.5))
+    p = subprocess.run([sys.executable, "-m", "sphrun.cli", "check", str(path)], capture_output=True, text=True)
+    assert p.returncode == 2
+    lines = [l for l in p.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1 and "material.eos.gamma" in lines[0] and "Traceback" not in p.stderr
+
+
+def test_every_shipped_config_validates():
+    from conftest import ROOT
+
+    paths = sorted((ROOT / "configs").rglob("*.yaml"))
+    assert paths
+    for p in paths:
+        if "sweeps" in p.parts:
+            continue
+        cfg_of_loaded = load_config(p)
+        assert cfg_of_loaded.dimension in (1, 2, 3)
