@@ -26,6 +26,13 @@ came from) and new signed distance :math:`d_1 < 0`:
 A particle may hit several walls in one step (a corner); the test is repeated,
 from the last crossing point, up to ``MAX_PASSES`` times, and a particle still
 outside an infinite plane after that is projected onto it.
+
+Closed convex obstacles (pivots, convex polygons with the fluid outside) are
+*solids*: their faces point outward and, after the crossing tests, the paper's
+point/plane test is applied to the whole solid: a particle behind every face
+plane is inside and is pushed out through the nearest face (its inward normal
+velocity reflected with the restitution).  This catches what the crossing test
+cannot see, such as a particle sliding along the floor under a pivot's edge.
 """
 
 from __future__ import annotations
@@ -55,6 +62,8 @@ class Walls:
     restitution: np.ndarray  # (W,)
     friction: np.ndarray  # (W,)
     two_sided: np.ndarray  # (W,) int8
+    solid: np.ndarray     # (W,) int64: id of the closed convex obstacle the wall bounds, -1 if none
+    exit_face: np.ndarray  # (W,) int8: a solid's face particles may be pushed out through
     owner: np.ndarray     # (W,) index of the config boundary each wall came from
 
     @property
@@ -63,7 +72,7 @@ class Walls:
 
     def as_tuple(self):
         return (self.point, self.normal, self.nvert, self.verts, self.restitution,
-                self.friction, self.two_sided)
+                self.friction, self.two_sided, self.solid, self.exit_face)
 
 
 class _WallList:
@@ -71,13 +80,18 @@ class _WallList:
         self.dim = dim
         self.source = source
         self.rows: list[tuple] = []
+        self.solids = 0
 
-    def add(self, owner, point, normal, verts, resp, two_sided=False):
+    def new_solid(self) -> int:
+        self.solids += 1
+        return self.solids - 1
+
+    def add(self, owner, point, normal, verts, resp, two_sided=False, solid=-1):
         normal = np.asarray(normal, dtype=float)
         normal = normal / np.linalg.norm(normal)
         verts = np.zeros((0, self.dim)) if verts is None else np.asarray(verts, dtype=float)
         self.rows.append((owner, np.asarray(point, float), normal, verts, resp.restitution,
-                          resp.friction, two_sided))
+                          resp.friction, two_sided, solid))
 
     def error(self, path, msg):
         raise ConfigError(self.source, path, msg)
@@ -89,9 +103,10 @@ class _WallList:
         out = Walls(
             point=np.zeros((w, d)), normal=np.zeros((w, d)), nvert=np.zeros(w, np.int64),
             verts=np.zeros((w, maxv, d)), restitution=np.zeros(w), friction=np.zeros(w),
-            two_sided=np.zeros(w, np.int8), owner=np.zeros(w, np.int64),
+            two_sided=np.zeros(w, np.int8), solid=np.full(w, -1, np.int64),
+            exit_face=np.ones(w, np.int8), owner=np.zeros(w, np.int64),
         )
-        for k, (owner, p, n, v, e, f, two) in enumerate(self.rows):
+        for k, (owner, p, n, v, e, f, two, solid) in enumerate(self.rows):
             out.point[k] = p
             out.normal[k] = n
             out.nvert[k] = v.shape[0]
@@ -99,11 +114,22 @@ class _WallList:
             out.restitution[k] = e
             out.friction[k] = f
             out.two_sided[k] = two
+            out.solid[k] = solid
             out.owner[k] = owner
+        # a solid's face lying on an infinite plane, facing it (a pivot standing on the
+        # floor) is no way out: pushing a particle through it would put it behind the plane
+        scale = max(1.0, float(np.abs(out.point).max())) if w else 1.0
+        for k in range(w):
+            if out.solid[k] < 0:
+                continue
+            for q in range(w):
+                if out.nvert[q] == 0 and np.dot(out.normal[k], out.normal[q]) < -1 + 1e-9 \
+                        and abs(np.dot(out.point[k] - out.point[q], out.normal[q])) <= 1e-9 * scale:
+                    out.exit_face[k] = 0
         return out
 
 
-def _segment(wl: _WallList, owner, path, a, b, normal_hint, resp, two_sided):
+def _segment(wl: _WallList, owner, path, a, b, normal_hint, resp, two_sided, solid=-1):
     a = np.asarray(a, float)
     b = np.asarray(b, float)
     t = b - a
@@ -113,11 +139,15 @@ def _segment(wl: _WallList, owner, path, a, b, normal_hint, resp, two_sided):
     n = np.array([-t[1], t[0]]) / length
     if normal_hint is not None and np.dot(n, normal_hint) < 0:
         n = -n
-    wl.add(owner, a, n, [a, b], resp, two_sided)
+    wl.add(owner, a, n, [a, b], resp, two_sided, solid)
 
 
-def _polygon3(wl: _WallList, owner, path, verts, normal_hint, resp, two_sided):
-    """A planar convex 3D polygon; vertices are reordered to run counter-clockwise about n."""
+def _polygon3(wl: _WallList, owner, path, verts, normal_hint, resp, two_sided, solid=-1, normal_path=None):
+    """A planar convex 3D polygon; vertices are reordered to run counter-clockwise about n.
+
+    ``normal_hint`` picks the side the normal points to; when ``normal_path`` is
+    given (a user's normal) it must also be perpendicular to the plane.
+    """
     v = np.asarray(verts, float)
     if v.shape[0] > MAX_VERTS:
         wl.error(path, f"at most {MAX_VERTS} vertices per wall")
@@ -142,14 +172,22 @@ def _polygon3(wl: _WallList, owner, path, verts, normal_hint, resp, two_sided):
             wl.error(path, "polygon must be convex (split a concave wall into convex ones)")
     if normal_hint is not None:
         hint = np.asarray(normal_hint, float)
-        if np.linalg.norm(hint) == 0:
-            wl.error(path.rsplit(".", 1)[0] + ".normal", "must be non-zero")
-        if abs(np.dot(hint, n)) < 0.999 * np.linalg.norm(hint):
-            wl.error(path.rsplit(".", 1)[0] + ".normal", "must be perpendicular to the wall's plane")
+        if normal_path is not None:
+            if np.linalg.norm(hint) == 0:
+                wl.error(normal_path, "must be non-zero")
+            if abs(np.dot(hint, n)) < 0.999 * np.linalg.norm(hint):
+                wl.error(normal_path, "must be perpendicular to the wall's plane")
         if np.dot(hint, n) < 0:
             n = -n
             v = v[::-1]
-    wl.add(owner, v[0], n, v, resp, two_sided)
+    wl.add(owner, v[0], n, v, resp, two_sided, solid)
+
+
+def _convex2(v: np.ndarray) -> bool:
+    """Is the closed 2D polygon convex?"""
+    e = np.roll(v, -1, axis=0) - v
+    cross = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
+    return bool(np.all(cross >= 0) or np.all(cross <= 0))
 
 
 def _ring(center2, half_width, sides):
@@ -180,18 +218,20 @@ def build_walls(cfg: C.SceneConfig, source: str = "<config>") -> Walls:
                 wl.error(path + ".vertices", "degenerate polygon (zero area)")
             # for a counter-clockwise polygon the left normal of each edge points inside
             sign = (1.0 if area > 0 else -1.0) * (1.0 if b.fluid == "inside" else -1.0)
+            solid = wl.new_solid() if b.fluid == "outside" and _convex2(v) else -1
             for k in range(v.shape[0]):
                 a_, b_ = v[k], v[(k + 1) % v.shape[0]]
                 t = b_ - a_
                 hint = sign * np.array([-t[1], t[0]])
-                _segment(wl, i, f"{path}.vertices.{k}", a_, b_, hint, b.response, False)
+                _segment(wl, i, f"{path}.vertices.{k}", a_, b_, hint, b.response, False, solid)
         elif isinstance(b, C.WallBoundary):
             if d == 2:
                 _segment(wl, i, path + ".vertices", b.vertices[0], b.vertices[1],
                          None if b.normal is None else np.asarray(b.normal, float), b.response,
                          b.two_sided)
             else:
-                _polygon3(wl, i, path + ".vertices", b.vertices, b.normal, b.response, b.two_sided)
+                _polygon3(wl, i, path + ".vertices", b.vertices, b.normal, b.response, b.two_sided,
+                          normal_path=path + ".normal")
         elif isinstance(b, C.FunnelBoundary):
             if d == 2:
                 c = b.axis[0]
@@ -207,18 +247,25 @@ def build_walls(cfg: C.SceneConfig, source: str = "<config>") -> Walls:
                     quad = [[*top[k], b.top], [*top[k1], b.top], [*bot[k1], b.bottom], [*bot[k], b.bottom]]
                     _polygon3(wl, i, path, quad, None, b.response, True)
         elif isinstance(b, C.PivotBoundary):
+            # a closed convex solid: outward faces, base included
+            solid = wl.new_solid()
             if d == 2:
                 c = b.axis[0]
-                apex = [c, b.apex]
-                _segment(wl, i, path, [c - b.half_width, b.base], apex, None, b.response, True)
-                _segment(wl, i, path, apex, [c + b.half_width, b.base], None, b.response, True)
+                apex = np.array([c, b.apex])
+                left, right = np.array([c - b.half_width, b.base]), np.array([c + b.half_width, b.base])
+                centre = (apex + left + right) / 3
+                for p_, q_ in ((left, apex), (apex, right), (right, left)):
+                    mid = (p_ + q_) / 2
+                    _segment(wl, i, path, p_, q_, mid - centre, b.response, False, solid)
             else:
                 ring = _ring(b.axis, b.half_width, b.sides)
-                apex = [*b.axis, b.apex]
+                apex = np.array([*b.axis, b.apex])
+                base = [np.array([*ring[k], b.base]) for k in range(b.sides)]
+                centre = (apex + np.mean(base, axis=0)) / 2
                 for k in range(b.sides):
-                    k1 = (k + 1) % b.sides
-                    _polygon3(wl, i, path, [apex, [*ring[k], b.base], [*ring[k1], b.base]], None,
-                              b.response, True)
+                    tri = [apex, base[k], base[(k + 1) % b.sides]]
+                    _polygon3(wl, i, path, tri, np.mean(tri, axis=0) - centre, b.response, False, solid)
+                _polygon3(wl, i, path, base, [0.0, 0.0, -1.0], b.response, False, solid)
     return wl.build()
 
 
@@ -257,7 +304,7 @@ def _inside_extent(p0, p1, p2, w, nvert, verts, normal, dim):
 
 
 @njit(cache=True)
-def collide_particle(i, x, xo, v, point, normal, nvert, verts, rest, fric, two, gap):
+def collide_particle(i, x, xo, v, point, normal, nvert, verts, rest, fric, two, solid, exit_face, gap):
     """Apply all walls to particle i after its drift from xo[i] to x[i].
 
     ``xo`` is scratch: it is moved to each contact point, so a second wall hit
@@ -325,6 +372,33 @@ def collide_particle(i, x, xo, v, point, normal, nvert, verts, rest, fric, two, 
             if d1 < 0.0:
                 for k in range(dim):
                     x[i, k] -= d1 * normal[w, k]
+    # point/plane test against closed convex solids (faces contiguous, outward normals):
+    # inside when behind every face plane; push out through the nearest face
+    g = -1
+    dmax = 0.0
+    wbest = -1
+    for w in range(nw + 1):
+        gw = solid[w] if w < nw else -2
+        if gw != g:
+            if g >= 0 and dmax < 0.0 and wbest >= 0:
+                vn = 0.0
+                for k in range(dim):
+                    vn += v[i, k] * normal[wbest, k]
+                for k in range(dim):
+                    x[i, k] += (gap - dmax) * normal[wbest, k]
+                    if vn < 0.0:
+                        v[i, k] -= (1.0 + rest[wbest]) * vn * normal[wbest, k]
+                contacts += 1
+            g = gw
+            dmax = -np.inf
+        if gw >= 0:
+            d = _dot_off(x, i, point, w, normal, dim)
+            if d >= 0.0:
+                dmax = d  # outside this face: outside the solid
+                wbest = -1
+            elif exit_face[w] != 0 and d > dmax:
+                dmax = d
+                wbest = w
     return contacts
 
 

@@ -160,6 +160,64 @@ def info(run_path: Path = typer.Argument(..., help="a run folder or its trajecto
 
 
 @app.command()
+def report(
+    paths: List[Path] = typer.Argument(None, help="run folders or folders of runs (default: results/)"),
+    animate: bool = typer.Option(False, "--animate", help="also write animation.gif per run"),
+    index: Optional[Path] = typer.Option(None, "--index", help="where to write index.md/.html"),
+):
+    """Write figures, metrics and Markdown/HTML reports for finished runs, plus an index."""
+    from .report import find_runs, report_run, write_index
+
+    paths = paths or [Path("results")]
+    runs = find_runs(paths)
+    if not runs:
+        raise _fail(SphrunError(f"no runs (folders with trajectory.h5) under {', '.join(map(str, paths))}"))
+    reports = []
+    with _progress(False) as prog:
+        task = prog.add_task("report", total=len(runs), info="")
+        for r in runs:
+            prog.update(task, info=str(r))
+            try:
+                reports.append(report_run(r, animate=animate))
+            except (OSError, KeyError, SphrunError) as exc:
+                err.print(f"[yellow]skipped[/] {r}: {exc}", markup=True)
+            prog.advance(task)
+    root = index or (paths[0] if paths[0].is_dir() else paths[0].parent)
+    files = write_index(reports, root)
+    for rep in reports:
+        out.print(f"{rep.metrics.name:20s} {rep.metrics.verdict:40s} {rep.metrics.path}/report.html")
+    out.print(f"index: {files[1]}")
+
+
+@app.command()
+def reproduce(
+    what: str = typer.Argument("paper", help="what to reproduce: paper"),
+    results: Path = typer.Option(Path("results/paper"), "--results", help="output root"),
+    end_scale: float = typer.Option(1.0, "--end-scale", min=1e-6, max=10.0, help="scale every end time"),
+    overwrite: bool = typer.Option(False, "--overwrite"),
+    animate: bool = typer.Option(False, "--animate"),
+):
+    """Run all of the paper's experiments and write their reports (results/paper/index.html)."""
+    from .paper import reproduce as run_all
+
+    if what != "paper":
+        raise _fail(SphrunError(f"reproduce: unknown target {what!r} (valid: paper)"))
+
+    def on_run(cfg, label, res):
+        out.print(f"{cfg.name:16s} {res.status:10s} {res.steps:7,d} steps {res.wall_time:7.2f} s  ({label})")
+
+    try:
+        reports, wall = run_all(results, end_scale=end_scale, overwrite=overwrite, animate=animate, on_run=on_run)
+    except SphrunError as exc:
+        raise _fail(exc)
+    unstable = [r.metrics.name for r in reports if not r.metrics.stable]
+    out.print(f"reproduction: {len(reports)} runs in {wall:.1f} s; index {results / 'index.html'}")
+    if unstable:
+        out.print(f"[red]not stable:[/] {', '.join(unstable)}", markup=True)
+        raise typer.Exit(3)
+
+
+@app.command()
 def version():
     """Print the sphrun version."""
     out.print(f"sphrun {__version__}")

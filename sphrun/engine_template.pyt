@@ -9,7 +9,7 @@
 #   B = a second S: the state is gathered into it in cell order, then swapped
 #   K = (xo, vp, rhop, Ep, p, c, nnb, part)           scratch
 #   G = (lo, hi, inv_cell, ncell, cell_start, fill, order)
-#   W = (point, normal, nvert, verts, restitution, friction, two_sided)
+#   W = (point, normal, nvert, verts, restitution, friction, two_sided, solid, exit_face)
 #   X = (lo, hi, t_start, t_end, acceleration)       scripted pushes
 # Parallel kernels take plain arrays: numba 0.68 loses prange writes into
 # arrays unpacked from a tuple argument.  Arrays of a term that is off have
@@ -500,23 +500,23 @@ def _kick(v, rho, E, a, drho, dE, dt):
 
 
 @njit(cache=True, parallel=True)
-def _drift(x, v, xo, wp, wn, wnv, wv, wr, wf, w2, dt, gap):
+def _drift(x, v, xo, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap):
     """Positions advanced a whole step with the half-step velocity, then walls."""
     for i in prange(x.shape[0]):
         for d in range(DIM):
             xo[i, d] = x[i, d]
             x[i, d] += dt * v[i, d]
         if WALLS:
-            collide_particle(i, x, xo, v, wp, wn, wnv, wv, wr, wf, w2, gap)
+            collide_particle(i, x, xo, v, wp, wn, wnv, wv, wr, wf, w2, ws, we, gap)
 
 
 @njit(cache=True)
 def _step(S, K, W, dt, gap):
     x, v, rho, E, T, m, ids, a, drho, dE, cell = S
     xo, vp, rhop, Ep, p, c, nnb, part = K
-    wp, wn, wnv, wv, wr, wf, w2 = W
+    wp, wn, wnv, wv, wr, wf, w2, ws, we = W
     _kick(v, rho, E, a, drho, dE, dt)
-    _drift(x, v, xo, wp, wn, wnv, wv, wr, wf, w2, dt, gap)
+    _drift(x, v, xo, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap)
 
 
 @njit(cache=True)

@@ -230,3 +230,31 @@ def test_same_result_with_one_and_two_threads():
     assert np.array_equal(a.field("position"), b.field("position"))
     assert np.array_equal(a.field("velocity"), b.field("velocity"))
     assert np.array_equal(oa, ob)
+
+
+def test_particles_never_enter_a_3d_pivot_standing_on_the_floor():
+    """Fluid poured on a pyramid whose base rests on the floor: particles sliding
+    along the floor under its edges are pushed out (point/plane test), so none is
+    ever inside the pyramid, and none goes through the floor."""
+    data = scene(3, particles__spacing=0.05,
+                 particles__blocks=[{"kind": "lattice", "lo": [0.3, 0.3, 0.45], "hi": [0.7, 0.7, 0.6]}],
+                 domain={"lo": [0.0] * 3, "hi": [1.0] * 3}, material__eos__c0=30.0,
+                 physics={"gravity": [0, 0, -9.81], "artificial_viscosity": {"alpha": 0.1, "beta": 0.0}},
+                 boundaries=[{"kind": "pivot", "axis": [0.5, 0.5], "apex": 0.35, "base": 0.0, "half_width": 0.25,
+                              "response": {"restitution": 0.2, "friction": 0.1}},
+                             {"kind": "box", "lo": [0.0] * 3, "hi": [1.0] * 3,
+                              "response": {"restitution": 0.2, "friction": 0.1}}],
+                 time={"end": 0.6})
+    cfg = cfg_of(data)
+    sim = Simulation(cfg, build_particles(cfg))
+    sim.initialize()
+    while sim.time < cfg.time.end - 1e-12:
+        rep = sim.advance(cfg.time.end, 20)
+        assert rep.status == L.S_OK
+        x = sim.field("position")
+        hw = 0.25 * (0.35 - x[:, 2]) / 0.35
+        inside = (x[:, 2] < 0.35) & (np.abs(x[:, 0] - 0.5) < hw - 1e-9) & (np.abs(x[:, 1] - 0.5) < hw - 1e-9)
+        assert not inside.any(), x[inside][:3]
+        assert np.all(x[:, 2] >= 0.0)
+    # the fluid reached the floor around the pivot
+    assert np.sum(x[:, 2] < 0.1) > 0.3 * sim.n

@@ -1,0 +1,447 @@
+"""Reports on finished runs: figures, metrics, stability verdicts, Markdown and HTML.
+
+For each run folder (one holding ``trajectory.h5``) :func:`report_run` writes
+
+* ``snapshots.png``: initial, middle and final state, coloured by speed, with the
+  container drawn (3D: a perspective view and a side projection x-z),
+* ``timeseries.png``: kinetic, thermal, potential and total energy; the CFL
+  number u_max dt/dx with its bound; max |rho - rho0|/rho0; dt coloured by its
+  limiting criterion; particles inside the container and escaped,
+* ``report.md`` and a self-contained ``report.html`` (images inlined) with the
+  metrics table and the stability verdict,
+* ``animation.gif`` on request.
+
+:func:`write_index` writes ``index.md`` and ``index.html`` with one row per run.
+
+Stability verdict (:data:`VERDICT_RULES`): a run is *stable* when it completed,
+every frame is finite, the CFL number never exceeded its bound, total energy
+did not grow by more than 1 % of its scale (dissipation is allowed, spurious
+growth is not), density stayed within 20 % of rho0 and no particle escaped the
+container.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io as _io
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+from . import config as C  # noqa: E402
+from . import layout as L  # noqa: E402
+from .boundaries import Walls, build_walls  # noqa: E402
+from .io import Trajectory, load  # noqa: E402
+
+VERDICT_RULES = {
+    "completed": "run status is completed",
+    "finite": "every frame is free of NaN/inf",
+    "cfl": "max CFL number <= its bound",
+    "energy": "energy growth (E_end - E_0)/scale <= 0.01",
+    "density": "max |rho - rho0|/rho0 <= 0.20",
+    "escaped": "no particle outside the container at the end",
+}
+ENERGY_GROWTH_MAX = 0.01
+DENSITY_DEV_MAX = 0.20
+
+
+@dataclass
+class RunMetrics:
+    name: str
+    path: Path
+    description: str
+    dimension: int
+    particles: int
+    steps: int
+    end_time: float
+    status: str
+    max_cfl: float
+    cfl_bound: float
+    energy_drift: float
+    max_density_deviation: float
+    escaped: int
+    finite: bool
+    wall_time: float
+    particle_steps_per_second: float
+    checks: dict[str, bool] = field(default_factory=dict)
+
+    @property
+    def stable(self) -> bool:
+        return all(self.checks.values())
+
+    @property
+    def verdict(self) -> str:
+        if self.stable:
+            return "stable"
+        return "NOT stable: " + ", ".join(k for k, ok in self.checks.items() if not ok)
+
+
+# ------------------------------------------------------------------ helpers
+def _cfg(tr: Trajectory) -> C.SceneConfig:
+    return C.parse_config(yaml.safe_load(tr.config), str(tr.path))
+
+
+def container_box(cfg: C.SceneConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The container: the first box boundary, else the domain."""
+    for b in cfg.boundaries:
+        if isinstance(b, C.BoxBoundary):
+            return np.asarray(b.lo, float), np.asarray(b.hi, float)
+    return np.asarray(cfg.domain.lo, float), np.asarray(cfg.domain.hi, float)
+
+
+def inside_counts(tr: Trajectory, cfg: C.SceneConfig) -> np.ndarray:
+    lo, hi = container_box(cfg)
+    tol = 1e-9 * float(np.max(hi - lo))
+    x = tr.position
+    return np.all((x >= lo - tol) & (x <= hi + tol), axis=2).sum(axis=1)
+
+
+def energy_drift(tr: Trajectory) -> float:
+    ob = tr.observables
+    e = ob["kinetic_energy"] + ob["thermal_energy"] + ob["potential_energy"]
+    scale = max(abs(e[0]), float(np.max(ob["kinetic_energy"])), 1e-300)
+    return float((e[-1] - e[0]) / scale)
+
+
+def metrics(tr: Trajectory, cfg: Optional[C.SceneConfig] = None) -> RunMetrics:
+    cfg = cfg or _cfg(tr)
+    ob = tr.observables
+    finite = bool(all(np.all(np.isfinite(v)) for v in tr.fields.values()))
+    inside = inside_counts(tr, cfg)
+    max_cfl = float(np.max(ob["cfl"])) if len(ob["cfl"]) else 0.0
+    drift = energy_drift(tr)
+    rdev = float(np.max(ob["max_density_deviation"]))
+    escaped = int(tr.n - inside[-1])
+    checks = {
+        "completed": tr.status == "completed",
+        "finite": finite,
+        "cfl": max_cfl <= cfg.checks.cfl_max,
+        "energy": drift <= ENERGY_GROWTH_MAX,
+        "density": rdev <= DENSITY_DEV_MAX,
+        "escaped": escaped == 0,
+    }
+    return RunMetrics(
+        name=cfg.name or tr.path.parent.name, path=tr.path.parent, description=cfg.description,
+        dimension=cfg.dimension, particles=tr.n, steps=int(ob["step"][-1]), end_time=float(ob["time"][-1]),
+        status=tr.status, max_cfl=max_cfl, cfl_bound=cfg.checks.cfl_max, energy_drift=drift,
+        max_density_deviation=rdev, escaped=escaped, finite=finite,
+        wall_time=float(tr.summary.get("wall_time", float("nan"))),
+        particle_steps_per_second=float(tr.summary.get("particle_steps_per_second", float("nan"))),
+        checks=checks,
+    )
+
+
+# ------------------------------------------------------------------ geometry
+def _wall_polys(walls: Walls) -> list[np.ndarray]:
+    """Finite walls as vertex arrays (segments in 2D, polygons in 3D)."""
+    return [walls.verts[w, : walls.nvert[w]] for w in range(walls.count) if walls.nvert[w] > 0]
+
+
+def _box_edges(lo, hi):
+    """The 12 edges of a 3D box as pairs of points."""
+    corners = np.array([[lo[0] if i & 1 == 0 else hi[0], lo[1] if i & 2 == 0 else hi[1],
+                         lo[2] if i & 4 == 0 else hi[2]] for i in range(8)])
+    edges = []
+    for i in range(8):
+        for b in (1, 2, 4):
+            j = i | b
+            if j != i:
+                edges.append((corners[i], corners[j]))
+    return edges
+
+
+def _draw_geometry_2d(ax, cfg, walls, axes=(0, 1)):
+    lo, hi = container_box(cfg)
+    a, b = axes
+    ax.add_patch(plt.Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], fill=False, lw=1.2, color="0.3"))
+    for poly in _wall_polys(walls):
+        p = np.vstack([poly, poly[:1]]) if poly.shape[0] > 2 else poly
+        ax.plot(p[:, a], p[:, b], color="0.2", lw=1.0)
+
+
+def _draw_geometry_3d(ax, cfg, walls):
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    lo, hi = container_box(cfg)
+    for p, q in _box_edges(lo, hi):
+        ax.plot(*zip(p, q), color="0.5", lw=0.6)
+    polys = _wall_polys(walls)
+    if polys:
+        ax.add_collection3d(Poly3DCollection(polys, facecolor=(0.6, 0.6, 0.7, 0.18), edgecolor="0.25", lw=0.6))
+
+
+# ------------------------------------------------------------------ figures
+def _frames_to_show(tr: Trajectory) -> list[int]:
+    n = len(tr.time)
+    return sorted({0, n // 2, n - 1})
+
+
+def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
+    walls = build_walls(cfg, str(tr.path))
+    ks = _frames_to_show(tr)
+    speed = np.linalg.norm(tr.velocity, axis=2)
+    vmax = float(np.max(speed)) or 1.0
+    d = cfg.dimension
+    lo, hi = np.asarray(cfg.domain.lo), np.asarray(cfg.domain.hi)
+    if d == 3:
+        fig = plt.figure(figsize=(4.2 * len(ks), 8.0))
+        for c, k in enumerate(ks):
+            ax = fig.add_subplot(2, len(ks), c + 1, projection="3d")
+            x = tr.position[k]
+            sc = ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=speed[k], cmap="viridis", vmin=0, vmax=vmax,
+                            s=max(1.0, 2000.0 / tr.n ** 0.8), depthshade=False)
+            _draw_geometry_3d(ax, cfg, walls)
+            ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[1], hi[1]), ax.set_zlim(lo[2], hi[2])
+            ax.set_box_aspect(hi - lo)
+            ax.view_init(elev=22, azim=-60)
+            ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_zlabel("z [m]")
+            ax.set_title(f"t = {tr.time[k]:.3g} s (frame {k})")
+            ax2 = fig.add_subplot(2, len(ks), len(ks) + c + 1)
+            ax2.scatter(x[:, 0], x[:, 2], c=speed[k], cmap="viridis", vmin=0, vmax=vmax,
+                        s=max(1.0, 2000.0 / tr.n ** 0.8))
+            _draw_geometry_2d(ax2, cfg, walls, axes=(0, 2))
+            ax2.set_xlim(lo[0], hi[0]), ax2.set_ylim(lo[2], hi[2]), ax2.set_aspect("equal")
+            ax2.set_xlabel("x [m]"), ax2.set_ylabel("z [m]")
+            ax2.set_title(f"side view x-z, t = {tr.time[k]:.3g} s")
+    elif d == 2:
+        fig, axs = plt.subplots(1, len(ks), figsize=(4.5 * len(ks), 4.5), squeeze=False)
+        for c, k in enumerate(ks):
+            ax = axs[0, c]
+            x = tr.position[k]
+            sc = ax.scatter(x[:, 0], x[:, 1], c=speed[k], cmap="viridis", vmin=0, vmax=vmax,
+                            s=max(1.0, 3000.0 / tr.n ** 0.8))
+            _draw_geometry_2d(ax, cfg, walls)
+            ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[1], hi[1]), ax.set_aspect("equal")
+            ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_title(f"t = {tr.time[k]:.3g} s")
+    else:
+        fig, axs = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+        for k in ks:
+            x = tr.position[k][:, 0]
+            o = np.argsort(x)
+            for ax, (name, unit) in zip(axs, (("density", "kg/m^3"), ("velocity", "m/s"), ("pressure", "Pa"))):
+                y = tr.fields[name][k]
+                y = y[:, 0] if y.ndim == 2 else y
+                ax.plot(x[o], y[o], ".-", ms=2, lw=0.8, label=f"t = {tr.time[k]:.3g} s")
+                ax.set_ylabel(f"{name} [{unit}]")
+        axs[0].legend()
+        axs[-1].set_xlabel("x [m]")
+        sc = None
+    if sc is not None:
+        fig.colorbar(sc, ax=fig.axes, shrink=0.6, label="speed |u| [m/s]")
+    fig.suptitle(f"{cfg.name}: {cfg.description or 'snapshots'}")
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def timeseries_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
+    ob = tr.observables
+    t = ob["time"]
+    fig, axs = plt.subplots(3, 2, figsize=(12, 10))
+    ax = axs[0, 0]
+    ek, et, ep = ob["kinetic_energy"], ob["thermal_energy"], ob["potential_energy"]
+    for y, lab in ((ek, "kinetic"), (et, "thermal / elastic"), (ep, "potential"), (ek + et + ep, "total")):
+        ax.plot(t, y, label=lab, lw=1.8 if lab == "total" else 1.0)
+    ax.set_xlabel("t [s]"), ax.set_ylabel("energy [J]"), ax.set_title("energies"), ax.legend()
+    ax = axs[0, 1]
+    ax.semilogy(t[1:], np.maximum(ob["cfl"][1:], 1e-16), label="u_max dt / dx")
+    ax.axhline(cfg.checks.cfl_max, color="r", ls="--", label=f"bound {cfg.checks.cfl_max:g}")
+    ax.semilogy(t[1:], np.maximum(ob["courant"][1:], 1e-16), label="(c + u)max dt / h", alpha=0.7)
+    ax.set_xlabel("t [s]"), ax.set_ylabel("CFL number"), ax.set_title("CFL number and its bound"), ax.legend()
+    ax = axs[1, 0]
+    ax.plot(t, 100 * ob["max_density_deviation"])
+    ax.set_xlabel("t [s]"), ax.set_ylabel("max |rho - rho0| / rho0 [%]"), ax.set_title("density deviation")
+    ax = axs[1, 1]
+    lim = ob["dt_limit"][1:]
+    for code in np.unique(lim):
+        m = lim == code
+        ax.semilogy(t[1:][m], ob["dt"][1:][m], ".", ms=2, label=L.LIMIT_NAMES[int(code)])
+    ax.set_xlabel("t [s]"), ax.set_ylabel("dt [s]"), ax.set_title("time step, by limiting criterion")
+    ax.legend(markerscale=5)
+    ax = axs[2, 0]
+    inside = inside_counts(tr, cfg)
+    ax.plot(tr.time, inside, "o-", ms=3, label="inside the container")
+    ax.plot(tr.time, tr.n - inside, "s-", ms=3, label="escaped")
+    ax.set_xlabel("t [s]"), ax.set_ylabel("particles"), ax.set_title("particles inside / escaped"), ax.legend()
+    ax = axs[2, 1]
+    p = ob["momentum"]
+    for k in range(p.shape[1]):
+        ax.plot(t, p[:, k], label="xyz"[k])
+    ax.set_xlabel("t [s]"), ax.set_ylabel("momentum [kg m/s]"), ax.set_title("total momentum"), ax.legend()
+    fig.suptitle(f"{cfg.name}: time series ({tr.n} particles, {int(ob['step'][-1])} steps)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def animation(tr: Trajectory, cfg: C.SceneConfig, path: Path, fps: int = 10) -> Path:
+    """A GIF of the side view (2D/3D) or of the density profile (1D), one frame per output."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    walls = build_walls(cfg, str(tr.path))
+    d = cfg.dimension
+    lo, hi = np.asarray(cfg.domain.lo), np.asarray(cfg.domain.hi)
+    speed = np.linalg.norm(tr.velocity, axis=2)
+    fig, ax = plt.subplots(figsize=(6, 5))
+    if d == 1:
+        (line,) = ax.plot(tr.position[0][:, 0], tr.density[0], ".")
+        ax.set_xlabel("x [m]"), ax.set_ylabel("density [kg/m^3]")
+        ax.set_ylim(0, 1.1 * float(np.max(tr.density)))
+
+        def update(k):
+            line.set_data(tr.position[k][:, 0], tr.density[k])
+            ax.set_title(f"{cfg.name}, t = {tr.time[k]:.3g} s")
+            return (line,)
+    else:
+        b = 2 if d == 3 else 1
+        sc = ax.scatter(tr.position[0][:, 0], tr.position[0][:, b], c=speed[0], vmin=0,
+                        vmax=float(np.max(speed)) or 1.0, s=max(1.0, 2000.0 / tr.n ** 0.8))
+        _draw_geometry_2d(ax, cfg, walls, axes=(0, b))
+        ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[b], hi[b]), ax.set_aspect("equal")
+        ax.set_xlabel("x [m]"), ax.set_ylabel(("y" if d == 2 else "z") + " [m]")
+        fig.colorbar(sc, label="speed |u| [m/s]")
+
+        def update(k):
+            sc.set_offsets(tr.position[k][:, [0, b]])
+            sc.set_array(speed[k])
+            ax.set_title(f"{cfg.name}, t = {tr.time[k]:.3g} s")
+            return (sc,)
+    anim = FuncAnimation(fig, update, frames=len(tr.time), blit=False)
+    anim.save(path, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------ documents
+_CSS = ("body{font-family:sans-serif;max-width:1250px;margin:2em auto;padding:0 1em}"
+        "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"
+        "th{background:#eee}.ok{color:#070}.bad{color:#b00;font-weight:bold}img{max-width:100%}")
+
+METRIC_COLUMNS = ("run", "D", "particles", "steps", "t_end [s]", "status", "max CFL", "bound",
+                  "energy drift", "max |drho|/rho0", "escaped", "NaN-free", "wall [s]", "particle-steps/s",
+                  "verdict")
+
+
+def metric_row(m: RunMetrics) -> list[str]:
+    return [m.name, str(m.dimension), f"{m.particles:,}", f"{m.steps:,}", f"{m.end_time:.4g}", m.status,
+            f"{m.max_cfl:.3g}", f"{m.cfl_bound:g}", f"{m.energy_drift:+.2e}", f"{m.max_density_deviation:.2e}",
+            str(m.escaped), "yes" if m.finite else "no", f"{m.wall_time:.2f}",
+            f"{m.particle_steps_per_second:,.0f}", m.verdict]
+
+
+def _md_table(rows: list[list[str]]) -> str:
+    out = ["| " + " | ".join(METRIC_COLUMNS) + " |", "|" + "---|" * len(METRIC_COLUMNS)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def _html_table(rows: list[list[str]], links: Optional[list[str]] = None) -> str:
+    out = ["<table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in METRIC_COLUMNS) + "</tr>"]
+    for i, r in enumerate(rows):
+        cells = []
+        for j, c in enumerate(r):
+            text = html.escape(c)
+            if j == 0 and links:
+                text = f'<a href="{html.escape(links[i])}">{text}</a>'
+            if j == len(r) - 1:
+                text = f'<span class="{"ok" if c == "stable" else "bad"}">{text}</span>'
+            cells.append(f"<td>{text}</td>")
+        out.append("<tr>" + "".join(cells) + "</tr>")
+    return "\n".join(out + ["</table>"])
+
+
+def _img_b64(path: Path) -> str:
+    return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode()
+
+
+@dataclass
+class RunReport:
+    metrics: RunMetrics
+    files: list[Path]
+
+
+def report_run(run_dir: str | Path, animate: bool = False) -> RunReport:
+    """Write the figures and the Markdown/HTML report of one run folder."""
+    run_dir = Path(run_dir)
+    tr = load(run_dir)
+    cfg = _cfg(tr)
+    m = metrics(tr, cfg)
+    snap = snapshot_figure(tr, cfg, run_dir / "snapshots.png")
+    ts = timeseries_figure(tr, cfg, run_dir / "timeseries.png")
+    files = [snap, ts]
+    gif = None
+    if animate:
+        gif = animation(tr, cfg, run_dir / "animation.gif")
+        files.append(gif)
+    rules = "\n".join(f"- {'PASS' if m.checks[k] else 'FAIL'}: {v}" for k, v in VERDICT_RULES.items())
+    md = [f"# {m.name}", "", m.description, "", f"Status: **{m.status}**"
+          + (f" ({tr.status_reason})" if tr.status_reason else ""), "", _md_table([metric_row(m)]), "",
+          f"Verdict: **{m.verdict}**", "", rules, "", "Active terms: " + "; ".join(tr.terms), "",
+          "![snapshots](snapshots.png)", "", "![time series](timeseries.png)", ""]
+    if gif:
+        md += ["![animation](animation.gif)", ""]
+    (run_dir / "report.md").write_text("\n".join(md))
+    body = [f"<h1>{html.escape(m.name)}</h1>", f"<p>{html.escape(m.description)}</p>",
+            f"<p>Status: <b>{html.escape(m.status)}</b> {html.escape(tr.status_reason)}</p>",
+            _html_table([metric_row(m)]), f"<p>Verdict: <b>{html.escape(m.verdict)}</b></p><ul>"]
+    body += [f"<li>{'PASS' if m.checks[k] else '<b>FAIL</b>'}: {html.escape(v)}</li>" for k, v in VERDICT_RULES.items()]
+    body += ["</ul>", f"<p>Active terms: {html.escape('; '.join(tr.terms))}</p>",
+             f'<img alt="snapshots" src="{_img_b64(snap)}">', f'<img alt="time series" src="{_img_b64(ts)}">']
+    if gif:
+        body.append(f'<img alt="animation" src="data:image/gif;base64,{base64.b64encode(gif.read_bytes()).decode()}">')
+    (run_dir / "report.html").write_text(_html_page(m.name, body))
+    files += [run_dir / "report.md", run_dir / "report.html"]
+    return RunReport(m, files)
+
+
+def _html_page(title: str, body: list[str]) -> str:
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{_CSS}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
+
+
+def write_index(reports: list[RunReport], out_dir: Path, title: str = "sphrun runs",
+                extra_md: str = "") -> list[Path]:
+    out_dir = Path(out_dir)
+    rows = [metric_row(r.metrics) for r in reports]
+    rel = [str(Path(r.metrics.path).resolve().relative_to(out_dir.resolve()) / "report.html")
+           if _is_under(r.metrics.path, out_dir) else str(Path(r.metrics.path).resolve() / "report.html")
+           for r in reports]
+    md = [f"# {title}", "", extra_md, "", _md_table(rows), "", "Verdict rules:", ""]
+    md += [f"- {v}" for v in VERDICT_RULES.values()]
+    md += [""] + [f"- [{r.metrics.name}]({Path(x).with_suffix('.md')})" for r, x in zip(reports, rel)]
+    (out_dir / "index.md").write_text("\n".join(md) + "\n")
+    body = [f"<h1>{html.escape(title)}</h1>", f"<p>{html.escape(extra_md)}</p>", _html_table(rows, rel),
+            "<p>Verdict rules:</p><ul>" + "".join(f"<li>{html.escape(v)}</li>" for v in VERDICT_RULES.values())
+            + "</ul>"]
+    (out_dir / "index.html").write_text(_html_page(title, body))
+    return [out_dir / "index.md", out_dir / "index.html"]
+
+
+def _is_under(p: Path, root: Path) -> bool:
+    try:
+        Path(p).resolve().relative_to(Path(root).resolve())
+        return True
+    except ValueError:
+        return False
+
+
+def find_runs(paths: list[Path]) -> list[Path]:
+    """Run folders (holding trajectory.h5) under the given paths, sorted."""
+    runs = set()
+    for p in paths:
+        p = Path(p)
+        if (p / "trajectory.h5").exists():
+            runs.add(p)
+        elif p.is_dir():
+            runs.update(h.parent for h in p.rglob("trajectory.h5"))
+    return sorted(runs)
+
