@@ -248,9 +248,13 @@ def timeseries_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     fig, axs = plt.subplots(3, 2, figsize=(12, 10))
     ax = axs[0, 0]
     ek, et, ep = ob["kinetic_energy"], ob["thermal_energy"], ob["potential_energy"]
-    for y, lab in ((ek, "kinetic"), (et, "thermal / elastic"), (ep, "potential"), (ek + et + ep, "total")):
+    tot = ek + et + ep
+    # changes since t = 0: a large constant thermal energy would hide everything else
+    for y, lab in ((ek - ek[0], "kinetic"), (et - et[0], "thermal / elastic"), (ep - ep[0], "potential"),
+                   (tot - tot[0], "total")):
         ax.plot(t, y, label=lab, lw=1.8 if lab == "total" else 1.0)
-    ax.set_xlabel("t [s]"), ax.set_ylabel("energy [J]"), ax.set_title("energies"), ax.legend()
+    ax.set_xlabel("t [s]"), ax.set_ylabel("E(t) - E(0) [J]")
+    ax.set_title(f"energy change since t = 0 (E_total(0) = {tot[0]:.4g} J)"), ax.legend()
     ax = axs[0, 1]
     ax.semilogy(t[1:], np.maximum(ob["cfl"][1:], 1e-16), label="u_max dt / dx")
     ax.axhline(cfg.checks.cfl_max, color="r", ls="--", label=f"bound {cfg.checks.cfl_max:g}")
