@@ -22,7 +22,7 @@ from .errors import SphrunError
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="sphrun: batch SPH experiments (gas / stiff gas) with H5MD output.")
 err = Console(stderr=True, highlight=False)
-out = Console(highlight=False)
+out = Console(highlight=False, soft_wrap=True)
 
 
 def _fail(exc: SphrunError) -> "typer.Exit":
@@ -136,6 +136,45 @@ def check(
                   f"{walls.count} wall(s), ~{n * bytes_per_particle(spec) / 2**20:.1f} MiB", markup=True)
         for t in spec.active_terms():
             out.print(f"    {t}")
+
+
+@app.command()
+def explain(
+    config: Path = typer.Argument(..., help="scene YAML file"),
+    sets: List[str] = typer.Option([], "--set", help="override a config key: KEY=VALUE"),
+):
+    """Print the model a scene runs: terms and their equations, fields, dt limits, memory."""
+    from .boundaries import build_walls
+    from .engine import EngineSpec, bytes_per_particle
+    from .scenes import count_particles
+
+    try:
+        cfg = _load(config, sets)
+        walls = build_walls(cfg, str(config))
+    except SphrunError as exc:
+        raise _fail(exc)
+    spec = EngineSpec.from_config(cfg, walls.count)
+    n = count_particles(cfg)
+    h = cfg.kernel.hdx * cfg.particles.spacing
+    out.print(f"{config}: {cfg.dimension}D, {n:,} particles, dx = {cfg.particles.spacing:g} m, h = {h:.4g} m")
+    out.print("terms (paper equation: formula):")
+    for name, eq, formula in spec.terms():
+        out.print(f"  {name:38s} {eq:13s} {formula}")
+    out.print("fields carried: " + ", ".join(spec.fields()))
+    tm = cfg.time
+    if tm.dt is not None:
+        out.print(f"time step: fixed dt = {tm.dt:g} s")
+    else:
+        lim = [f"convective {tm.cfl:g} h/(c + |u|)max", f"force {tm.force_factor:g} sqrt(h/|a|max)"]
+        if cfg.physics.viscosity is not None and cfg.physics.viscosity.nu > 0:
+            lim.append(f"viscous {tm.viscous_factor:g} h^2/nu")
+        lim.append(f"dt_max {tm.dt_max if tm.dt_max is not None else tm.end / 10:g} s")
+        out.print("time-step limits: " + "; ".join(lim))
+    out.print(f"checks: CFL u_max dt/dx <= {cfg.checks.cfl_max:g}, finite values, particles in the domain, "
+              f"rho > 0" + (f", rho/rho0 within 1/{cfg.checks.density_factor:g}..{cfg.checks.density_factor:g}"
+                            if cfg.checks.density_factor else ""))
+    bpp = bytes_per_particle(spec)
+    out.print(f"memory: {bpp} bytes per particle, ~{n * bpp / 2**20:.1f} MiB for the particles")
 
 
 @app.command()

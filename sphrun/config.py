@@ -158,13 +158,13 @@ class Viscosity(_Strict):
     """Physical viscosity, Morris et al. 1997 form of the Laplacian (paper eq. 19)."""
 
     model: Literal["morris1997"] = "morris1997"
-    nu: float = Field(gt=0.0, description="kinematic viscosity [m^2/s]")
+    nu: float = Field(ge=0.0, description="kinematic viscosity [m^2/s]")
 
 
 class Buoyancy(_Strict):
     """Foster and Metaxas 1997 buoyancy (paper eq. 20): a = -beta (T - T0) g."""
 
-    beta: float = Field(gt=0.0, description="thermal expansion coefficient [1/K]")
+    beta: float = Field(ge=0.0, description="thermal expansion coefficient [1/K]")
     T0: float = Field(293.15, gt=0.0, description="reference temperature [K]")
 
 

@@ -72,30 +72,68 @@ class EngineSpec:
             walls=n_walls > 0,
         )
 
-    def active_terms(self) -> list[str]:
-        """Names of the terms this variant computes, for output files and reports."""
-        terms = [
-            f"kernel: cubic B-spline, {self.dim}D (eqs. 3-4)",
-            "density: summation (eq. 2)" if self.summation else "density: continuity (eq. 15)",
-            "eos: ideal gas (eq. 10)" if self.eos == IDEAL_GAS else "eos: Tait stiff gas (eq. 11)",
-            "momentum: pressure gradient (eqs. 13-14)",
+    @property
+    def needs_velocity(self) -> bool:
+        """Do the pair terms use the predicted velocity (AV, viscosity, continuity, energy)?"""
+        return self.av or self.visc or not self.summation or self.energy
+
+    def terms(self) -> list[tuple[str, str, str]]:
+        """(term, paper equation, formula) of every term this variant computes."""
+        out = [
+            ("kernel: cubic B-spline", "eqs. 3-4",
+             f"W = sigma/h^{self.dim} {{1 - 3/2 s^2 + 3/4 s^3 | 1/4 (2 - s)^3}}, s = r/h, support 2h"),
+            ("density: summation", "eq. 2", "rho_i = sum_j m_j W_ij") if self.summation else
+            ("density: continuity", "eq. 15", "drho_i/dt = sum_j m_j u_ij . grad_i W_ij"),
+            ("eos: ideal gas", "eqs. 10, 18", "p = (gamma - 1) rho E, c = sqrt(gamma p / rho)")
+            if self.eos == IDEAL_GAS else
+            ("eos: Tait stiff gas", "eq. 11",
+             "p = p0 ((rho/rho0)^gamma - 1), p0 = rho0 c0^2/gamma, c^2 = c0^2 (rho/rho0)^(gamma-1)"),
+            ("momentum: pressure gradient", "eqs. 13-14",
+             "du_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2" + (" + Pi_ij" if self.av else "")
+             + ") grad_i W_ij"),
         ]
         if self.av:
-            terms.append("artificial viscosity: Monaghan (eq. 17)")
+            out.append(("artificial viscosity: Monaghan", "eq. 17",
+                        "Pi_ij = (-alpha cbar mu_ij + beta mu_ij^2)/rhobar, mu_ij = h u_ij.r_ij/(r^2 + eta^2), "
+                        "u_ij.r_ij < 0"))
         if self.energy:
-            terms.append("thermal energy equation (eq. 16)")
+            out.append(("thermal energy equation", "eq. 16",
+                        "dE_i/dt = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) u_ij . grad_i W_ij"))
         if self.visc:
-            terms.append("viscosity: Morris et al. 1997 (eq. 19)")
+            out.append(("viscosity: Morris et al. 1997", "eq. 19",
+                        "du_i/dt += sum_j m_j (mu_i + mu_j)/(rho_i rho_j) r_ij.grad_i W_ij/(r^2 + eta^2) u_ij"))
         if self.gravity:
-            terms.append("gravity")
+            out.append(("gravity", "eq. 7", "du_i/dt += g"))
         if self.buoyancy:
-            terms.append("buoyancy: Foster and Metaxas 1997 (eq. 20)")
+            out.append(("buoyancy: Foster and Metaxas 1997", "eq. 20",
+                        "du_i/dt += -beta (T_i - T0) g, T = " + ("E / cv" if self.energy else "per-particle T")))
         if self.external:
-            terms.append("scripted pushes (external force F)")
+            out.append(("scripted pushes", "eq. 14 (F)", "du_i/dt += a_k inside box k during [t0_k, t1_k]"))
         if self.walls:
-            terms.append("boundaries: point/plane collision (section IV-D)")
-        terms.append("integrator: leap-frog kick-drift-kick (eqs. 21-22)")
-        return terms
+            out.append(("boundaries: point/plane collision", "section IV-D",
+                        "d = (P - X).n < 0: P -= (1 + e) d n, V_N -> -e V_N, V_T -> (1 - f) V_T"))
+        out.append(("integrator: leap-frog kick-drift-kick", "eqs. 21-22",
+                    "u += dt/2 a; x += dt u; predict u, rho, E (eq. 22); rates; u += dt/2 a"))
+        return out
+
+    def active_terms(self) -> list[str]:
+        """Names of the terms this variant computes, for output files and reports."""
+        return [f"{name} ({eq})" for name, eq, _ in self.terms()]
+
+    def fields(self) -> list[str]:
+        """Per-particle arrays this variant carries."""
+        f = ["position", "velocity", "acceleration", "density", "mass", "pressure", "sound_speed"]
+        if not self.summation:
+            f.append("density rate")
+        if self.energy:
+            f += ["internal_energy", "internal_energy rate"]
+        if self.temp_field:
+            f.append("temperature")
+        if self.walls:
+            f.append("position before the drift (walls)")
+        if self.needs_velocity:
+            f.append("predicted velocity")
+        return f
 
     def header(self) -> str:
         c = {
@@ -178,7 +216,11 @@ def bytes_per_particle(spec: EngineSpec) -> int:
         state += 2 * f8                       # E, dE
     if spec.temp_field:
         state += f8                           # T
-    scratch = 2 * d * f8 + 3 * f8 + 4 + 8     # xo, vp; rhop, p, c; nnb; order
+    scratch = 3 * f8 + 4 + 8                  # rhop, p, c; nnb; order
+    if spec.walls:
+        scratch += d * f8                     # xo: positions before the drift
+    if spec.needs_velocity:
+        scratch += d * f8                     # vp: predicted velocity
     if spec.energy:
         scratch += f8                         # Ep
     return 2 * state + scratch                # state is double-buffered for the reorder
@@ -231,8 +273,8 @@ class Simulation:
         self.h = h
         self.grid = make_grid(cfg.domain.lo, cfg.domain.hi, SUPPORT * h, max_cells=max(8 * n, 1 << 16))
         nblk = max(1, -(-n // self.engine.BLOCK))
-        self.K = (arr(n, d), arr(n, d), rho.copy(), E.copy(), arr(n), arr(n), np.zeros(n, np.int32),
-                  np.zeros((nblk, self.engine.N_PART)))
+        self.K = (arr(n if sp.walls else 0, d), arr(n if sp.needs_velocity else 0, d), rho.copy(), E.copy(),
+                  arr(n), arr(n), np.zeros(n, np.int32), np.zeros((nblk, self.engine.N_PART)))
         g = self.grid
         self.G = (g.lo, np.asarray(cfg.domain.hi, f8), g.inv_cell, g.ncell,
                   np.zeros(g.total + 1, np.int64), np.zeros(g.total, np.int64), np.zeros(n, np.int64))
@@ -344,6 +386,11 @@ class Simulation:
     def frame(self) -> dict[str, np.ndarray]:
         """The output fields of the current state, in particle-id order."""
         return {name: self.field(name) for name in self.frame_fields()}
+
+    def nbytes_per_particle(self) -> float:
+        """Bytes of per-particle arrays actually allocated, divided by N."""
+        per = [a for a in (*self.S, *self.B, *self.K[:7], self.G[6])]
+        return sum(a.nbytes for a in per) / self.n
 
     def frame_fields(self) -> list[str]:
         names = ["position", "velocity", "density", "pressure"]

@@ -7,7 +7,8 @@
 # Serial orchestrators (initialize, advance, observe) take tuples of arrays:
 #   S = (x, v, rho, E, T, m, ids, a, drho, dE, cell)  particle state, sorted by cell
 #   B = a second S: the state is gathered into it in cell order, then swapped
-#   K = (xo, vp, rhop, Ep, p, c, nnb, part)           scratch
+#   K = (xo, vp, rhop, Ep, p, c, nnb, part)           scratch (xo: walls only,
+#                                                     vp: velocity-dependent terms only)
 #   G = (lo, hi, inv_cell, ncell, cell_start, fill, order)
 #   W = (point, normal, nvert, verts, restitution, friction, two_sided, solid, exit_face)
 #   X = (lo, hi, t_start, t_end, acceleration)       scripted pushes
@@ -27,6 +28,8 @@ from sphrun.kernels import cubic_dwdr, cubic_w
 from sphrun.layout import *  # noqa: F401,F403  (slot and code constants)
 from sphrun.neighbors import bin_particles, row_range
 
+# the pair terms need the (predicted) velocity only for these terms
+NEED_VP = AV or VISC or CONTINUITY or ENERGY
 OYR = 1 if DIM >= 2 else 0
 OZR = 1 if DIM >= 3 else 0
 BLOCK = 2048  # particles per reduction block (fixed: sums do not depend on threads)
@@ -129,8 +132,9 @@ def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, dt):
     new whole step from the half step and the previous rates."""
     hdt = 0.5 * dt
     for i in prange(v.shape[0]):
-        for d in range(DIM):
-            vp[i, d] = v[i, d] + hdt * a[i, d]
+        if NEED_VP:
+            for d in range(DIM):
+                vp[i, d] = v[i, d] + hdt * a[i, d]
         if CONTINUITY:
             rhop[i] = rho[i] + hdt * drho[i]
         if ENERGY:
@@ -192,9 +196,9 @@ def _rates(x, vp, rhop, Ep, T, m, p, c, cell, cell_start, ncell, a, drho, dE, nn
         xi0 = x[i, 0]
         xi1 = x[i, 1] if DIM >= 2 else 0.0
         xi2 = x[i, 2] if DIM >= 3 else 0.0
-        vi0 = vp[i, 0]
-        vi1 = vp[i, 1] if DIM >= 2 else 0.0
-        vi2 = vp[i, 2] if DIM >= 3 else 0.0
+        vi0 = vp[i, 0] if NEED_VP else 0.0
+        vi1 = vp[i, 1] if NEED_VP and DIM >= 2 else 0.0
+        vi2 = vp[i, 2] if NEED_VP and DIM >= 3 else 0.0
         rhoi = rhop[i]
         pri = p[i] / (rhoi * rhoi)
         ci = c[i]
@@ -219,9 +223,9 @@ def _rates(x, vp, rhop, Ep, T, m, p, c, cell, cell_start, ncell, a, drho, dE, nn
                         continue  # coincident particles: grad W = 0 by symmetry
                     r = math.sqrt(r2)
                     f = cubic_dwdr(r * hinv, gn) / r  # grad_i W_ij = f * r_ij
-                    u0 = vi0 - vp[j, 0]
-                    u1 = vi1 - vp[j, 1] if DIM >= 2 else 0.0
-                    u2 = vi2 - vp[j, 2] if DIM >= 3 else 0.0
+                    u0 = vi0 - vp[j, 0] if NEED_VP else 0.0
+                    u1 = vi1 - vp[j, 1] if NEED_VP and DIM >= 2 else 0.0
+                    u2 = vi2 - vp[j, 2] if NEED_VP and DIM >= 3 else 0.0
                     udotr = u0 * d0 + u1 * d1 + u2 * d2
                     rhoj = rhop[j]
                     pij = pri + p[j] / (rhoj * rhoj)
@@ -455,7 +459,7 @@ def next_dt(prm, umax, cmax, amax):
         if dtf < dt:
             dt = dtf
             lim = LIMIT_FORCE
-    if VISC:
+    if VISC and prm[P_NU] > 0.0:
         dtv = prm[P_VISC_C] * h * h / prm[P_NU]
         if dtv < dt:
             dt = dtv
@@ -504,7 +508,8 @@ def _drift(x, v, xo, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap):
     """Positions advanced a whole step with the half-step velocity, then walls."""
     for i in prange(x.shape[0]):
         for d in range(DIM):
-            xo[i, d] = x[i, d]
+            if WALLS:
+                xo[i, d] = x[i, d]
             x[i, d] += dt * v[i, d]
         if WALLS:
             collide_particle(i, x, xo, v, wp, wn, wnv, wv, wr, wf, w2, ws, we, gap)

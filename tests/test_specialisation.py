@@ -1,0 +1,77 @@
+"""Specialised engines: a term that is off costs nothing and changes nothing.
+
+A scene run with a term switched off must give the same numbers, bit for bit,
+as the general build with that term on at a neutral value (viscosity nu = 0,
+buoyancy beta = 0, a push of zero, the energy equation of a Tait fluid, AV with
+alpha = beta = 0), and must carry fewer arrays.
+"""
+
+import numpy as np
+import pytest
+
+from sphrun.engine import EngineSpec, Simulation, bytes_per_particle
+from sphrun.scenes import build_particles
+
+from conftest import cfg_of, scene
+
+NEUTRAL = {
+    "physics__energy_equation": True,
+    "physics__viscosity": {"nu": 0.0},
+    "physics__buoyancy": {"beta": 0.0, "T0": 293.15},
+    "physics__external_forces": [{"lo": [0.0, 0.0], "hi": [0.5, 0.5], "t_end": 1.0, "acceleration": [0.0, 0.0]}],
+}
+
+
+def _base(**kw):
+    return scene(2, particles__blocks__0__perturb={"pressure": 0.02, "velocity": 0.2}, material__energy=10.0,
+                 physics__gravity=[0.0, -9.81],
+                 boundaries=[{"kind": "box", "lo": [-1.0, -1.0], "hi": [2.0, 2.0]}],
+                 time__end=0.05, **kw)
+
+
+def _run(data, steps=60):
+    cfg = cfg_of(data)
+    sim = Simulation(cfg, build_particles(cfg))
+    sim.initialize()
+    while sim.step < steps:
+        rep = sim.advance(1e9, steps - sim.step)
+        assert rep.status == 0
+    return sim
+
+
+@pytest.mark.parametrize("av", [True, False])
+def test_specialised_equals_general_with_neutral_terms(av):
+    minimal = _base(physics__artificial_viscosity={"alpha": 0.5, "beta": 1.0} if av else None)
+    general = _base(physics__artificial_viscosity={"alpha": 0.5, "beta": 1.0} if av else {"alpha": 0.0, "beta": 0.0},
+                    **NEUTRAL)
+    a, b = _run(minimal), _run(general)
+    assert not a.spec.energy and not a.spec.visc and not a.spec.buoyancy and not a.spec.external
+    assert b.spec.energy and b.spec.visc and b.spec.buoyancy and b.spec.external and b.spec.av
+    assert a.time == b.time
+    for name in ("position", "velocity", "density", "pressure"):
+        assert np.array_equal(a.field(name), b.field(name)), name
+
+
+def test_memory_follows_the_terms():
+    minimal = _run(_base(physics__artificial_viscosity=None, physics__density="summation"), steps=1)
+    general = _run(_base(**NEUTRAL), steps=1)
+    for sim in (minimal, general):
+        assert sim.nbytes_per_particle() == bytes_per_particle(sim.spec)
+    assert bytes_per_particle(minimal.spec) < bytes_per_particle(general.spec)
+    # no energy, rate or predicted-velocity arrays where no term needs them
+    x, v, rho, E, T, m, ids, a, drho, dE, cell = minimal.S
+    assert E.size == 0 and dE.size == 0 and drho.size == 0 and T.size == 0
+    assert minimal.K[1].size == 0  # predicted velocity: unused without AV/continuity/energy/viscosity
+    assert "internal_energy" not in minimal.frame_fields()
+    assert "internal_energy" in general.frame_fields() and "temperature" in general.frame_fields()
+
+
+def test_output_lists_only_active_terms(tmp_path):
+    import sphrun
+
+    res = sphrun.run(cfg_of(_base(physics__artificial_viscosity=None)), tmp_path / "m", max_steps=2)
+    tr = sphrun.load(tmp_path / "m")
+    assert any("continuity" in t for t in tr.terms) and any("gravity" in t for t in tr.terms)
+    assert not any("viscosity" in t for t in tr.terms)
+    assert "internal_energy" not in tr.fields and "temperature" not in tr.fields
+    assert res.status == "completed"
