@@ -57,9 +57,11 @@ def run(
     threads: Optional[int] = typer.Option(None, "--threads", min=1, help="numba threads"),
     sets: List[str] = typer.Option([], "--set", help="override a config key: KEY=VALUE (dotted path)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar"),
+    resume_run: bool = typer.Option(False, "--resume", help="continue the run in the output folder from its "
+                                                            "last checkpoint"),
 ):
     """Run scene(s); each writes trajectory.h5 (+ .xmf), config.yaml and summary.json."""
-    from .runner import default_outdir, run as run_scene
+    from .runner import default_outdir, resume as resume_scene, run as run_scene
 
     if output is not None and len(configs) > 1:
         raise _fail(SphrunError("-o/--output takes one config; use --results for several"))
@@ -75,8 +77,11 @@ def run(
                     prog.update(task, completed=p.time,
                                 info=f"t={p.time:.4g}s step {p.step} dt={p.dt:.3g} CFL={p.cfl:.3g}")
 
-                res = run_scene(cfg, outdir, overwrite=overwrite, max_steps=max_steps, source=str(path),
-                                config_path=path, on_progress=on_progress)
+                if resume_run and (outdir / "trajectory.h5").exists():
+                    res = resume_scene(outdir, max_steps=max_steps, on_progress=on_progress)
+                else:
+                    res = run_scene(cfg, outdir, overwrite=overwrite, max_steps=max_steps, source=str(path),
+                                    config_path=path, on_progress=on_progress)
                 prog.update(task, completed=res.time)
         except SphrunError as exc:
             raise _fail(exc)
@@ -111,6 +116,30 @@ def _summary(r) -> None:
     if r.failed_particles:
         lines.append(f"particles at fault  {r.failed_particles}")
     out.print("\n".join(lines), markup=True, soft_wrap=True)
+
+
+@app.command()
+def resume(
+    run_dir: Path = typer.Argument(..., help="a run folder holding trajectory.h5"),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="stop after this many steps"),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar"),
+):
+    """Continue an interrupted or killed run from its last checkpoint (same result, bit for bit)."""
+    from .runner import resume as resume_scene
+
+    try:
+        with _progress(quiet) as prog:
+            task = prog.add_task(run_dir.name, total=None, info="resuming")
+
+            def on_progress(p):
+                prog.update(task, total=p.end_time, completed=p.time,
+                            info=f"t={p.time:.4g}s step {p.step} dt={p.dt:.3g} CFL={p.cfl:.3g}")
+
+            res = resume_scene(run_dir, max_steps=max_steps, on_progress=on_progress)
+    except SphrunError as exc:
+        raise _fail(exc)
+    _summary(res)
+    raise typer.Exit(res.exit_code)
 
 
 @app.command()

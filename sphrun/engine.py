@@ -383,6 +383,25 @@ class Simulation:
     def ids(self) -> np.ndarray:
         return self.S[6]
 
+    STATE_NAMES = ("x", "v", "rho", "E", "T", "m", "ids", "a", "drho", "dE", "cell")
+
+    def checkpoint(self) -> tuple[dict[str, np.ndarray], dict]:
+        """The complete engine state (sorted order) and the step/time counters."""
+        arrays = {name: arr for name, arr in zip(self.STATE_NAMES, self.S)}
+        return arrays, {"time": float(self.sc[0]), "dt_next": float(self.sc[1]),
+                        "limit_next": float(self.sc[2]), "step": int(self.step)}
+
+    def restore(self, arrays: dict[str, np.ndarray], attrs: dict) -> None:
+        """Continue from a checkpoint taken by :meth:`checkpoint` (after initialize)."""
+        for name, arr in zip(self.STATE_NAMES, self.S):
+            src = arrays[name]
+            if src.shape != arr.shape or src.dtype != arr.dtype:
+                raise ValueError(f"checkpoint array {name} has shape {src.shape}, expected {arr.shape}")
+            arr[...] = src
+        self.sc[:] = (attrs["time"], attrs["dt_next"], attrs["limit_next"])
+        self.step = int(attrs["step"])
+        self.initialized = True
+
     def frame(self) -> dict[str, np.ndarray]:
         """The output fields of the current state, in particle-id order."""
         return {name: self.field(name) for name in self.frame_fields()}

@@ -162,6 +162,93 @@ class TrajectoryWriter:
         ds.resize(n0 + k, axis=0)
         ds[n0:] = obs[:, L.O_MOM:L.O_MOM + self.dim]
 
+    # -- checkpoints ----------------------------------------------------------------
+    def write_checkpoint(self, arrays: dict[str, np.ndarray], attrs: dict[str, Any]) -> int:
+        """Write the engine state into the spare checkpoint slot and flush; returns the slot.
+
+        The state is stored exactly as the engine holds it (sorted by cell), so a
+        resumed run repeats the uninterrupted one bit for bit.  Two slots
+        alternate and ``/checkpoint`` names the valid one only after the slot
+        and the frame that goes with it are flushed (:meth:`commit_checkpoint`),
+        so a kill at any point leaves one consistent checkpoint."""
+        top = self.f.require_group("checkpoint")
+        slot = 1 - int(top.attrs.get("current", 1))
+        g = top.require_group(str(slot))
+        for name, arr in arrays.items():
+            if name in g and g[name].shape == arr.shape and g[name].dtype == arr.dtype:
+                g[name][...] = arr
+            else:
+                if name in g:
+                    del g[name]
+                g.create_dataset(name, data=arr)
+        for k, v in attrs.items():
+            g.attrs[k] = v
+        g.attrs["frames"] = self.frames + 1  # counts the frame written right after
+        g.attrs["observed_steps"] = self._obs_step.shape[0]
+        self.f.flush()
+        return slot
+
+    def commit_checkpoint(self, slot: int) -> None:
+        self.f["checkpoint"].attrs["current"] = slot
+        self.f.flush()
+
+    def _current_checkpoint(self) -> h5py.Group:
+        top = self.f["checkpoint"]
+        if "current" not in top.attrs:
+            raise KeyError("no complete checkpoint")
+        return top[str(int(top.attrs["current"]))]
+
+    @classmethod
+    def reopen(cls, path: Path) -> "TrajectoryWriter":
+        """Open an existing trajectory to continue it from its checkpoint: frames and
+        observables written after the checkpoint are dropped."""
+        self = cls.__new__(cls)
+        self.path = Path(path)
+        self.f = h5py.File(self.path, "r+")
+        f = self.f
+        fl = f["particles/fluid"]
+        pos = fl["position"]
+        self._step, self._time = pos["step"], pos["time"]
+        self.fields = [n for n in fl if n not in ("box", "mass")]
+        self.fields.sort(key=lambda n: (n != "position", n))
+        self._value = {n: fl[n]["value"] for n in self.fields}
+        self._edges = fl["box/edges/value"]
+        self.n = int(fl["mass"].shape[0])
+        self.dim = int(fl["box"].attrs["dimension"])
+        self.domain_lo = np.asarray(fl["box"].attrs["sphrun_origin"], float)
+        self.domain_hi = self.domain_lo + self._edges[0]
+        ob = f["observables"]
+        self._obs = {n: ob[n]["value"] for n in ob}
+        first = next(iter(ob.values()))
+        self._obs_step, self._obs_time = first["step"], first["time"]
+        self.xmf_path = self.path.with_suffix(".xmf")
+        if "checkpoint" not in f:
+            raise KeyError("no checkpoint")
+        ck = self._current_checkpoint()
+        frames = int(ck.attrs["frames"])
+        nobs = int(ck.attrs["observed_steps"])
+        for ds in (self._step, self._time, self._edges, *self._value.values()):
+            ds.resize(frames, axis=0)
+        for ds in (self._obs_step, self._obs_time, *self._obs.values()):
+            ds.resize(nobs, axis=0)
+        self.frames = frames
+        return self
+
+    def read_checkpoint(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        ck = self._current_checkpoint()
+        return {k: ck[k][...] for k in ck}, dict(ck.attrs)
+
+    def read_observables(self) -> np.ndarray:
+        """The observables written so far, as rows in the engine's obs layout."""
+        k = self._obs_step.shape[0]
+        obs = np.zeros((k, L.N_OBS))
+        obs[:, L.O_TIME] = self._obs_time[...]
+        for col, name in L.OBS_NAMES.items():
+            if name != "time":
+                obs[:, col] = self._obs[name][...]
+        obs[:, L.O_MOM:L.O_MOM + self.dim] = self._obs["momentum"][...]
+        return obs
+
     def set_status(self, status: str, reason: str = "", step: int = -1, time: float = float("nan"),
                    particles: Optional[np.ndarray] = None) -> None:
         pa = self.f["parameters"]

@@ -205,35 +205,94 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
     )
     if on_start is not None:
         on_start(sim)
+    try:
+        t0 = _time.perf_counter()
+        rep = sim.initialize()
+        compile_time = _time.perf_counter() - t0
+        writer.append_observables(0, rep.obs)
+        slot = writer.write_checkpoint(*sim.checkpoint())
+        writer.write_frame(0, 0.0, sim.frame())
+        writer.commit_checkpoint(slot)
+    except BaseException as exc:
+        writer.set_status("failed", f"{type(exc).__name__}: {exc}", 0, 0.0)
+        writer.close()
+        raise
+    initial = None
+    if rep.status != L.S_OK:
+        initial = ("unstable", f"initial state: {L.STATUS_NAMES[rep.status]}",
+                   {"step": 0, "time": 0.0, "particles": [int(sim.ids[rep.particle])]})
+    return _drive(cfg, sim, writer, outdir, rep.obs, t_wall0, compile_time, max_steps, on_progress,
+                  chunk_seconds, initial)
+
+
+def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
+           on_progress: Optional[Callable[[Progress], None]] = None, chunk_seconds: float = 0.2) -> RunResult:
+    """Continue a run from the last checkpoint in its trajectory file.
+
+    The checkpoint holds the engine state exactly (particle order included), so
+    the continued run writes the same frames, bit for bit, as a run that was
+    never stopped.  Frames and observables after the checkpoint are dropped."""
+    t_wall0 = _time.perf_counter()
+    run_dir = Path(run_dir)
+    path = run_dir / "trajectory.h5"
+    if not path.exists():
+        raise OutputError(f"{run_dir}: no trajectory.h5 to resume")
+    try:
+        writer = TrajectoryWriter.reopen(path)
+    except (OSError, KeyError) as exc:
+        raise OutputError(f"{path}: cannot resume ({exc})") from None
+    pa = writer.f["parameters"]
+    import yaml
+
+    cfg_text = pa["config"][()]
+    cfg_text = cfg_text.decode() if isinstance(cfg_text, bytes) else cfg_text
+    source = str(run_dir / "config.yaml")
+    try:
+        cfg = C.parse_config(yaml.safe_load(cfg_text), source)
+        sim = Simulation(cfg, build_particles(cfg, source), source=source)
+        t0 = _time.perf_counter()
+        sim.initialize()
+        compile_time = _time.perf_counter() - t0
+        arrays, attrs = writer.read_checkpoint()
+        if attrs["time"] >= cfg.time.end * (1 - 1e-12):
+            raise OutputError(f"{run_dir}: the run has reached its end time; nothing to resume")
+        sim.restore(arrays, attrs)
+        obs_before = writer.read_observables()
+    except BaseException:
+        writer.close()
+        raise
+    writer.set_status("running", f"resumed at step {sim.step}, t = {sim.time:.6g} s")
+    return _drive(cfg, sim, writer, run_dir, obs_before, t_wall0, compile_time, max_steps, on_progress,
+                  chunk_seconds, None)
+
+
+def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_before: np.ndarray,
+           t_wall0: float, compile_time: float, max_steps, on_progress, chunk_seconds, initial) -> RunResult:
+    """The run loop: chunks of compiled steps between frames, checks, signals, summary."""
     t_end = cfg.time.end
     step_limit = min(x for x in (max_steps, cfg.time.max_steps, 2**62) if x is not None)
     frame_times = [t_end * k / cfg.output.frames for k in range(1, cfg.output.frames + 1)]
     status, reason = "running", ""
     signum = signal.SIGINT
     failed = {"step": None, "time": None, "particles": []}
-    obs_all: list[np.ndarray] = []
-    max_cfl = 0.0
-    compile_time = 0.0
+    if initial is not None:
+        status, reason, failed = initial
+    obs_all: list[np.ndarray] = [obs_before]
+    obs0 = obs_before[0].copy()
+    max_cfl = float(obs_before[:, L.O_CFL].max())
+    step0 = sim.step
+    t_run0 = _time.perf_counter()
     try:
         with _StopFlag() as stop:
-            t0 = _time.perf_counter()
-            rep = sim.initialize()
-            compile_time = _time.perf_counter() - t0
-            obs0 = rep.obs[0].copy()
-            writer.append_observables(0, rep.obs)
-            writer.write_frame(0, 0.0, sim.frame())
-            obs_all.append(rep.obs)
-            if rep.status != L.S_OK:
-                status = "unstable"
-                reason = f"initial state: {L.STATUS_NAMES[rep.status]}"
-                failed = {"step": 0, "time": 0.0, "particles": [int(sim.ids[rep.particle])]}
             fi = 0
             chunk = 8
-            t_run0 = _time.perf_counter()
             while status == "running":
                 if sim.step >= step_limit:
                     status = "completed"
                     reason = f"stopped at max_steps = {step_limit} (t = {sim.time:.6g} of {t_end:g} s)"
+                    break
+                if sim.time >= t_end * (1 - 1e-12):
+                    status = "completed"
                     break
                 while fi < len(frame_times) - 1 and sim.time >= frame_times[fi] * (1 - 1e-12):
                     fi += 1
@@ -262,7 +321,9 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
                         writer.write_frame(good_step, good_time, good)  # last good state
                     break
                 if sim.time >= frame_times[fi] * (1 - 1e-12):
+                    slot = writer.write_checkpoint(*sim.checkpoint())
                     writer.write_frame(sim.step, sim.time, sim.frame())
+                    writer.commit_checkpoint(slot)
                     if fi == len(frame_times) - 1:
                         status = "completed"
                 if on_progress is not None:
@@ -274,24 +335,27 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
                     reason = f"stopped by {signal.Signals(stop.signum).name} at step {sim.step}, t = {sim.time:.6g} s"
                     signum = stop.signum
                     if sim.step > int(writer._step[-1]):
+                        slot = writer.write_checkpoint(*sim.checkpoint())
                         writer.write_frame(sim.step, sim.time, sim.frame())
+                        writer.commit_checkpoint(slot)
         run_wall = _time.perf_counter() - t_run0
     except KeyboardInterrupt:
         status, reason = "interrupted", f"stopped by SIGINT at step {sim.step}"
-        run_wall = _time.perf_counter() - t_wall0
+        run_wall = _time.perf_counter() - t_run0
     except BaseException as exc:
         writer.set_status("failed", f"{type(exc).__name__}: {exc}", sim.step, sim.time)
         writer.close()
         raise
-    obs = np.concatenate(obs_all) if obs_all else np.zeros((1, L.N_OBS))
+    obs = np.concatenate(obs_all)
     drift, de, dp, rdev = _energy_metrics(obs0, obs)
     counts = np.bincount(obs[1:, L.O_LIMIT].astype(int), minlength=len(L.LIMIT_NAMES)) if len(obs) > 1 \
         else np.zeros(len(L.LIMIT_NAMES), int)
     exit_code = 128 + int(signum) if status == "interrupted" else EXIT_CODES[status]
+    steps_here = sim.step - step0
     result = RunResult(
         status=status, reason=reason, exit_code=exit_code, outdir=outdir, particles=sim.n,
         steps=sim.step, time=sim.time, wall_time=_time.perf_counter() - t_wall0,
-        particle_steps_per_second=sim.n * sim.step / run_wall if run_wall > 0 and sim.step else 0.0,
+        particle_steps_per_second=sim.n * steps_here / run_wall if run_wall > 0 and steps_here else 0.0,
         max_cfl=max_cfl, cfl_bound=cfg.checks.cfl_max, energy_drift=float(drift), energy_change=float(de),
         momentum_drift=dp, max_density_deviation=rdev,
         mean_neighbours=float(np.mean(obs[:, L.O_NEIGHBOURS])),

@@ -1,0 +1,140 @@
+"""Nothing lost: a run killed at a random point and resumed gives the same
+trajectory, bit for bit, as a run that was never stopped."""
+
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+import sphrun
+from sphrun.errors import OutputError
+from sphrun.runner import resume
+
+from conftest import cfg_of, scene, write_yaml
+
+SPHRUN = [sys.executable, "-m", "sphrun.cli"]
+
+
+def _scene():
+    return scene(2, particles__blocks__0__perturb={"pressure": 0.03, "velocity": 0.2},
+                 physics={"gravity": [0.0, -9.81], "energy_equation": True},
+                 boundaries=[{"kind": "box", "lo": [-1.0, -1.0], "hi": [2.0, 2.0]}],
+                 time__end=4.0, output__frames=80)
+
+
+def _frames(path):
+    with h5py.File(path, "r") as f:
+        fl = f["particles/fluid"]
+        out = {n: fl[n]["value"][...] for n in ("position", "velocity", "density", "pressure", "internal_energy")}
+        out["time"] = fl["position/time"][...]
+        out["step"] = fl["position/step"][...]
+        for n in ("kinetic_energy", "dt", "cfl", "thermal_energy"):
+            out["obs_" + n] = f["observables"][n]["value"][...]
+    return out
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "ref"
+    res = sphrun.run(cfg_of(_scene()), out)
+    assert res.status == "completed"
+    return _frames(out / "trajectory.h5")
+
+
+def test_sigkill_then_resume_is_bit_for_bit(tmp_path, reference):
+    cfg_path = write_yaml(tmp_path / "s.yaml", _scene())
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([*SPHRUN, "run", str(cfg_path), "-o", str(out), "-q"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # wait until a random number of frames is on disk, then kill at once
+    h5 = out / "trajectory.h5"
+    target = random.randint(3, 40)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        try:
+            with h5py.File(h5, "r", locking=False) as f:
+                if f["particles/fluid/position/value"].shape[0] >= target:
+                    break
+        except (OSError, KeyError):
+            pass
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    with h5py.File(h5, "r") as f:  # readable, with its frames up to the last flush
+        n_before = f["particles/fluid/position/value"].shape[0]
+        assert f["parameters"].attrs["status"] == "running"
+    assert 1 <= n_before < len(reference["time"])
+    res = resume(out)
+    assert res.status == "completed"
+    got = _frames(h5)
+    for key, ref in reference.items():
+        assert got[key].shape == ref.shape, key
+        assert np.array_equal(got[key], ref), key
+    assert sphrun.load(out).status == "completed"
+
+
+def test_sigterm_then_cli_resume(tmp_path, reference):
+    """SIGTERM: exit 143, a last frame and checkpoint at the stop; `sphrun resume`
+    then writes the remaining frames exactly as the uninterrupted run did."""
+    cfg_path = write_yaml(tmp_path / "s.yaml", _scene())
+    out = tmp_path / "term"
+    proc = subprocess.Popen([*SPHRUN, "run", str(cfg_path), "-o", str(out), "-q"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        try:
+            with h5py.File(out / "trajectory.h5", "r", locking=False) as f:
+                if f["particles/fluid/position/value"].shape[0] >= 4:
+                    break
+        except (OSError, KeyError):
+            pass
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+    assert proc.returncode == 143
+    assert sphrun.load(out).status == "interrupted"
+    p = subprocess.run([*SPHRUN, "resume", str(out), "-q"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    got = _frames(out / "trajectory.h5")
+    # every frame of the reference, identical, plus at most the one written at the stop
+    idx = np.searchsorted(got["step"], reference["step"])
+    assert np.array_equal(got["step"][idx], reference["step"])
+    assert len(got["step"]) - len(reference["step"]) in (0, 1)
+    for key in ("position", "velocity", "density", "pressure", "internal_energy", "time"):
+        assert np.array_equal(got[key][idx], reference[key]), key
+    for key in ("obs_kinetic_energy", "obs_dt", "obs_cfl", "obs_thermal_energy"):
+        assert np.array_equal(got[key], reference[key]), key
+
+
+def test_max_steps_stop_can_be_resumed(tmp_path, reference):
+    out = tmp_path / "ms"
+    sphrun.run(cfg_of(_scene()), out, max_steps=150)
+    res = resume(out)
+    assert res.status == "completed"
+    got = _frames(out / "trajectory.h5")
+    for key, ref in reference.items():
+        assert np.array_equal(got[key], ref), key
+
+
+def test_resume_refuses_a_completed_run(tmp_path):
+    out = tmp_path / "done"
+    sphrun.run(cfg_of(scene(2, time__end=0.01)), out)
+    with pytest.raises(OutputError, match="end time"):
+        resume(out)
+    with pytest.raises(OutputError, match="no trajectory"):
+        resume(tmp_path / "nothing")
+
+
+def test_same_seed_same_trajectory(tmp_path, reference):
+    """Determinism across processes: a second run from scratch is identical."""
+    out = tmp_path / "again"
+    sphrun.run(cfg_of(_scene()), out)
+    got = _frames(out / "trajectory.h5")
+    for key, ref in reference.items():
+        assert np.array_equal(got[key], ref), key
