@@ -213,9 +213,11 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
         slot = writer.write_checkpoint(*sim.checkpoint())
         writer.write_frame(0, 0.0, sim.frame())
         writer.commit_checkpoint(slot)
+    except OSError as exc:
+        _mark_failed(writer, exc, sim)
+        raise OutputError(f"{outdir}: writing failed ({exc.strerror or exc})") from None
     except BaseException as exc:
-        writer.set_status("failed", f"{type(exc).__name__}: {exc}", 0, 0.0)
-        writer.close()
+        _mark_failed(writer, exc, sim)
         raise
     initial = None
     if rep.status != L.S_OK:
@@ -342,9 +344,12 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     except KeyboardInterrupt:
         status, reason = "interrupted", f"stopped by SIGINT at step {sim.step}"
         run_wall = _time.perf_counter() - t_run0
+    except OSError as exc:
+        _mark_failed(writer, exc, sim)
+        raise OutputError(f"{outdir}: writing failed at step {sim.step} ({exc.strerror or exc}); "
+                          f"the file is marked failed, resume it with `sphrun resume {outdir}`") from None
     except BaseException as exc:
-        writer.set_status("failed", f"{type(exc).__name__}: {exc}", sim.step, sim.time)
-        writer.close()
+        _mark_failed(writer, exc, sim)
         raise
     obs = np.concatenate(obs_all)
     drift, de, dp, rdev = _energy_metrics(obs0, obs)
@@ -371,6 +376,18 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     writer.close()
     (outdir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
     return result
+
+
+def _mark_failed(writer: TrajectoryWriter, exc: BaseException, sim: Simulation) -> None:
+    """Best effort: record the failure in the file (the disk may be full) and close it."""
+    try:
+        writer.set_status("failed", f"{type(exc).__name__}: {exc}", sim.step, sim.time)
+    except Exception:  # noqa: BLE001 - nothing more can be done for the file
+        pass
+    try:
+        writer.close()
+    except Exception:  # noqa: BLE001
+        pass
 
 
 def _json_default(v):

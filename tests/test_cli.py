@@ -82,7 +82,8 @@ def test_info_and_check(tmp_path, tiny):
     assert p.returncode == 2
 
 
-def test_sigterm_stops_cleanly_and_marks_the_file(tmp_path):
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_signal_stops_cleanly_and_marks_the_file(tmp_path, sig, code):
     cfg = write_yaml(tmp_path / "long.yaml", scene(2, particles__blocks__0__perturb={"pressure": 0.02},
                                                   time={"end": 100.0}, output__frames=100000))
     out = tmp_path / "long"
@@ -99,11 +100,12 @@ def test_sigterm_stops_cleanly_and_marks_the_file(tmp_path):
             except (OSError, KeyError):
                 pass
         time.sleep(0.2)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 143, stderr
+    assert proc.returncode == code, stderr
     tr = sphrun.load(out)
-    assert tr.status == "interrupted" and "SIGTERM" in tr.status_reason
+    assert tr.status == "interrupted" and sig.name in tr.status_reason
+    assert "Traceback" not in stderr
     assert tr.time[-1] > 0
 
 
