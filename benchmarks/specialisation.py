@@ -23,7 +23,7 @@ from sphrun.config import parse_config
 from sphrun.engine import Simulation, bytes_per_particle
 from sphrun.scenes import build_particles
 
-from throughput import block_scene
+from sphrun.bench import block_scene
 
 
 def neutral(data: dict) -> dict:

@@ -314,6 +314,21 @@ def collide_particle(i, x, xo, v, point, normal, nvert, verts, rest, fric, two, 
     """
     dim = x.shape[1]
     nw = point.shape[0]
+    # fast path: most particles touch no wall in a step
+    quiet = True
+    for w in range(nw):
+        d1 = _dot_off(x, i, point, w, normal, dim)
+        if nvert[w] == 0:
+            if d1 < 0.0:
+                quiet = False
+                break
+        else:
+            d0 = _dot_off(xo, i, point, w, normal, dim)
+            if (d0 >= 0.0) != (d1 >= 0.0) or (solid[w] >= 0 and d1 < 0.0):
+                quiet = False
+                break
+    if quiet:
+        return 0
     contacts = 0
     hit = True
     it = 0

@@ -286,6 +286,46 @@ def reproduce(
 
 
 @app.command()
+def bench(
+    scaling: bool = typer.Option(False, "--scaling", help="particle-count sweep (2D 1e3..1e6, 3D 1e3..3e5)"),
+    quick: bool = typer.Option(False, "--quick", help="tiny scenes (a smoke test of the benchmark)"),
+    threads: Optional[int] = typer.Option(None, "--threads", min=1, help="numba threads"),
+    cell_size: str = typer.Option("support", "--cell-size", help="support (2h) or half_support (h)"),
+    csv_path: Path = typer.Option(Path("results/bench/bench.csv"), "--csv", help="where to write the table"),
+):
+    """Engine speed: us per particle-step, ns per neighbour pair, bytes per particle."""
+    import numba
+
+    from . import bench as B
+
+    if cell_size not in ("support", "half_support"):
+        raise _fail(SphrunError(f"--cell-size: must be support or half_support, got {cell_size!r}"))
+    if threads:
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    out.print(f"machine: {B.machine()}; numba threads {numba.get_num_threads()}; float64; cell size {cell_size}")
+    if scaling:
+        sizes2 = [1000, 10_000, 100_000, 1_000_000] if not quick else [500, 2000]
+        sizes3 = [1000, 10_000, 100_000, 300_000] if not quick else [500, 2000]
+        results = B.scaling(2, sizes2, cell_size) + B.scaling(3, sizes3, cell_size)
+    else:
+        results = B.standard(quick, cell_size)
+    out.print(f"{'scene':18s} {'particles':>10s} {'neigh':>6s} {'us/p-step':>10s} {'ns/pair':>8s} "
+              f"{'steps/s':>9s} {'B/particle':>10s}")
+    for r in results:
+        out.print(f"{r.scene:18s} {r.particles:10,d} {r.neighbours:6.1f} {r.us_per_particle_step:10.3f} "
+                  f"{r.ns_per_pair:8.2f} {r.steps_per_second:9.1f} {r.bytes_per_particle:10d}")
+    B.write_csv(results, csv_path)
+    out.print(f"table: {csv_path}")
+    if scaling:
+        png = csv_path.with_suffix(".png")
+        B.plot_scaling(results, png)
+        for dim in (2, 3):
+            rs = [r.us_per_particle_step for r in results if r.dim == dim]
+            out.print(f"{dim}D: max/min time per particle-step over the sweep = {max(rs) / min(rs):.2f}")
+        out.print(f"plot: {png}")
+
+
+@app.command()
 def version():
     """Print the sphrun version."""
     out.print(f"sphrun {__version__}")

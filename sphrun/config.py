@@ -130,7 +130,7 @@ class Tait(_Strict):
     """p = p0 ((rho/rho0)^gamma - 1), p0 = rho0 c0^2 / gamma  (paper eq. 11)."""
 
     kind: Literal["tait"]
-    c0: float = Field(gt=0.0, description="reference sound speed [m/s]; Monaghan: c0 >= 10 |u|max")
+    c0: float = Field(gt=0.0, le=3e8, description="reference sound speed [m/s]; Monaghan: c0 >= 10 |u|max")
     gamma: float = Field(7.0, ge=1.0)
 
 
@@ -138,7 +138,7 @@ EOS = Annotated[Union[IdealGas, Tait], Field(discriminator="kind")]
 
 
 class Material(_Strict):
-    rho0: float = Field(1000.0, gt=0.0, description="reference density [kg/m^3]")
+    rho0: float = Field(1000.0, gt=0.0, le=1e9, description="reference density [kg/m^3]")
     eos: EOS
     cv: float = Field(718.0, gt=0.0, description="specific heat at constant volume [J/(kg K)]; T = E / cv")
     energy: float = Field(0.0, ge=0.0, description="default thermal energy per unit mass [J/kg]")
@@ -313,6 +313,9 @@ class Checks(_Strict):
 
 class Run(_Strict):
     threads: Optional[int] = Field(None, ge=1, description="numba threads; default all cores")
+    cell_size: Literal["support", "half_support"] = Field(
+        "support", description="neighbour grid cells: the support 2h (the paper's, 3^D cells searched) "
+                               "or h (5^D cells searched, fewer candidate pairs)")
 
 
 class SceneConfig(_Strict):
@@ -351,9 +354,18 @@ def _check_semantics(cfg: SceneConfig) -> None:
                 raise _Semantic(path + ".hi", f"must exceed lo in every component, got lo={lo} hi={hi}")
 
     box("domain", cfg.domain.lo, cfg.domain.hi)
+    for key, v in (("domain.lo", cfg.domain.lo), ("domain.hi", cfg.domain.hi)):
+        if any(abs(c) > 1e9 for c in v):
+            raise _Semantic(key, f"coordinates must lie within +-1e9 m, got {v}")
+    extent = max(h - l for l, h in zip(cfg.domain.lo, cfg.domain.hi))
+    if cfg.particles.spacing > extent:
+        raise _Semantic("particles.spacing", f"must not exceed the domain's size ({extent:g} m), "
+                                             f"got {cfg.particles.spacing:g}")
     for i, b in enumerate(cfg.particles.blocks):
         p = f"particles.blocks.{i}"
         vec(p + ".velocity", b.velocity)
+        if isinstance(b, LatticeBlock) and b.spacing is not None and b.spacing > extent:
+            raise _Semantic(p + ".spacing", f"must not exceed the domain's size ({extent:g} m), got {b.spacing:g}")
         if isinstance(b, (LatticeBlock, RandomBlock)):
             box(p, b.lo, b.hi)
             for k in range(d):
@@ -440,7 +452,9 @@ _TAGS = {
 
 def _format_validation_error(err: ValidationError) -> tuple[str, str]:
     e = err.errors()[0]
-    loc = [str(x) for x in e["loc"] if not (isinstance(x, str) and x in _TAGS)]
+    # keys come from the user's file: show unprintable ones escaped, so the error stays one line
+    loc = [str(x) if str(x).isprintable() and str(x).strip() == str(x) and str(x) else repr(x)
+           for x in e["loc"] if not (isinstance(x, str) and x in _TAGS)]
     path = ".".join(loc) if loc else "(top level)"
     msg = e["msg"]
     kind = e["type"]
@@ -454,7 +468,8 @@ def _format_validation_error(err: ValidationError) -> tuple[str, str]:
     msg = msg.replace("Input should be", "must be")
     msg = msg.replace("Field required", "missing required key")
     if kind != "missing" and "input" in e and not isinstance(e["input"], (dict, list)):
-        msg += f", got {e['input']!r}"
+        got = repr(e["input"])
+        msg += f", got {got if len(got) <= 60 else got[:57] + '...'}"
     return path, msg
 
 

@@ -216,7 +216,7 @@ def bytes_per_particle(spec: EngineSpec) -> int:
         state += 2 * f8                       # E, dE
     if spec.temp_field:
         state += f8                           # T
-    scratch = 3 * f8 + 4 + 8                  # rhop, p, c; nnb; order
+    scratch = 4 * f8 + 4 + 8                  # rhop, p, c, p/rho^2; nnb; order
     if spec.walls:
         scratch += d * f8                     # xo: positions before the drift
     if spec.needs_velocity:
@@ -271,10 +271,12 @@ class Simulation:
 
         h = cfg.kernel.hdx * cfg.particles.spacing
         self.h = h
-        self.grid = make_grid(cfg.domain.lo, cfg.domain.hi, SUPPORT * h, max_cells=max(8 * n, 1 << 16))
+        reach = 2 if cfg.run.cell_size == "half_support" else 1
+        self.grid = make_grid(cfg.domain.lo, cfg.domain.hi, SUPPORT * h, max_cells=max(8 * n, 1 << 16) * reach**d,
+                              reach=reach)
         nblk = max(1, -(-n // self.engine.BLOCK))
         self.K = (arr(n if sp.walls else 0, d), arr(n if sp.needs_velocity else 0, d), rho.copy(), E.copy(),
-                  arr(n), arr(n), np.zeros(n, np.int32), np.zeros((nblk, self.engine.N_PART)))
+                  arr(n), arr(n), arr(n), np.zeros(n, np.int32), np.zeros((nblk, self.engine.N_PART)))
         g = self.grid
         self.G = (g.lo, np.asarray(cfg.domain.hi, f8), g.inv_cell, g.ncell,
                   np.zeros(g.total + 1, np.int64), np.zeros(g.total, np.int64), np.zeros(n, np.int64))
@@ -368,7 +370,7 @@ class Simulation:
         K = self.K
         src = {
             "position": x, "velocity": v, "density": rho, "mass": m, "acceleration": a,
-            "pressure": K[4], "sound_speed": K[5], "neighbours": K[6],
+            "pressure": K[4], "sound_speed": K[5], "neighbours": K[7],
         }
         if self.spec.energy:
             src["internal_energy"] = E
@@ -408,7 +410,7 @@ class Simulation:
 
     def nbytes_per_particle(self) -> float:
         """Bytes of per-particle arrays actually allocated, divided by N."""
-        per = [a for a in (*self.S, *self.B, *self.K[:7], self.G[6])]
+        per = [a for a in (*self.S, *self.B, *self.K[:8], self.G[6])]
         return sum(a.nbytes for a in per) / self.n
 
     def frame_fields(self) -> list[str]:

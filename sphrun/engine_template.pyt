@@ -7,7 +7,7 @@
 # Serial orchestrators (initialize, advance, observe) take tuples of arrays:
 #   S = (x, v, rho, E, T, m, ids, a, drho, dE, cell)  particle state, sorted by cell
 #   B = a second S: the state is gathered into it in cell order, then swapped
-#   K = (xo, vp, rhop, Ep, p, c, nnb, part)           scratch (xo: walls only,
+#   K = (xo, vp, rhop, Ep, p, c, pr, nnb, part)       scratch (pr = p / rho^2; xo: walls only,
 #                                                     vp: velocity-dependent terms only)
 #   G = (lo, hi, inv_cell, ncell, cell_start, fill, order)
 #   W = (point, normal, nvert, verts, restitution, friction, two_sided, solid, exit_face)
@@ -23,15 +23,13 @@ from numba import njit, prange
 
 from sphrun.boundaries import collide_particle
 from sphrun.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
-                        tait_pressure, tait_sound_speed)
-from sphrun.kernels import cubic_dwdr, cubic_w
+                        tait_pressure_and_sound_speed)
+from sphrun.kernels import cubic_dwdr_over_r, cubic_w
 from sphrun.layout import *  # noqa: F401,F403  (slot and code constants)
 from sphrun.neighbors import bin_particles, row_range
 
 # the pair terms need the (predicted) velocity only for these terms
 NEED_VP = AV or VISC or CONTINUITY or ENERGY
-OYR = 1 if DIM >= 2 else 0
-OZR = 1 if DIM >= 3 else 0
 BLOCK = 2048  # particles per reduction block (fixed: sums do not depend on threads)
 N_PART = 14   # partial observables per block
 
@@ -108,13 +106,15 @@ def _summation_density(x, m, rhop, cell, cell_start, ncell, prm):
     hinv = 1.0 / prm[P_H]
     sup2 = prm[P_SUPPORT2]
     wn = prm[P_WNORM]
+    ry = ncell[3] if DIM >= 2 else 0
+    rz = ncell[3] if DIM >= 3 else 0
     for i in prange(x.shape[0]):
         xi0 = x[i, 0]
         xi1 = x[i, 1] if DIM >= 2 else 0.0
         xi2 = x[i, 2] if DIM >= 3 else 0.0
         s = m[i] * cubic_w(0.0, wn)
-        for oz in range(-OZR, OZR + 1):
-            for oy in range(-OYR, OYR + 1):
+        for oz in range(-rz, rz + 1):
+            for oy in range(-ry, ry + 1):
                 j0, j1 = row_range(cell[i], oy, oz, ncell, cell_start)
                 for j in range(j0, j1):
                     d0 = xi0 - x[j, 0]
@@ -142,9 +142,10 @@ def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, dt):
 
 
 @njit(cache=True, parallel=True)
-def _equation_of_state(rhop, Ep, p, c, prm):
+def _equation_of_state(rhop, Ep, p, c, pr, prm):
     """Pressure and sound speed from the predicted density and energy:
-    ideal gas eqs. (10)/(18), or Tait eq. (11) with c^2 = dp/drho."""
+    ideal gas eqs. (10)/(18), or Tait eq. (11) with c^2 = dp/drho; and
+    pr = p / rho^2, the particle's share of the pressure term (13)."""
     gam = prm[P_GAMMA]
     rho0 = prm[P_RHO0]
     p0 = prm[P_P0]
@@ -154,12 +155,12 @@ def _equation_of_state(rhop, Ep, p, c, prm):
             p[i] = ideal_gas_pressure(rhop[i], Ep[i], gam)
             c[i] = ideal_gas_sound_speed(Ep[i], gam)
         else:
-            p[i] = tait_pressure(rhop[i], rho0, p0, gam)
-            c[i] = tait_sound_speed(rhop[i], rho0, c0, gam)
+            p[i], c[i] = tait_pressure_and_sound_speed(rhop[i], rho0, p0, c0, gam)
+        pr[i] = p[i] / (rhop[i] * rhop[i])
 
 
 @njit(cache=True, parallel=True)
-def _rates(x, vp, rhop, Ep, T, m, p, c, cell, cell_start, ncell, a, drho, dE, nnb,
+def _rates(x, vp, rhop, Ep, T, m, pr, c, cell, cell_start, ncell, a, drho, dE, nnb,
            flo, fhi, ft0, ft1, facc, prm, t):
     """Rates of change by gathering over each particle's neighbours.
 
@@ -192,6 +193,8 @@ def _rates(x, vp, rhop, Ep, T, m, p, c, cell, cell_start, ncell, a, drho, dE, nn
     bb = prm[P_BUOY_BETA]
     T0 = prm[P_T0]
     cv = prm[P_CV]
+    ry = ncell[3] if DIM >= 2 else 0
+    rz = ncell[3] if DIM >= 3 else 0
     for i in prange(x.shape[0]):
         xi0 = x[i, 0]
         xi1 = x[i, 1] if DIM >= 2 else 0.0
@@ -200,7 +203,7 @@ def _rates(x, vp, rhop, Ep, T, m, p, c, cell, cell_start, ncell, a, drho, dE, nn
         vi1 = vp[i, 1] if NEED_VP and DIM >= 2 else 0.0
         vi2 = vp[i, 2] if NEED_VP and DIM >= 3 else 0.0
         rhoi = rhop[i]
-        pri = p[i] / (rhoi * rhoi)
+        pri = pr[i]
         ci = c[i]
         a0 = 0.0
         a1 = 0.0
@@ -208,8 +211,8 @@ def _rates(x, vp, rhop, Ep, T, m, p, c, cell, cell_start, ncell, a, drho, dE, nn
         dr = 0.0
         de = 0.0
         cnt = 0
-        for oz in range(-OZR, OZR + 1):
-            for oy in range(-OYR, OYR + 1):
+        for oz in range(-rz, rz + 1):
+            for oy in range(-ry, ry + 1):
                 j0, j1 = row_range(cell[i], oy, oz, ncell, cell_start)
                 for j in range(j0, j1):
                     d0 = xi0 - x[j, 0]
@@ -222,13 +225,13 @@ def _rates(x, vp, rhop, Ep, T, m, p, c, cell, cell_start, ncell, a, drho, dE, nn
                     if r2 == 0.0:
                         continue  # coincident particles: grad W = 0 by symmetry
                     r = math.sqrt(r2)
-                    f = cubic_dwdr(r * hinv, gn) / r  # grad_i W_ij = f * r_ij
+                    f = cubic_dwdr_over_r(r * hinv, r, gn, hinv)  # grad_i W_ij = f * r_ij
                     u0 = vi0 - vp[j, 0] if NEED_VP else 0.0
                     u1 = vi1 - vp[j, 1] if NEED_VP and DIM >= 2 else 0.0
                     u2 = vi2 - vp[j, 2] if NEED_VP and DIM >= 3 else 0.0
                     udotr = u0 * d0 + u1 * d1 + u2 * d2
                     rhoj = rhop[j]
-                    pij = pri + p[j] / (rhoj * rhoj)
+                    pij = pri + pr[j]
                     if AV:
                         if udotr < 0.0:
                             mu = h * udotr / (r2 + eta2)
@@ -291,15 +294,15 @@ def _evaluate(S, K, G, X, prm, t, dt):
     dt is the step that led to t (0 at the start: the predictor is the identity).
     """
     x, v, rho, E, T, m, ids, a, drho, dE, cell = S
-    xo, vp, rhop, Ep, p, c, nnb, part = K
+    xo, vp, rhop, Ep, p, c, pr, nnb, part = K
     lo, hi, inv_cell, ncell, cell_start, fill, order = G
     flo, fhi, ft0, ft1, facc = X
     _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, dt)
     if SUMMATION:
         _summation_density(x, m, rhop, cell, cell_start, ncell, prm)
         rho[:] = rhop
-    _equation_of_state(rhop, Ep, p, c, prm)
-    _rates(x, vp, rhop, Ep, T, m, p, c, cell, cell_start, ncell, a, drho, dE, nnb,
+    _equation_of_state(rhop, Ep, p, c, pr, prm)
+    _rates(x, vp, rhop, Ep, T, m, pr, c, cell, cell_start, ncell, a, drho, dE, nnb,
            flo, fhi, ft0, ft1, facc, prm, t)
 
 
@@ -393,7 +396,7 @@ def observe(S, K, G, prm, obs, row):
     out of bounds.  The CFL check is done by the caller, which knows dt.
     """
     x, v, rho, E, T, m, ids, a, drho, dE, cell = S
-    xo, vp, rhop, Ep, p, c, nnb, part = K
+    xo, vp, rhop, Ep, p, c, pr, nnb, part = K
     lo, hi, inv_cell, ncell, cell_start, fill, order = G
     _reduce_blocks(x, v, rho, E, m, a, c, nnb, part, lo, hi, prm)
     nblk = part.shape[0]
@@ -518,7 +521,7 @@ def _drift(x, v, xo, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap):
 @njit(cache=True)
 def _step(S, K, W, dt, gap):
     x, v, rho, E, T, m, ids, a, drho, dE, cell = S
-    xo, vp, rhop, Ep, p, c, nnb, part = K
+    xo, vp, rhop, Ep, p, c, pr, nnb, part = K
     wp, wn, wnv, wv, wr, wf, w2, ws, we = W
     _kick(v, rho, E, a, drho, dE, dt)
     _drift(x, v, xo, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap)

@@ -48,6 +48,16 @@ def tait_sound_speed(rho, rho0, c0, gamma):
 
 
 @njit(cache=True, inline="always")
+def tait_pressure_and_sound_speed(rho, rho0, p0, c0, gamma):
+    """Both at once; gamma = 7 (the usual choice) by multiplications instead of pow."""
+    r = rho / rho0
+    if gamma == 7.0:
+        r3 = r * r * r
+        return p0 * (r3 * r3 * r - 1.0), c0 * r3
+    return p0 * (r**gamma - 1.0), c0 * r ** (0.5 * (gamma - 1.0))
+
+
+@njit(cache=True, inline="always")
 def tait_energy(rho, rho0, p0, gamma):
     """Elastic energy per unit mass e(rho) = int_{rho0}^{rho} p/rho'^2 drho'."""
     if gamma == 1.0:

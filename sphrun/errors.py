@@ -5,10 +5,19 @@ from __future__ import annotations
 from typing import Optional
 
 
+def one_line(text: str) -> str:
+    """Escape anything that is not printable (user-supplied keys or values may
+    hold newlines or control characters), so an error stays one line."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+
+
 class SphrunError(Exception):
     """Base class: a user-facing error (exit code 2, no traceback)."""
 
     exit_code = 2
+
+    def __str__(self) -> str:
+        return one_line(super().__str__())
 
 
 class ConfigError(SphrunError):

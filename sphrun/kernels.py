@@ -63,6 +63,18 @@ def cubic_dwdr(q, g_norm):
     return 0.0
 
 
+@njit(cache=True, inline="always")
+def cubic_dwdr_over_r(q, r, g_norm, hinv):
+    """(dW/dr) / r, so that grad_i W_ij = this * r_ij; no division inside s <= 1,
+    where (dW/dr)/r = sigma/h^(D+2) (-3 + 9/4 s)."""
+    if q <= 1.0:
+        return g_norm * hinv * (-3.0 + 2.25 * q)
+    if q <= 2.0:
+        t = 2.0 - q
+        return -g_norm * 0.75 * t * t / r
+    return 0.0
+
+
 def w(r: np.ndarray, h: float, dim: int) -> np.ndarray:
     """Vectorised W(r, h) for analysis and tests."""
     q = np.asarray(r, dtype=float) / h

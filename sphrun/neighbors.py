@@ -27,28 +27,37 @@ class Grid:
 
     lo: np.ndarray        # (D,)
     inv_cell: np.ndarray  # (D,) 1 / cell size
-    ncell: np.ndarray     # (3,) int64 cells per axis (1 for unused axes)
+    ncell: np.ndarray     # (4,) int64: cells per axis (1 for unused axes), then the reach R
+
+    @property
+    def reach(self) -> int:
+        """Neighbours lie within R cells along each axis (cells >= support / R)."""
+        return int(self.ncell[3])
 
     @property
     def total(self) -> int:
-        return int(np.prod(self.ncell))
+        return int(np.prod(self.ncell[:3]))
 
 
-def make_grid(lo, hi, radius: float, max_cells: int | None = None) -> Grid:
-    """Grid over [lo, hi] with cells at least ``radius`` wide.
+def make_grid(lo, hi, radius: float, max_cells: int | None = None, reach: int = 1) -> Grid:
+    """Grid over [lo, hi] with cells at least ``radius / reach`` wide.
 
-    ``max_cells`` bounds memory for large, sparse domains: the grid is coarsened
-    (cells grow, correctness is kept) until it holds at most that many cells.
+    ``reach = 1`` is the paper's grid (cells of the support 2h, 3^D cells
+    searched); ``reach = 2`` uses cells of h and searches 5^D of them, which
+    visits fewer candidate pairs per neighbour in 2D and 3D.  ``max_cells``
+    bounds memory for large, sparse domains: the grid is coarsened (cells grow,
+    correctness is kept) until it holds at most that many cells.
     """
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     dim = lo.size
-    n = np.maximum(1, np.floor((hi - lo) / radius)).astype(np.int64)
+    n = np.maximum(1, np.floor((hi - lo) * reach / radius)).astype(np.int64)
     if max_cells is not None:
         while np.prod(n) > max_cells:
             n = np.maximum(1, n // 2)
-    ncell = np.ones(3, dtype=np.int64)
+    ncell = np.ones(4, dtype=np.int64)
     ncell[:dim] = n
+    ncell[3] = reach
     inv_cell = n / (hi - lo)
     return Grid(lo=lo, inv_cell=inv_cell.astype(np.float64), ncell=ncell)
 
@@ -94,18 +103,19 @@ def bin_particles(x, lo, inv_cell, ncell, cell_of, cell_start, fill, order):
 
 @njit(cache=True)
 def row_range(c, oy, oz, ncell, cell_start):
-    """Sorted index range [start, end) of the 3 cells (x-1, x, x+1) of cell ``c``'s
-    row shifted by (oy, oz); empty outside the grid."""
+    """Sorted index range [start, end) of the cells x-R .. x+R (R = ncell[3]) of
+    cell ``c``'s row shifted by (oy, oz); empty outside the grid."""
     nx = ncell[0]
     ny = ncell[1]
     nz = ncell[2]
+    r = ncell[3]
     cx = c % nx
     cy = (c // nx) % ny + oy
     cz = c // (nx * ny) + oz
     if cy < 0 or cy >= ny or cz < 0 or cz >= nz:
         return 0, 0
-    x0 = cx - 1 if cx > 0 else 0
-    x1 = cx + 1 if cx + 1 < nx else nx - 1
+    x0 = cx - r if cx >= r else 0
+    x1 = cx + r if cx + r < nx else nx - 1
     base = nx * (cy + ny * cz)
     return cell_start[base + x0], cell_start[base + x1 + 1]
 
@@ -119,8 +129,8 @@ def _walk(xs, cell_of, cell_start, ncell, radius2, starts, out):
     """
     n = xs.shape[0]
     dim = xs.shape[1]
-    oyr = 1 if dim >= 2 else 0
-    ozr = 1 if dim >= 3 else 0
+    oyr = ncell[3] if dim >= 2 else 0
+    ozr = ncell[3] if dim >= 3 else 0
     write = out.shape[0] > 0
     for i in range(n):
         k = 0
@@ -154,13 +164,14 @@ def sort_by_cell(x: np.ndarray, grid: Grid):
     return order, cell_of[order], cell_start
 
 
-def neighbor_lists(x: np.ndarray, lo, hi, radius: float, max_cells: int | None = None) -> list[set[int]]:
+def neighbor_lists(x: np.ndarray, lo, hi, radius: float, max_cells: int | None = None,
+                   reach: int = 1) -> list[set[int]]:
     """Neighbours (r < radius, excluding self) of each particle via the cell grid,
     walked exactly as the engine walks it.  Indices refer to the input order."""
     x = np.ascontiguousarray(x, dtype=np.float64)
     if x.ndim != 2:
         raise ValueError("x must have shape (N, D)")
-    grid = make_grid(lo, hi, radius, max_cells)
+    grid = make_grid(lo, hi, radius, max_cells, reach)
     order, cell_sorted, cell_start = sort_by_cell(x, grid)
     xs = x[order]
     n = x.shape[0]

@@ -30,7 +30,7 @@ from . import config as C
 from . import layout as L
 from .boundaries import build_walls
 from .engine import EngineSpec, Simulation, bytes_per_particle
-from .errors import OutputError
+from .errors import OutputError, SphrunError
 from .io import TrajectoryWriter
 from .scenes import build_particles, check_memory, count_particles
 
@@ -196,7 +196,11 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
     cfg_text = C.dump_config(cfg)
     (outdir / "config.yaml").write_text(cfg_text)
 
-    sim = Simulation(cfg, particles, walls=walls, source=source)
+    try:
+        sim = Simulation(cfg, particles, walls=walls, source=source)
+    except (OverflowError, ZeroDivisionError) as exc:
+        raise SphrunError(f"{source}: scene parameters overflow float64 ({exc}); check the magnitudes of "
+                          "particles.spacing, material and physics values") from None
     writer = TrajectoryWriter(
         outdir / "trajectory.h5", dim=cfg.dimension, mass=particles.mass, domain_lo=cfg.domain.lo,
         domain_hi=cfg.domain.hi, fields=sim.frame_fields(), config_text=cfg_text,

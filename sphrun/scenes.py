@@ -37,9 +37,16 @@ class ParticleSet:
         return int(self.x.shape[0])
 
 
+_HUGE = 2**62  # more particles than any machine holds: counts are capped here
+
+
 def _lattice_shape(lo, hi, dx) -> list[int]:
     # a small tolerance so that (hi - lo) / dx = 10 - 1e-15 still gives 10 layers
-    return [max(1, int(math.floor((h - l) / dx + 1e-9))) for l, h in zip(lo, hi)]
+    out = []
+    for l, h in zip(lo, hi):
+        layers = (h - l) / dx + 1e-9
+        out.append(max(1, int(math.floor(layers))) if layers < _HUGE else _HUGE)
+    return out
 
 
 def count_particles(cfg: C.SceneConfig) -> int:
@@ -52,7 +59,7 @@ def count_particles(cfg: C.SceneConfig) -> int:
             total += b.count
         else:
             total += len(b.positions)
-    return total
+    return min(total, _HUGE)
 
 
 def available_memory() -> int:
@@ -72,8 +79,8 @@ def available_memory() -> int:
 
 def check_memory(n: int, bytes_per_particle: int, source: str) -> None:
     """Refuse, before allocating, a scene that will not fit in memory."""
-    need = n * bytes_per_particle
-    have = available_memory()
+    need = float(n) * bytes_per_particle
+    have = float(available_memory())
     if need > 0.8 * have:
         raise SphrunError(
             f"{source}: particles: {n:,} particles need about {need / 2**30:.1f} GiB "

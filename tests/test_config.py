@@ -55,6 +55,11 @@ def test_unknown_key_lists_the_valid_ones(tmp_path):
     assert "c0" in msg and "gamma" in msg
 
 
+def test_unprintable_key_stays_on_one_line(tmp_path):
+    msg = _err(scene(2, **{"\x1e": 1}), tmp_path)
+    assert "'\\x1e': unknown key" in msg and len(msg.splitlines()) == 1
+
+
 def test_unknown_top_level_key(tmp_path):
     msg = _err(scene(2, solver="wcsph"), tmp_path)
     assert "solver: unknown key" in msg and "particles" in msg

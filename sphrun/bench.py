@@ -1,0 +1,157 @@
+"""Engine benchmarks: cost per particle-step on standard scenes, and its scaling.
+
+Scenes: a stiff-gas block at rest on the floor of a closed box (the start of
+a dam break), h = 1.3 dx, cubic spline, float64 (about 21 neighbours in 2D and
+75 in 3D), and the paper's 1000-particle 3D stability run for the small-scene
+step rate.  Timings exclude compilation (a warm-up chunk runs first) and
+include everything a step does: kick, drift, walls, sort, density, EOS, rates,
+kick, observables and checks.  Each figure is the best of ``repeats`` timed
+chunks, since shared machines are noisy.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import platform
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Optional
+
+import numba
+
+from .config import load_config, parse_config
+from .engine import Simulation, bytes_per_particle
+from .scenes import build_particles
+
+
+def block_scene(dim: int, n: int, hdx: float = 1.3, cell_size: str = "support") -> dict:
+    """A block of ~n particles (side 1 m) at rest in a box, under gravity."""
+    side = max(1, round(n ** (1.0 / dim)))
+    dx = 1.0 / side
+    dom_hi = [2.0] * (dim - 1) + [1.5]
+    g = [0.0] * dim
+    g[-1] = -9.81
+    return {
+        "name": f"block{dim}d", "dimension": dim,
+        "domain": {"lo": [0.0] * dim, "hi": dom_hi},
+        "particles": {"spacing": dx, "blocks": [{"kind": "lattice", "lo": [0.0] * dim, "hi": [1.0] * dim}]},
+        "kernel": {"hdx": hdx},
+        "material": {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 45.0, "gamma": 7.0}},
+        "physics": {"gravity": g, "artificial_viscosity": {"alpha": 0.1, "beta": 0.0}},
+        "boundaries": [{"kind": "box", "lo": [0.0] * dim, "hi": dom_hi}],
+        "time": {"end": 1e9},
+        "run": {"cell_size": cell_size},
+    }
+
+
+@dataclass
+class BenchResult:
+    scene: str
+    dim: int
+    particles: int
+    neighbours: float
+    steps: int
+    threads: int
+    cell_size: str
+    us_per_particle_step: float
+    ns_per_pair: float
+    steps_per_second: float
+    bytes_per_particle: int
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores"
+
+
+def measure(sim: Simulation, scene: str, steps: int, repeats: int = 3) -> BenchResult:
+    sim.initialize()
+    sim.advance(1e18, max(5, steps // 10))  # warm-up
+    best = float("inf")
+    neigh = 0.0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        done = 0
+        while done < steps:
+            rep = sim.advance(1e18, steps - done)
+            if rep.steps == 0:
+                break
+            done += rep.steps
+        best = min(best, (time.perf_counter() - t0) / max(done, 1))
+        neigh = float(rep.obs[:, 14].mean())
+    per = best / sim.n
+    return BenchResult(
+        scene=scene, dim=sim.dim, particles=sim.n, neighbours=neigh, steps=steps, threads=numba.get_num_threads(),
+        cell_size=sim.cfg.run.cell_size, us_per_particle_step=per * 1e6,
+        ns_per_pair=per * 1e9 / max(neigh, 1e-9), steps_per_second=1.0 / best,
+        bytes_per_particle=bytes_per_particle(sim.spec),
+    )
+
+
+def block(dim: int, n: int, steps: int, cell_size: str = "support", repeats: int = 3) -> BenchResult:
+    cfg = parse_config(block_scene(dim, n, cell_size=cell_size))
+    return measure(Simulation(cfg, build_particles(cfg)), f"block {dim}D", steps, repeats)
+
+
+def stability_1000(steps: int = 2000, cell_size: str = "support", configs: Optional[Path] = None) -> BenchResult:
+    from .paper import configs_dir
+
+    path = (configs or configs_dir()) / "paper" / "stability_1000.yaml"
+    cfg = load_config(path, {"run.cell_size": cell_size, "time.end": 1e9})
+    return measure(Simulation(cfg, build_particles(cfg)), "stability_1000 3D", steps)
+
+
+def standard(quick: bool = False, cell_size: str = "support") -> list[BenchResult]:
+    if quick:
+        return [block(2, 2000, 20, cell_size, 1), block(3, 2000, 10, cell_size, 1)]
+    return [block(2, 100_000, 100, cell_size), block(3, 100_000, 30, cell_size),
+            stability_1000(2000, cell_size)]
+
+
+def scaling(dim: int, sizes: list[int], cell_size: str = "support") -> list[BenchResult]:
+    out = []
+    for n in sizes:
+        steps = int(min(400, max(10, 3e7 / n)))
+        out.append(block(dim, n, steps, cell_size, repeats=2 if n >= 10**6 else 3))
+    return out
+
+
+def write_csv(results: list[BenchResult], path: Path) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(asdict(results[0]).keys()) + ["machine"])
+        w.writeheader()
+        for r in results:
+            w.writerow({**asdict(r), "machine": machine()})
+
+
+def plot_scaling(results: list[BenchResult], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for dim in sorted({r.dim for r in results}):
+        rs = [r for r in results if r.dim == dim]
+        ax.semilogx([r.particles for r in rs], [r.us_per_particle_step for r in rs], "o-",
+                    label=f"{dim}D, ~{rs[-1].neighbours:.0f} neighbours")
+    ax.set_xlabel("particles")
+    ax.set_ylabel("time per particle-step [us]")
+    ax.set_ylim(bottom=0)
+    ax.set_title(f"sphrun cost scaling ({results[0].threads} threads, {machine()})", fontsize=9)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
