@@ -108,7 +108,7 @@ def _summary(r) -> None:
         f"wall time     {r.wall_time:.2f} s   (engine set-up + first evaluation {r.compile_time:.2f} s)",
         f"speed         {r.particle_steps_per_second:,.0f} particle-steps/s",
         f"max CFL       {r.max_cfl:.3g}  (u_max dt / dx, bound {r.cfl_bound:g})",
-        f"dt limits     " + ", ".join(f"{k} {v}" for k, v in r.limit_counts.items()),
+        "dt limits     " + ", ".join(f"{k} {v}" for k, v in r.limit_counts.items()),
         f"energy drift  {r.energy_drift:+.3e}  (dE = {r.energy_change:+.4g} J)",
         f"momentum      |dP| = {r.momentum_drift:.3e} kg m/s",
         f"max |rho-rho0|/rho0  {r.max_density_deviation:.3e}",

@@ -322,7 +322,7 @@ def xdmf_text(h5name: str, dim: int, n: int, times: np.ndarray, fields: list[str
             path = f"/particles/fluid/{name}/value"
             if name == "velocity":
                 if dim == 3:
-                    out.append(f'<Attribute Name="velocity" AttributeType="Vector" Center="Node">'
+                    out.append('<Attribute Name="velocity" AttributeType="Vector" Center="Node">'
                                + _slab(h5name, path, k, nf, n, 3) + "</Attribute>")
                 else:
                     for c, ax in zip(range(dim), "xyz"):

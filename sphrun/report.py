@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import base64
 import html
-import io as _io
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional

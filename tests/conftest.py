@@ -44,3 +44,21 @@ def write_yaml(path: Path, data) -> Path:
 @pytest.fixture
 def tmp_results(tmp_path):
     return tmp_path / "results"
+
+
+def wait_for_frames(h5: Path, frames: int, timeout: float = 120.0) -> None:
+    """Poll a trajectory another process is writing until it holds ``frames`` frames."""
+    import time
+
+    import h5py
+
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            with h5py.File(h5, "r", locking=False) as f:
+                if f["particles/fluid/position/value"].shape[0] >= frames:
+                    return
+        except (OSError, KeyError):
+            pass
+        time.sleep(0.01)
+    raise TimeoutError(f"{h5}: fewer than {frames} frames after {timeout} s")

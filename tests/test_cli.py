@@ -1,19 +1,15 @@
 """The command line: exit codes, output folders, summaries, interruption, shipped configs."""
 
-import os
 import signal
 import subprocess
 import sys
-import time
-from pathlib import Path
 
-import h5py
 import pytest
 
 import sphrun
 from sphrun.config import load_config
 
-from conftest import ROOT, scene, write_yaml
+from conftest import ROOT, scene, wait_for_frames, write_yaml
 
 SPHRUN = [sys.executable, "-m", "sphrun.cli"]
 
@@ -89,17 +85,7 @@ def test_signal_stops_cleanly_and_marks_the_file(tmp_path, sig, code):
     out = tmp_path / "long"
     proc = subprocess.Popen([*SPHRUN, "run", str(cfg), "-o", str(out), "-q"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    h5 = out / "trajectory.h5"
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        if h5.exists() and (out / "trajectory.xmf").exists():
-            try:
-                with h5py.File(h5, "r", locking=False) as f:
-                    if f["particles/fluid/position/value"].shape[0] >= 3:
-                        break
-            except (OSError, KeyError):
-                pass
-        time.sleep(0.2)
+    wait_for_frames(out / "trajectory.h5", 3)
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == code, stderr

@@ -8,7 +8,7 @@ import pytest
 from sphrun.config import load_config
 from sphrun.errors import ConfigError
 
-from conftest import cfg_of, scene, write_yaml
+from conftest import scene, write_yaml
 
 
 def _err(data, tmp_path):

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 import sphrun
-from sphrun import layout as L
 from sphrun.config import parse_config
 
 from conftest import cfg_of, scene

@@ -1,13 +1,11 @@
 """Paper reproduction and reports: every figure and metric exists, stability runs are stable."""
 
-import json
 
-import numpy as np
 import pytest
 
 import sphrun
 from sphrun.paper import PAPER_RUNS, STABILITY_RUNS, reproduce
-from sphrun.report import metrics, report_run, write_index
+from sphrun.report import report_run, write_index
 
 from conftest import cfg_of, scene
 

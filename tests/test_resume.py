@@ -5,7 +5,6 @@ import random
 import signal
 import subprocess
 import sys
-import time
 
 import h5py
 import numpy as np
@@ -15,7 +14,7 @@ import sphrun
 from sphrun.errors import OutputError
 from sphrun.runner import resume
 
-from conftest import cfg_of, scene, write_yaml
+from conftest import cfg_of, scene, wait_for_frames, write_yaml
 
 SPHRUN = [sys.executable, "-m", "sphrun.cli"]
 
@@ -53,16 +52,7 @@ def test_sigkill_then_resume_is_bit_for_bit(tmp_path, reference):
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     # wait until a random number of frames is on disk, then kill at once
     h5 = out / "trajectory.h5"
-    target = random.randint(3, 40)
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        try:
-            with h5py.File(h5, "r", locking=False) as f:
-                if f["particles/fluid/position/value"].shape[0] >= target:
-                    break
-        except (OSError, KeyError):
-            pass
-        time.sleep(0.01)
+    wait_for_frames(h5, random.randint(3, 40))
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     assert proc.returncode == -signal.SIGKILL
@@ -86,15 +76,7 @@ def test_sigterm_then_cli_resume(tmp_path, reference):
     out = tmp_path / "term"
     proc = subprocess.Popen([*SPHRUN, "run", str(cfg_path), "-o", str(out), "-q"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        try:
-            with h5py.File(out / "trajectory.h5", "r", locking=False) as f:
-                if f["particles/fluid/position/value"].shape[0] >= 4:
-                    break
-        except (OSError, KeyError):
-            pass
-        time.sleep(0.05)
+    wait_for_frames(out / "trajectory.h5", 4)
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=60)
     assert proc.returncode == 143

@@ -9,7 +9,7 @@ alpha = beta = 0), and must carry fewer arrays.
 import numpy as np
 import pytest
 
-from sphrun.engine import EngineSpec, Simulation, bytes_per_particle
+from sphrun.engine import Simulation, bytes_per_particle
 from sphrun.scenes import build_particles
 
 from conftest import cfg_of, scene
