@@ -81,7 +81,8 @@ def run(
                     res = resume_scene(outdir, max_steps=max_steps, on_progress=on_progress)
                 else:
                     res = run_scene(cfg, outdir, overwrite=overwrite, max_steps=max_steps, source=str(path),
-                                    config_path=path, on_progress=on_progress)
+                                    config_path=path, on_progress=on_progress,
+                                    on_warning=lambda w: err.print(f"[yellow]warning:[/] {w}", markup=True))
                 prog.update(task, completed=res.time)
         except SphrunError as exc:
             raise _fail(exc)
@@ -115,6 +116,8 @@ def _summary(r) -> None:
     ]
     if r.failed_particles:
         lines.append(f"particles at fault  {r.failed_particles}")
+    for w in r.warnings:
+        lines.append(f"[yellow]warning[/]       {w}")
     out.print("\n".join(lines), markup=True, soft_wrap=True)
 
 
@@ -283,6 +286,43 @@ def reproduce(
     if unstable:
         out.print(f"[red]not stable:[/] {', '.join(unstable)}", markup=True)
         raise typer.Exit(3)
+
+
+@app.command()
+def stability(
+    config: Path = typer.Argument(..., help="scene YAML file"),
+    vary: List[str] = typer.Option(..., "--vary", help="KEY=V1,V2,... (dotted key); give one or two"),
+    results: Optional[Path] = typer.Option(None, "--results", help="output folder (default results/stability/NAME)"),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="cap on steps per run"),
+    sets: List[str] = typer.Option([], "--set", help="override a config key for every point: KEY=VALUE"),
+):
+    """Map where a scene is stable over one or two config keys (stability.csv, stability.png)."""
+    from .stability import first_unstable, parse_vary, stability_map
+
+    try:
+        grid = parse_vary(vary)
+        if len(grid) > 2:
+            raise SphrunError("--vary: give one or two keys")
+        cfg = _load(config, sets)
+        out_dir = results or Path("results") / "stability" / (cfg.name or config.stem)
+
+        def on_point(p):
+            vals = " ".join(f"{k}={v}" for k, v in p.values.items())
+            out.print(f"{vals:36s} {'stable' if p.stable else 'UNSTABLE':9s} max CFL {p.max_cfl:9.3g} "
+                      f"drift {p.energy_drift:+.2e}  {p.reason}")
+
+        points = stability_map(config, grid, out_dir, max_steps=max_steps, overrides=_overrides(sets),
+                               on_point=on_point)
+    except SphrunError as exc:
+        raise _fail(exc)
+    keys = list(grid)
+    rows = grid[keys[1]] if len(keys) > 1 else [None]
+    for r in rows:
+        sub = [p for p in points if r is None or p.values[keys[1]] == r]
+        v = first_unstable(sub, keys[0])
+        where = f" at {keys[1]} = {r}" if r is not None else ""
+        out.print(f"{keys[0]}{where}: " + (f"first unstable at {v}" if v is not None else "stable at every value"))
+    out.print(f"map: {out_dir / 'stability.png'}  table: {out_dir / 'stability.csv'}")
 
 
 @app.command()

@@ -309,6 +309,13 @@ class Checks(_Strict):
     density_factor: Optional[float] = Field(
         None, gt=1.0, description="unstable if rho/rho0 leaves [1/f, f]; default off"
     )
+    energy_growth: Optional[float] = Field(
+        None, gt=0.0, description="unstable if total energy grows by more than this fraction of its scale "
+                                  "(max of |E0| and the largest kinetic energy); for unforced scenes"
+    )
+    warn: list[Literal["cfl", "domain", "density", "energy"]] = Field(
+        [], description="checks that warn (first step and count recorded) instead of stopping the run; "
+                        "non-finite values always stop it")
 
 
 class Run(_Strict):
@@ -398,6 +405,8 @@ def _check_semantics(cfg: SceneConfig) -> None:
         vec(f"physics.external_forces.{i}.acceleration", f.acceleration)
         if not f.t_end > f.t_start:
             raise _Semantic(f"physics.external_forces.{i}.t_end", "must exceed t_start")
+    if cfg.checks.energy_growth is not None and ph.external_forces:
+        raise _Semantic("checks.energy_growth", "scripted pushes add energy: the check needs a scene without them")
     if isinstance(cfg.material.eos, IdealGas) and not ph.energy_equation:
         raise _Semantic("physics.energy_equation", "must be true for material.eos.kind = ideal_gas")
     if ph.buoyancy is not None and ph.gravity is None:

@@ -291,6 +291,7 @@ class Simulation:
         )
         self.prm = self._params(h)
         self.sc = np.zeros(3)  # t, next dt, next dt's limit
+        self.warnings = np.zeros((L.N_STATUS, 3))  # per check: count, first time, first particle
         self.obs = np.zeros((obs_rows, L.N_OBS))
         self.step = 0
         self.initialized = False
@@ -335,6 +336,9 @@ class Simulation:
         prm[L.P_T_END] = tm.end
         prm[L.P_CFL_MAX] = cfg.checks.cfl_max
         prm[L.P_RHO_FACTOR] = cfg.checks.density_factor or 0.0
+        prm[L.P_E_GROWTH] = cfg.checks.energy_growth or 0.0
+        for name in cfg.checks.warn:
+            prm[L.P_WARN + L.CHECK_KEYS[name]] = 1.0
         return prm
 
     # -- driving ------------------------------------------------------------------
@@ -347,9 +351,15 @@ class Simulation:
         return float(self.sc[1])
 
     def initialize(self) -> StepReport:
-        """Sort, density, EOS, rates and the first dt at t = 0."""
+        """Sort, density, EOS, rates and the first dt at t = 0; compiles (or loads) the whole engine."""
         status, bad = self.engine.initialize(self.S, self.B, self.K, self.G, self.X, self.prm, self.sc,
                                              self.obs)
+        o = self.obs[0]
+        self.prm[L.P_E0] = o[L.O_EKIN] + o[L.O_ETHERM] + o[L.O_EPOT]
+        self.prm[L.P_E_SCALE] = max(abs(self.prm[L.P_E0]), o[L.O_EKIN], 1e-300)
+        # a call that takes no step: compiles advance now, not inside the first timed chunk
+        self.engine.advance(self.S, self.B, self.K, self.G, self.W, self.X, self.prm, self.sc,
+                            float(self.sc[0]), 0, self.obs[1:], self.warnings)
         self.initialized = True
         return StepReport(0, int(status), int(bad), self.obs[:1].copy())
 
@@ -359,7 +369,8 @@ class Simulation:
             self.initialize()
         max_steps = int(min(max_steps, self.obs.shape[0]))
         steps, status, bad = self.engine.advance(self.S, self.B, self.K, self.G, self.W, self.X,
-                                                 self.prm, self.sc, float(t_stop), max_steps, self.obs)
+                                                 self.prm, self.sc, float(t_stop), max_steps, self.obs,
+                                                 self.warnings)
         self.step += int(steps)
         return StepReport(int(steps), int(status), int(bad), self.obs[:steps].copy())
 

@@ -546,7 +546,7 @@ def _fastest(v, umax):
 
 
 @njit(cache=True)
-def advance(S, B, K, G, W, X, prm, sc, t_stop, max_steps, obs):
+def advance(S, B, K, G, W, X, prm, sc, t_stop, max_steps, obs, wrn):
     """Kick-drift-kick leap-frog steps until time t_stop or max_steps.
 
     Per step (paper eqs. 21-22):
@@ -557,7 +557,8 @@ def advance(S, B, K, G, W, X, prm, sc, t_stop, max_steps, obs):
       5. kick:    u, rho, E += dt/2 * rates(t + dt)
       6. observables and stability checks; next dt from the limits
     sc = [t, dt_next, limit_next] is updated in place; the state is handed back
-    in S.  Returns (steps taken, status code, sorted index at fault or -1);
+    in S.  A check set to warn (prm[P_WARN + code] = 1) does not stop the run:
+    wrn[code] counts its violations and keeps the first time and particle.  Returns (steps taken, status code, sorted index at fault or -1);
     obs[k] holds step k's observables.
     """
     steps = 0
@@ -594,6 +595,21 @@ def advance(S, B, K, G, W, X, prm, sc, t_stop, max_steps, obs):
         if status == S_OK and not cfl <= prm[P_CFL_MAX]:
             status = S_CFL
             bad = _fastest(cur[1], umax)
+        if status == S_OK and prm[P_E_GROWTH] > 0.0:
+            ek = obs[steps, O_EKIN]
+            if ek > prm[P_E_SCALE]:
+                prm[P_E_SCALE] = ek
+            growth = (ek + obs[steps, O_ETHERM] + obs[steps, O_EPOT] - prm[P_E0]) / prm[P_E_SCALE]
+            if not growth <= prm[P_E_GROWTH]:
+                status = S_ENERGY
+                bad = -1
+        if status != S_OK and status != S_NONFINITE and prm[P_WARN + status] > 0.0:
+            if wrn[status, 0] == 0:
+                wrn[status, 1] = sc[0]
+                wrn[status, 2] = bad
+            wrn[status, 0] += 1
+            status = S_OK
+            bad = -1
         dtn, limn = next_dt(prm, umax, obs[steps, O_CMAX], amax)
         sc[1] = dtn
         sc[2] = limn

@@ -265,6 +265,8 @@ class TrajectoryWriter:
         for k, v in summary.items():
             if isinstance(v, (int, float, str, np.integer, np.floating)):
                 g.attrs[k] = v
+        if summary.get("warnings"):
+            g.attrs["warnings"] = np.array(summary["warnings"], dtype=_STR)
         self.f.flush()
 
     def close(self) -> None:

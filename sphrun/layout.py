@@ -32,7 +32,11 @@ P_DT_MAX = 23
 P_T_END = 24
 P_CFL_MAX = 25
 P_RHO_FACTOR = 26  # <= 0: off
-N_PRM = 27
+P_E_GROWTH = 27    # bound on (E - E0) / scale; <= 0: off
+P_E0 = 28          # initial total energy (set after initialize)
+P_E_SCALE = 29     # energy scale: max(|E0|, largest kinetic energy seen)
+P_WARN = 30        # N_STATUS (6) slots, indexed by status code: 1 = warn instead of stop
+N_PRM = 36
 
 # ---- obs: per-step observables (one row per step)
 O_TIME = 0
@@ -72,5 +76,10 @@ S_NONFINITE = 1
 S_CFL = 2
 S_DOMAIN = 3
 S_DENSITY = 4
+S_ENERGY = 5
+N_STATUS = 6
 STATUS_NAMES = ("ok", "non-finite value", "CFL number above its bound", "particle left the domain",
-                "density out of bounds")
+                "density out of bounds", "energy grew beyond its bound")
+if P_WARN + N_STATUS > N_PRM:  # the layout itself: numba does not bounds-check prm
+    raise RuntimeError("prm layout: the warn slots overrun N_PRM")
+CHECK_KEYS = {"cfl": S_CFL, "domain": S_DOMAIN, "density": S_DENSITY, "energy": S_ENERGY}

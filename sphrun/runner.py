@@ -74,6 +74,7 @@ class RunResult:
     failed_time: Optional[float] = None
     failed_particles: list[int] = field(default_factory=list)
     compile_time: float = 0.0   # wall time of engine set-up and the first rate evaluation
+    warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -179,6 +180,7 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
         config_path: Optional[Path] = None,
         on_progress: Optional[Callable[[Progress], None]] = None,
         on_start: Optional[Callable[[Simulation], None]] = None,
+        on_warning: Optional[Callable[[str], None]] = None,
         chunk_seconds: float = 0.2) -> RunResult:
     """Run a scene and write its results into ``outdir``."""
     import numba
@@ -223,12 +225,22 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
     except BaseException as exc:
         _mark_failed(writer, exc, sim)
         raise
+    warnings = []
+    if cfg.time.dt is not None:
+        o = rep.obs[0]
+        conv = cfg.time.cfl * sim.h / max(o[L.O_CMAX] + o[L.O_UMAX], 1e-300)
+        if cfg.time.dt > conv:
+            warnings.append(f"time.dt = {cfg.time.dt:g} s exceeds the convective limit {conv:.3g} s "
+                            f"(cfl {cfg.time.cfl:g} h / (c + |u|)max) at t = 0")
+    for w in warnings:
+        if on_warning is not None:
+            on_warning(w)
     initial = None
     if rep.status != L.S_OK:
         initial = ("unstable", f"initial state: {L.STATUS_NAMES[rep.status]}",
                    {"step": 0, "time": 0.0, "particles": [int(sim.ids[rep.particle])]})
     return _drive(cfg, sim, writer, outdir, rep.obs, t_wall0, compile_time, max_steps, on_progress,
-                  chunk_seconds, initial)
+                  chunk_seconds, initial, warnings)
 
 
 def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
@@ -264,16 +276,18 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
             raise OutputError(f"{run_dir}: the run has reached its end time; nothing to resume")
         sim.restore(arrays, attrs)
         obs_before = writer.read_observables()
+        sim.prm[L.P_E_SCALE] = max(sim.prm[L.P_E_SCALE], float(obs_before[:, L.O_EKIN].max()))
     except BaseException:
         writer.close()
         raise
     writer.set_status("running", f"resumed at step {sim.step}, t = {sim.time:.6g} s")
     return _drive(cfg, sim, writer, run_dir, obs_before, t_wall0, compile_time, max_steps, on_progress,
-                  chunk_seconds, None)
+                  chunk_seconds, None, [])
 
 
 def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_before: np.ndarray,
-           t_wall0: float, compile_time: float, max_steps, on_progress, chunk_seconds, initial) -> RunResult:
+           t_wall0: float, compile_time: float, max_steps, on_progress, chunk_seconds, initial,
+           warnings: list[str]) -> RunResult:
     """The run loop: chunks of compiled steps between frames, checks, signals, summary."""
     t_end = cfg.time.end
     step_limit = min(x for x in (max_steps, cfg.time.max_steps, 2**62) if x is not None)
@@ -360,6 +374,12 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     counts = np.bincount(obs[1:, L.O_LIMIT].astype(int), minlength=len(L.LIMIT_NAMES)) if len(obs) > 1 \
         else np.zeros(len(L.LIMIT_NAMES), int)
     exit_code = 128 + int(signum) if status == "interrupted" else EXIT_CODES[status]
+    for code in range(1, L.N_STATUS):
+        count, t_first, who = sim.warnings[code]
+        if count:
+            pid = f", first particle {int(sim.ids[int(who)])}" if who >= 0 else ""
+            warnings.append(f"{L.STATUS_NAMES[code]}: {int(count)} step(s), first at t = {t_first:.6g} s{pid} "
+                            "(check set to warn)")
     steps_here = sim.step - step0
     result = RunResult(
         status=status, reason=reason, exit_code=exit_code, outdir=outdir, particles=sim.n,
@@ -370,13 +390,14 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
         mean_neighbours=float(np.mean(obs[:, L.O_NEIGHBOURS])),
         limit_counts={L.LIMIT_NAMES[k]: int(c) for k, c in enumerate(counts) if c},
         failed_step=failed["step"], failed_time=failed["time"], failed_particles=failed["particles"],
-        compile_time=compile_time,
+        compile_time=compile_time, warnings=warnings,
     )
     writer.set_status(status, reason, failed["step"] if failed["step"] is not None else sim.step,
                       failed["time"] if failed["time"] is not None else sim.time,
                       np.asarray(failed["particles"], np.int64))
     summary = result.to_dict()
-    writer.set_summary({k: v for k, v in summary.items() if not isinstance(v, (list, dict)) and v is not None})
+    writer.set_summary({**{k: v for k, v in summary.items() if not isinstance(v, (list, dict)) and v is not None},
+                        "warnings": summary["warnings"]})
     writer.close()
     (outdir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
     return result
