@@ -16,8 +16,8 @@ For each run folder (one holding ``trajectory.h5``) :func:`report_run` writes
 Stability verdict (:data:`VERDICT_RULES`): a run is *stable* when it completed,
 every frame is finite, the CFL number never exceeded its bound, total energy
 did not grow by more than 1 % of its scale (dissipation is allowed, spurious
-growth is not), density stayed within 20 % of rho0 and no particle escaped the
-container.
+growth is not), density stayed within 20 % of rho0 (for a stiff gas) and no
+particle escaped the container.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ VERDICT_RULES = {
     "finite": "every frame is free of NaN/inf",
     "cfl": "max CFL number <= its bound",
     "energy": "energy growth (E_end - E_0)/scale <= 0.01",
-    "density": "max |rho - rho0|/rho0 <= 0.20",
+    "density": "max |rho - rho0|/rho0 <= 0.20 (stiff gas only: an ideal gas may compress freely)",
     "escaped": "no particle outside the container at the end",
 }
 ENERGY_GROWTH_MAX = 0.01
@@ -124,7 +124,7 @@ def metrics(tr: Trajectory, cfg: Optional[C.SceneConfig] = None) -> RunMetrics:
         "finite": finite,
         "cfl": max_cfl <= cfg.checks.cfl_max,
         "energy": drift <= ENERGY_GROWTH_MAX,
-        "density": rdev <= DENSITY_DEV_MAX,
+        "density": rdev <= DENSITY_DEV_MAX or not isinstance(cfg.material.eos, C.Tait),
         "escaped": escaped == 0,
     }
     return RunMetrics(

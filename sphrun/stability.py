@@ -19,7 +19,7 @@ from typing import Any, Callable, Optional
 
 import yaml
 
-from .config import load_config
+from .config import Tait, load_config
 from .errors import SphrunError
 from .report import ENERGY_GROWTH_MAX, DENSITY_DEV_MAX
 from .runner import run
@@ -75,13 +75,14 @@ def stability_map(config: Path, vary: dict[str, list[Any]], out: Path, *, max_st
         cfg = load_config(config, {**(overrides or {}), **values})  # a bad value is a bad input: raise
         res = run(cfg, out / _folder(values), overwrite=True, max_steps=max_steps, source=str(config),
                   config_path=config)
+        dense = isinstance(cfg.material.eos, Tait) and res.max_density_deviation > DENSITY_DEV_MAX
         stable = (res.status == "completed" and res.max_cfl <= res.cfl_bound
-                  and res.energy_drift <= ENERGY_GROWTH_MAX and res.max_density_deviation <= DENSITY_DEV_MAX)
+                  and res.energy_drift <= ENERGY_GROWTH_MAX and not dense)
         reason = res.reason if res.status != "completed" else (
             "" if stable else "completed, but " + ", ".join(
                 w for w, bad in (("CFL above its bound", res.max_cfl > res.cfl_bound),
                                  ("energy grew", res.energy_drift > ENERGY_GROWTH_MAX),
-                                 ("density deviation > 20 %", res.max_density_deviation > DENSITY_DEV_MAX))
+                                 ("density deviation > 20 %", dense))
                 if bad))
         p = Point(values=values, status=res.status, stable=stable, reason=reason, failed_time=res.failed_time,
                   steps=res.steps, max_cfl=res.max_cfl, energy_drift=res.energy_drift,
