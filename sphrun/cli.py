@@ -237,7 +237,7 @@ def report(
     index: Optional[Path] = typer.Option(None, "--index", help="where to write index.md/.html"),
 ):
     """Write figures, metrics and Markdown/HTML reports for finished runs, plus an index."""
-    from .report import find_runs, report_run, write_index
+    from .report import find_maps, find_runs, report_run, write_index
 
     paths = paths or [Path("results")]
     runs = find_runs(paths)
@@ -254,7 +254,7 @@ def report(
                 err.print(f"[yellow]skipped[/] {r}: {exc}", markup=True)
             prog.advance(task)
     root = index or (paths[0] if paths[0].is_dir() else paths[0].parent)
-    files = write_index(reports, root)
+    files = write_index(reports, root, maps=find_maps(paths))
     for rep in reports:
         out.print(f"{rep.metrics.name:20s} {rep.metrics.verdict:40s} {rep.metrics.path}/report.html")
     out.print(f"index: {files[1]}")

@@ -412,8 +412,10 @@ def _html_page(title: str, body: list[str]) -> str:
 
 
 def write_index(reports: list[RunReport], out_dir: Path, title: str = "sphrun runs",
-                extra_md: str = "") -> list[Path]:
+                extra_md: str = "", maps: Optional[list[Path]] = None) -> list[Path]:
+    """index.md / index.html: the metrics table of every run, and any stability maps."""
     out_dir = Path(out_dir)
+    maps = [Path(m) for m in (maps or [])]
     rows = [metric_row(r.metrics) for r in reports]
     rel = [str(Path(r.metrics.path).resolve().relative_to(out_dir.resolve()) / "report.html")
            if _is_under(r.metrics.path, out_dir) else str(Path(r.metrics.path).resolve() / "report.html")
@@ -421,10 +423,17 @@ def write_index(reports: list[RunReport], out_dir: Path, title: str = "sphrun ru
     md = [f"# {title}", "", extra_md, "", _md_table(rows), "", "Verdict rules:", ""]
     md += [f"- {v}" for v in VERDICT_RULES.values()]
     md += [""] + [f"- [{r.metrics.name}]({Path(x).with_suffix('.md')})" for r, x in zip(reports, rel)]
+    if maps:
+        md += ["", "## Stability maps", ""]
+        md += [f"![{m.parent.name}]({m.resolve().relative_to(out_dir.resolve()) if _is_under(m, out_dir) else m})"
+               for m in maps]
     (out_dir / "index.md").write_text("\n".join(md) + "\n")
     body = [f"<h1>{html.escape(title)}</h1>", f"<p>{html.escape(extra_md)}</p>", _html_table(rows, rel),
             "<p>Verdict rules:</p><ul>" + "".join(f"<li>{html.escape(v)}</li>" for v in VERDICT_RULES.values())
             + "</ul>"]
+    if maps:
+        body.append("<h2>Stability maps</h2>")
+        body += [f'<h3>{html.escape(m.parent.name)}</h3><img alt="stability map" src="{_img_b64(m)}">' for m in maps]
     (out_dir / "index.html").write_text(_html_page(title, body))
     return [out_dir / "index.md", out_dir / "index.html"]
 
@@ -435,6 +444,16 @@ def _is_under(p: Path, root: Path) -> bool:
         return True
     except ValueError:
         return False
+
+
+def find_maps(paths: list[Path]) -> list[Path]:
+    """Stability maps (stability.png beside stability.csv) under the given paths."""
+    out = set()
+    for p in paths:
+        p = Path(p)
+        if p.is_dir():
+            out.update(m for m in p.rglob("stability.png") if (m.parent / "stability.csv").exists())
+    return sorted(out)
 
 
 def find_runs(paths: list[Path]) -> list[Path]:

@@ -58,6 +58,12 @@ def test_cfl_map_flags_large_courant_numbers_and_keeps_the_default(tmp_path):
     assert not by[2.0].stable and not by[1.0].stable
     assert first_unstable(points, "time.cfl") <= 1.0  # flagged well before 2
     assert (tmp_path / "map" / "stability.png").exists() and (tmp_path / "map" / "stability.csv").exists()
+    # and the report's index shows the map
+    from sphrun.report import find_maps, write_index
+
+    files = write_index([], tmp_path, maps=find_maps([tmp_path]))
+    assert "Stability maps" in files[0].read_text()
+    assert files[1].read_text().count("data:image/png;base64,") == 1
 
 
 def test_fixed_dt_far_too_large_is_unstable_with_a_reason_and_warned(tmp_path):
@@ -123,6 +129,16 @@ def test_degenerate_geometry(tmp_path):
     assert np.all(np.isfinite(tr.position)) and np.all(np.isfinite(tr.density))
     assert res.status == "completed"
     assert np.all(tr.position[-1] >= 0.0)
+
+
+def test_all_particles_in_one_cell(tmp_path):
+    """Twenty particles packed inside one cell (spacing 0.1, cells of 2h = 0.26):
+    they repel violently; the run ends completed or cleanly unstable, with finite data."""
+    data = scene(2, particles__blocks=[{"kind": "random", "lo": [0.5, 0.5], "hi": [0.55, 0.55], "count": 20}],
+                 physics={"density": "summation"}, time__end=0.05)
+    res = _run(tmp_path, data)
+    tr = sphrun.load(tmp_path / "r")
+    assert np.all(np.isfinite(tr.position)) and res.mean_neighbours > 0
 
 
 # -------------------------------------------------------------- long runs
