@@ -58,28 +58,6 @@ def _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell,
             T2[k] = T[o]
 
 
-@njit(cache=True, parallel=True)
-def _copy_state(x, v, rho, E, T, m, ids, a, drho, dE, cell,
-                x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2):
-    """x2... <- x... (used once per call to advance, to hand the state back)."""
-    for k in prange(x.shape[0]):
-        for d in range(DIM):
-            x2[k, d] = x[k, d]
-            v2[k, d] = v[k, d]
-            a2[k, d] = a[k, d]
-        rho2[k] = rho[k]
-        m2[k] = m[k]
-        ids2[k] = ids[k]
-        cell2[k] = cell[k]
-        if CONTINUITY:
-            drho2[k] = drho[k]
-        if ENERGY:
-            E2[k] = E[k]
-            dE2[k] = dE[k]
-        if TEMP_FIELD:
-            T2[k] = T[k]
-
-
 @njit(cache=True)
 def _sort(S, B, G):
     """Counting sort by cell into B (the caller then swaps S and B)."""
@@ -93,10 +71,11 @@ def _sort(S, B, G):
 
 @njit(cache=True)
 def _hand_back(S, B):
+    """B <- S in the same order (once per call to advance, to hand the state back)."""
     x, v, rho, E, T, m, ids, a, drho, dE, cell = S
     x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2 = B
-    _copy_state(x, v, rho, E, T, m, ids, a, drho, dE, cell,
-                x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2)
+    _gather(np.arange(x.shape[0]), x, v, rho, E, T, m, ids, a, drho, dE, cell,
+            x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2)
 
 
 # ------------------------------------------------------------------ SPH sums

@@ -39,6 +39,7 @@ from . import config as C  # noqa: E402
 from . import layout as L  # noqa: E402
 from .boundaries import Walls, build_walls  # noqa: E402
 from .io import Trajectory, load  # noqa: E402
+from .runner import energy_drift  # noqa: E402
 
 VERDICT_RULES = {
     "completed": "run status is completed",
@@ -103,20 +104,13 @@ def inside_counts(tr: Trajectory, cfg: C.SceneConfig) -> np.ndarray:
     return np.all((x >= lo - tol) & (x <= hi + tol), axis=2).sum(axis=1)
 
 
-def energy_drift(tr: Trajectory) -> float:
-    ob = tr.observables
-    e = ob["kinetic_energy"] + ob["thermal_energy"] + ob["potential_energy"]
-    scale = max(abs(e[0]), float(np.max(ob["kinetic_energy"])), 1e-300)
-    return float((e[-1] - e[0]) / scale)
-
-
 def metrics(tr: Trajectory, cfg: Optional[C.SceneConfig] = None) -> RunMetrics:
     cfg = cfg or _cfg(tr)
     ob = tr.observables
     finite = bool(all(np.all(np.isfinite(v)) for v in tr.fields.values()))
     inside = inside_counts(tr, cfg)
     max_cfl = float(np.max(ob["cfl"])) if len(ob["cfl"]) else 0.0
-    drift = energy_drift(tr)
+    drift = energy_drift(ob["kinetic_energy"], ob["thermal_energy"], ob["potential_energy"])[0]
     rdev = float(np.max(ob["max_density_deviation"]))
     escaped = int(tr.n - inside[-1])
     checks = {

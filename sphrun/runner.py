@@ -159,20 +159,29 @@ class _StopFlag:
         return False
 
 
-def _energy_metrics(obs0: np.ndarray, obs: np.ndarray) -> tuple[float, float, float, float]:
-    """(relative drift, change [J], |dP|, max |rho - rho0|/rho0) between the first and last rows.
+def energy_drift(ekin: np.ndarray, etherm: np.ndarray, epot: np.ndarray) -> tuple[float, float]:
+    """(relative drift, change [J]) of the total energy between the first and last entries.
 
     The drift is relative to the larger of |E_0| and the largest kinetic energy
-    seen, so a scene starting at rest with E_0 ~ 0 still gets a meaningful scale.
-    """
-    def total(row):
-        return row[L.O_EKIN] + row[L.O_ETHERM] + row[L.O_EPOT]
+    seen, so a scene starting at rest with E_0 ~ 0 still gets a meaningful scale
+    (the engine's energy-growth check uses the same scale)."""
+    e = ekin + etherm + epot
+    scale = max(abs(float(e[0])), float(np.max(ekin)), 1e-300)
+    return float(e[-1] - e[0]) / scale, float(e[-1] - e[0])
 
-    e0 = total(obs0)
-    e1 = total(obs[-1])
-    scale = max(abs(e0), float(np.max(obs[:, L.O_EKIN])), 1e-300)
-    dp = float(np.linalg.norm(obs[-1, L.O_MOM:L.O_MOM + 3] - obs0[L.O_MOM:L.O_MOM + 3]))
-    return (e1 - e0) / scale, e1 - e0, dp, float(np.max(obs[:, L.O_RHO_DEV]))
+
+def _energy_metrics(obs: np.ndarray) -> tuple[float, float, float, float]:
+    """(relative drift, change [J], |dP|, max |rho - rho0|/rho0) over all rows of obs."""
+    drift, de = energy_drift(obs[:, L.O_EKIN], obs[:, L.O_ETHERM], obs[:, L.O_EPOT])
+    dp = float(np.linalg.norm(obs[-1, L.O_MOM:L.O_MOM + 3] - obs[0, L.O_MOM:L.O_MOM + 3]))
+    return drift, de, dp, float(np.max(obs[:, L.O_RHO_DEV]))
+
+
+def _frame_with_checkpoint(writer: TrajectoryWriter, sim: Simulation) -> None:
+    """A frame and the checkpoint that goes with it (valid once both are flushed)."""
+    slot = writer.write_checkpoint(*sim.checkpoint())
+    writer.write_frame(sim.step, sim.time, sim.frame())
+    writer.commit_checkpoint(slot)
 
 
 def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
@@ -216,9 +225,7 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
         rep = sim.initialize()
         compile_time = _time.perf_counter() - t0
         writer.append_observables(0, rep.obs)
-        slot = writer.write_checkpoint(*sim.checkpoint())
-        writer.write_frame(0, 0.0, sim.frame())
-        writer.commit_checkpoint(slot)
+        _frame_with_checkpoint(writer, sim)
     except OSError as exc:
         _mark_failed(writer, exc, sim)
         raise OutputError(f"{outdir}: writing failed ({exc.strerror or exc})") from None
@@ -298,7 +305,6 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     if initial is not None:
         status, reason, failed = initial
     obs_all: list[np.ndarray] = [obs_before]
-    obs0 = obs_before[0].copy()
     max_cfl = float(obs_before[:, L.O_CFL].max())
     step0 = sim.step
     t_run0 = _time.perf_counter()
@@ -341,9 +347,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
                         writer.write_frame(good_step, good_time, good)  # last good state
                     break
                 if sim.time >= frame_times[fi] * (1 - 1e-12):
-                    slot = writer.write_checkpoint(*sim.checkpoint())
-                    writer.write_frame(sim.step, sim.time, sim.frame())
-                    writer.commit_checkpoint(slot)
+                    _frame_with_checkpoint(writer, sim)
                     if fi == len(frame_times) - 1:
                         status = "completed"
                 if on_progress is not None:
@@ -355,9 +359,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
                     reason = f"stopped by {signal.Signals(stop.signum).name} at step {sim.step}, t = {sim.time:.6g} s"
                     signum = stop.signum
                     if sim.step > int(writer._step[-1]):
-                        slot = writer.write_checkpoint(*sim.checkpoint())
-                        writer.write_frame(sim.step, sim.time, sim.frame())
-                        writer.commit_checkpoint(slot)
+                        _frame_with_checkpoint(writer, sim)
         run_wall = _time.perf_counter() - t_run0
     except KeyboardInterrupt:
         status, reason = "interrupted", f"stopped by SIGINT at step {sim.step}"
@@ -370,7 +372,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
         _mark_failed(writer, exc, sim)
         raise
     obs = np.concatenate(obs_all)
-    drift, de, dp, rdev = _energy_metrics(obs0, obs)
+    drift, de, dp, rdev = _energy_metrics(obs)
     counts = np.bincount(obs[1:, L.O_LIMIT].astype(int), minlength=len(L.LIMIT_NAMES)) if len(obs) > 1 \
         else np.zeros(len(L.LIMIT_NAMES), int)
     exit_code = 128 + int(signum) if status == "interrupted" else EXIT_CODES[status]
