@@ -151,22 +151,19 @@ def check(
     sets: List[str] = typer.Option([], "--set", help="override a config key: KEY=VALUE"),
 ):
     """Validate scene(s) without running them; print what each would run."""
-    from .boundaries import build_walls
-    from .engine import EngineSpec, bytes_per_particle
-    from .scenes import count_particles
+    from .runner import plan
 
     for path in configs:
         try:
             cfg = _load(path, sets)
-            walls = build_walls(cfg, str(path))
-            spec = EngineSpec.from_config(cfg, walls.count)
-            n = count_particles(cfg)
+            pl = plan(cfg, str(path))
         except SphrunError as exc:
             raise _fail(exc)
         h = cfg.kernel.hdx * cfg.particles.spacing
-        out.print(f"[green]ok[/] {path}: {cfg.dimension}D, {n:,} particles, h = {h:.4g} m, "
-                  f"{walls.count} wall(s), ~{n * bytes_per_particle(spec) / 2**20:.1f} MiB", markup=True)
-        for t in spec.active_terms():
+        out.print(f"[green]ok[/] {path}: {cfg.dimension}D, {pl.particles:,} particles, h = {h:.4g} m, "
+                  f"{pl.walls.count} wall(s), ~{pl.particles * pl.bytes_per_particle / 2**20:.1f} MiB",
+                  markup=True)
+        for t in pl.spec.active_terms():
             out.print(f"    {t}")
 
 
@@ -176,17 +173,14 @@ def explain(
     sets: List[str] = typer.Option([], "--set", help="override a config key: KEY=VALUE"),
 ):
     """Print the model a scene runs: terms and their equations, fields, dt limits, memory."""
-    from .boundaries import build_walls
-    from .engine import EngineSpec, bytes_per_particle
-    from .scenes import count_particles
+    from .runner import plan
 
     try:
         cfg = _load(config, sets)
-        walls = build_walls(cfg, str(config))
+        pl = plan(cfg, str(config))
     except SphrunError as exc:
         raise _fail(exc)
-    spec = EngineSpec.from_config(cfg, walls.count)
-    n = count_particles(cfg)
+    spec, n = pl.spec, pl.particles
     h = cfg.kernel.hdx * cfg.particles.spacing
     out.print(f"{config}: {cfg.dimension}D, {n:,} particles, dx = {cfg.particles.spacing:g} m, h = {h:.4g} m")
     out.print("terms (paper equation: formula):")
@@ -205,7 +199,7 @@ def explain(
     out.print(f"checks: CFL u_max dt/dx <= {cfg.checks.cfl_max:g}, finite values, particles in the domain, "
               f"rho > 0" + (f", rho/rho0 within 1/{cfg.checks.density_factor:g}..{cfg.checks.density_factor:g}"
                             if cfg.checks.density_factor else ""))
-    bpp = bytes_per_particle(spec)
+    bpp = pl.bytes_per_particle
     out.print(f"memory: {bpp} bytes per particle, ~{n * bpp / 2**20:.1f} MiB for the particles")
 
 

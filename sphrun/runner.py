@@ -28,7 +28,7 @@ import numpy as np
 from . import __version__
 from . import config as C
 from . import layout as L
-from .boundaries import build_walls
+from .boundaries import Walls, build_walls
 from .engine import EngineSpec, Simulation, bytes_per_particle
 from .errors import OutputError, SphrunError
 from .io import TrajectoryWriter
@@ -80,6 +80,22 @@ class RunResult:
         d = asdict(self)
         d["outdir"] = str(self.outdir)
         return d
+
+
+@dataclass
+class ScenePlan:
+    """What a scene will run, known before anything is allocated."""
+
+    walls: Walls
+    spec: EngineSpec
+    particles: int
+    bytes_per_particle: int
+
+
+def plan(cfg: C.SceneConfig, source: str = "<config>") -> ScenePlan:
+    walls = build_walls(cfg, source)
+    spec = EngineSpec.from_config(cfg, walls.count)
+    return ScenePlan(walls, spec, count_particles(cfg), bytes_per_particle(spec))
 
 
 def git_commit(path: Path) -> Optional[str]:
@@ -196,10 +212,9 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
 
     t_wall0 = _time.perf_counter()
     outdir = Path(outdir)
-    walls = build_walls(cfg, source)
-    spec = EngineSpec.from_config(cfg, walls.count)
-    n = count_particles(cfg)
-    check_memory(n, bytes_per_particle(spec) + 64, source)
+    pl = plan(cfg, source)
+    walls = pl.walls
+    check_memory(pl.particles, pl.bytes_per_particle + 64, source)
     particles = build_particles(cfg, source)
     prepare_outdir(outdir, overwrite)
     if cfg.run.threads is not None:
