@@ -4,7 +4,8 @@
     python benchmarks/profile_step.py --stability-1000
 
 Each kernel is called ``--repeats`` times on the state of a scene that has
-already taken 20 steps; the total is compared with a full step.  Times are
+already taken 20 steps; the total is compared with a full step.  The list
+build runs at most every few steps (the full step's line says how often).  Times are
 per call and per particle (all threads together).
 """
 
@@ -47,11 +48,13 @@ def main() -> None:
     prm = sim.prm
     obs = np.zeros((4, L.N_OBS))
     kernels = {
-        "bin (serial)": lambda: M.bin_particles(x, lo, inv_cell, ncell, cell, cell_start, fill, order),
+        "bin (serial)": lambda: M.bin_particles(x, lo, inv_cell, ncell, cell.copy(), cell_start, fill, order),
         "gather": lambda: M._gather(order, x, v, rho, E, T, m, ids, acc, drho, dE, cell, *sim.B),
         "predict": lambda: M._predict(v, rho, E, acc, drho, dE, vp, rhop, Ep, 1e-6),
         "eos": lambda: M._equation_of_state(rhop, Ep, p, c, pr, prm),
-        "rates": lambda: M._rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, cell, cell_start, ncell, acc, drho, dE,
+        "list build": lambda: M._relist(sim.S, sim.G, sim.ns, sim.nb, sim.xref, prm),  # bin + build
+        "list check": lambda: M._moved2(x, sim.xref, prm),
+        "rates": lambda: M._rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, sim.ns, sim.nb, acc, drho, dE,
                                   nnb, ab, flo, fhi, ft0, ft1, facc, prm, 0.0, 1e-6),
         "observe": lambda: M.observe(sim.S, sim.K, sim.G, prm, obs, 0),
         "kick": lambda: M._kick(v, rho, E, acc, drho, dE, ids, prm[L.P_NFLUID], 0.0),
@@ -73,7 +76,8 @@ def main() -> None:
     dt = (time.perf_counter() - t0) / rep.steps
     print(f"{'sum of parts':13s} {total * 1e6:10.1f} us")
     print(f"{'full step':13s} {dt * 1e6:10.1f} us {dt / sim.n * 1e6:8.3f} us/particle, {1 / dt:.0f} steps/s, "
-          f"{rep.obs[:, L.O_NEIGHBOURS].mean():.1f} neighbours")
+          f"{rep.obs[:, L.O_NEIGHBOURS].mean():.1f} neighbours, list rebuilt at "
+          f"{rep.obs[:, L.O_REBUILT].mean():.0%} of the steps")
 
 
 if __name__ == "__main__":

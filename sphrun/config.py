@@ -361,6 +361,11 @@ class Run(_Strict):
         "auto", description="neighbour grid cells: the support 2h (the paper's, 3^D cells searched), "
                             "h (5^D cells searched, fewer candidate pairs), or auto: h in 3D, where "
                             "that is 1.2x faster, 2h in 1D and 2D, where it makes no difference")
+    neighbour_skin: float = Field(
+        0.1, ge=0.0, le=1.0,
+        description="Verlet-list skin as a fraction of the kernel support 2h: the neighbour list holds "
+                    "every particle within (1 + skin) 2h and is rebuilt once a particle has moved "
+                    "skin h; 0 rebuilds it every step")
 
 
 class SceneConfig(_Strict):

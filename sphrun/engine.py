@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import math
 import os
 import sys
 import tempfile
@@ -249,8 +250,18 @@ def engine_module(spec: EngineSpec) -> ModuleType:
     return mod
 
 
-def bytes_per_particle(spec: EngineSpec) -> int:
-    """Engine memory per particle (state, rates, scratch, grid), in bytes."""
+def neighbour_list_entries(cfg: C.SceneConfig) -> float:
+    """Expected neighbour-list entries per particle, with room for 25 % compression:
+    the particles of spacing dx within (1 + skin) 2h, h = hdx dx."""
+    d = cfg.dimension
+    r = (1.0 + cfg.run.neighbour_skin) * SUPPORT * cfg.kernel.hdx
+    ball = {1: 2.0 * r, 2: math.pi * r * r, 3: 4.0 / 3.0 * math.pi * r**3}[d]
+    return 1.25 * ball + 1.0  # and a spare slot
+
+
+def bytes_per_particle(spec: EngineSpec, list_entries: float = 0.0) -> int:
+    """Engine memory per particle (state, rates, scratch, grid, and a neighbour
+    list of ``list_entries`` per particle), in bytes."""
     d = spec.dim
     f8 = 4 if spec.float32 else 8            # bytes of a real number
     state = 3 * d * f8 + 2 * f8 + 2 * 8      # x, v, a; rho, m; ids, cell
@@ -271,7 +282,8 @@ def bytes_per_particle(spec: EngineSpec) -> int:
         scratch += d * f8                     # ab: transport-velocity acceleration
     if spec.adaptive_h:
         scratch += 4 * f8                     # hk: 1/h, sigma/h^D, sigma/h^(D+1), h
-    return 2 * state + scratch                # state is double-buffered for the reorder
+    scratch += d * f8 + 8                     # xref, list offsets
+    return 2 * state + scratch + 4 * math.ceil(list_entries)  # state is double-buffered for the reorder
 
 
 @dataclass
@@ -325,7 +337,8 @@ class Simulation:
             h0 = cfg.kernel.hdx * vol ** (1.0 / d)
             self.h_max = cfg.kernel.h_max or 2.0 * float(h0.max())
         reach = C.grid_reach(cfg)
-        self.grid = make_grid(cfg.domain.lo, cfg.domain.hi, SUPPORT * self.h_max,
+        self.skin = cfg.run.neighbour_skin * SUPPORT * self.h_max
+        self.grid = make_grid(cfg.domain.lo, cfg.domain.hi, SUPPORT * self.h_max + self.skin,
                               max_cells=max(8 * n, 1 << 16) * reach**d,
                               reach=reach, periodic=cfg.domain.periodic)
         nblk = max(1, -(-n // self.engine.BLOCK))
@@ -335,6 +348,10 @@ class Simulation:
         g = self.grid
         self.G = (g.lo, np.asarray(cfg.domain.hi, np.float64), g.inv_cell, g.ncell,
                   np.zeros(g.total + 1, np.int64), np.zeros(g.total, np.int64), np.zeros(n, np.int64))
+        # neighbour list: offsets, entries (grown by the engine when needed), positions at its build
+        self.ns = np.zeros(n + 1, np.int64)
+        self.nb = np.zeros(max(16, int(n * neighbour_list_entries(cfg))), np.int32)
+        self.xref = arr(n, d)
         self.W = self.walls.as_tuple()
         pushes = cfg.physics.external_forces
         self.X = (
@@ -350,6 +367,8 @@ class Simulation:
             self.prm[L.P_HMAX] = self.h_max
             self.prm[L.P_SIGMA] = sigma(d, KERNELS[cfg.kernel.kind])
             self.prm[L.P_SUPPORT2] = (SUPPORT * self.h_max) ** 2
+        self.prm[L.P_SKIN] = self.skin
+        self.prm[L.P_LIST2] = (math.sqrt(self.prm[L.P_SUPPORT2]) + self.skin) ** 2
         self.n_fluid = particles.fluid
         self.prm[L.P_NFLUID] = particles.fluid
         self.sc = np.zeros(3)  # t, next dt, next dt's limit
@@ -418,13 +437,14 @@ class Simulation:
 
     def initialize(self) -> StepReport:
         """Sort, density, EOS, rates and the first dt at t = 0; compiles (or loads) the whole engine."""
-        status, bad = self.engine.initialize(self.S, self.B, self.K, self.G, self.X, self.prm, self.sc,
-                                             self.obs)
+        status, bad, self.nb = self.engine.initialize(self.S, self.B, self.K, self.G, self.X, self.ns, self.nb,
+                                                      self.xref, self.prm, self.sc, self.obs)
         o = self.obs[0]
         self.prm[L.P_E0] = o[L.O_EKIN] + o[L.O_ETHERM] + o[L.O_EPOT]
         self.prm[L.P_E_SCALE] = max(abs(self.prm[L.P_E0]), o[L.O_EKIN], 1e-300)
         # a call that takes no step: compiles advance now, not inside the first timed chunk
-        self.engine.advance(self.S, self.B, self.K, self.G, self.W, self.X, self.prm, self.sc,
+        self.engine.advance(self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref,
+                            self.prm, self.sc,
                             float(self.sc[0]), 0, self.obs[1:], self.warnings)
         self.initialized = True
         return StepReport(0, int(status), int(bad), self.obs[:1].copy())
@@ -434,9 +454,9 @@ class Simulation:
         if not self.initialized:
             self.initialize()
         max_steps = int(min(max_steps, self.obs.shape[0]))
-        steps, status, bad = self.engine.advance(self.S, self.B, self.K, self.G, self.W, self.X,
-                                                 self.prm, self.sc, float(t_stop), max_steps, self.obs,
-                                                 self.warnings)
+        steps, status, bad, self.nb = self.engine.advance(
+            self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref, self.prm, self.sc,
+            float(t_stop), max_steps, self.obs, self.warnings)
         self.step += int(steps)
         return StepReport(int(steps), int(status), int(bad), self.obs[:steps].copy())
 
@@ -469,6 +489,7 @@ class Simulation:
         arrays = {name: arr for name, arr in zip(self.STATE_NAMES, self.S)}
         if self.spec.transport:
             arrays["ab"] = self.K[9]
+        arrays["xref"] = self.xref  # the neighbour list is rebuilt from it exactly
         return arrays, {"time": float(self.sc[0]), "dt_next": float(self.sc[1]),
                         "limit_next": float(self.sc[2]), "step": int(self.step)}
 
@@ -481,6 +502,8 @@ class Simulation:
             arr[...] = src
         if self.spec.transport:
             self.K[9][...] = arrays["ab"]
+        xref = arrays.get("xref")
+        self.xref[...] = xref if xref is not None and xref.shape == self.xref.shape else self.S[0]
         self.sc[:] = (attrs["time"], attrs["dt_next"], attrs["limit_next"])
         self.step = int(attrs["step"])
         self.initialized = True
@@ -491,8 +514,9 @@ class Simulation:
 
     def nbytes_per_particle(self) -> float:
         """Bytes of per-particle arrays actually allocated, divided by N."""
-        per = [a for a in (*self.S, *self.B, *self.K[:8], self.K[9], self.K[10], self.G[6])]
-        return sum(a.nbytes for a in per) / self.n
+        per = [a for a in (*self.S, *self.B, *self.K[:8], self.K[9], self.K[10], self.G[6], self.ns,
+                           self.xref, self.nb)]
+        return (sum(a.nbytes for a in per) - self.ns[-1:].nbytes) / self.n
 
     def frame_fields(self) -> list[str]:
         names = ["position", "velocity", "density", "pressure"]

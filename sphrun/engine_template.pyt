@@ -12,6 +12,9 @@
 #                                                     vp: velocity-dependent terms only,
 #                                                     ab: transport velocity only)
 #   G = (lo, hi, inv_cell, ncell, cell_start, fill, order)
+#   ns, nb, xref: the neighbour list (build_list): particle i's candidates are
+#      nb[ns[i]:ns[i+1]-1], all particles within support + skin of it when the
+#      list was built from positions xref
 #   W = (point, normal, nvert, verts, restitution, friction, two_sided, solid, exit_face)
 #   X = (lo, hi, t_start, t_end, acceleration)       scripted pushes
 # Parallel kernels take plain arrays: numba 0.68 loses prange writes into
@@ -26,10 +29,10 @@ from numba import njit, prange
 from sphrun.boundaries import collide_particle, touches_no_wall
 from sphrun.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
                         tait_pressure_and_sound_speed)
-from sphrun.kernels import (WENDLAND_C2, cubic_dwdr_over_r, cubic_w, wendland_dwdr_over_r,
-                            wendland_w)
+from sphrun.kernels import (WENDLAND_C2, cubic_dwdr_over_r, cubic_dwdr_over_r_select, cubic_w,
+                            wendland_dwdr_over_r, wendland_dwdr_over_r_in_support, wendland_w)
 from sphrun.layout import *  # noqa: F401,F403  (slot and code constants)
-from sphrun.neighbors import bin_particles, nearest_image, row_span
+from sphrun.neighbors import bin_particles, cell_coords, nearest_image, row_span
 
 # the pair terms need the (predicted) velocity only for these terms
 NEED_VP = AV or VISC or CONTINUITY or ENERGY or TRANSPORT
@@ -98,14 +101,12 @@ def _hand_back(S, B):
             x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2)
 
 
-# ------------------------------------------------------------------ SPH sums
+# ------------------------------------------------------------ neighbour list
 @njit(cache=True, parallel=True)
-def _summation_density(x, m, rhop, hk, cell, cell_start, ncell, prm):
-    """Density by summation, paper eq. (2): rho_i = sum_j m_j W_ij (self included);
-    with adaptive smoothing lengths W_ij = (W(r, h_i) + W(r, h_j)) / 2."""
-    hinv = 1.0 / prm[P_H]
-    sup2 = prm[P_SUPPORT2]
-    wn = prm[P_WNORM]
+def _count_candidates(x, cell, cell_start, ncell, ns, prm):
+    """ns[i + 1] <- how many particles lie within support + skin of particle i
+    (itself excluded): a branch-free count over the cell rows (sphrun.neighbors)."""
+    rad2 = prm[P_LIST2]
     ry = ncell[3] if DIM >= 2 else 0
     rz = ncell[3] if DIM >= 3 else 0
     L0 = prm[P_PERIOD]
@@ -115,10 +116,11 @@ def _summation_density(x, m, rhop, hk, cell, cell_start, ncell, prm):
         xi0 = x[i, 0]
         xi1 = x[i, 1] if DIM >= 2 else 0.0
         xi2 = x[i, 2] if DIM >= 3 else 0.0
-        s = m[i] * _kernel_w(0.0, hk[i, 1] if VARH else wn)
+        cnt = 0
+        cx, cy, cz = cell_coords(cell[i], ncell)
         for oz in range(-rz, rz + 1):
             for oy in range(-ry, ry + 1):
-                j0, j1, j2, j3 = row_span(cell[i], oy, oz, ncell, cell_start, PER_X, PER_Y, PER_Z)
+                j0, j1, j2, j3 = row_span(cx, cy + oy, cz + oz, ncell, cell_start, PER_X, PER_Y, PER_Z)
                 for jj in range(j0, j1 + j3 - j2):
                     j = jj
                     if PERIODIC and jj >= j1:
@@ -126,13 +128,124 @@ def _summation_density(x, m, rhop, hk, cell, cell_start, ncell, prm):
                     d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
                     d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
                     d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
-                    r2 = d0 * d0 + d1 * d1 + d2 * d2
-                    if r2 < sup2 and j != i:
-                        r = math.sqrt(r2)
-                        if VARH:
-                            s += m[j] * 0.5 * (_kernel_w(r * hk[i, 0], hk[i, 1]) + _kernel_w(r * hk[j, 0], hk[j, 1]))
-                        else:
-                            s += m[j] * _kernel_w(r * hinv, wn)
+                    cnt += d0 * d0 + d1 * d1 + d2 * d2 < rad2
+        # itself excluded, one spare slot included (_fill_candidates); at least
+        # the spare slot where a non-finite position counted not even itself
+        ns[i + 1] = max(cnt, 1)
+
+
+@njit(cache=True, parallel=True)
+def _fill_candidates(x, cell, cell_start, ncell, ns, nb, prm):
+    """nb[ns[i]:ns[i+1]-1] <- the particles counted by _count_candidates, in the
+    order of the cell rows (so each list runs through memory in order).  Every
+    candidate is written and the slot advanced only for one in range, so each
+    list ends with one spare slot that the last candidates may overwrite."""
+    rad2 = prm[P_LIST2]
+    ry = ncell[3] if DIM >= 2 else 0
+    rz = ncell[3] if DIM >= 3 else 0
+    L0 = prm[P_PERIOD]
+    L1 = prm[P_PERIOD + 1]
+    L2 = prm[P_PERIOD + 2]
+    for i in prange(x.shape[0]):
+        xi0 = x[i, 0]
+        xi1 = x[i, 1] if DIM >= 2 else 0.0
+        xi2 = x[i, 2] if DIM >= 3 else 0.0
+        k = ns[i]
+        cx, cy, cz = cell_coords(cell[i], ncell)
+        for oz in range(-rz, rz + 1):
+            for oy in range(-ry, ry + 1):
+                j0, j1, j2, j3 = row_span(cx, cy + oy, cz + oz, ncell, cell_start, PER_X, PER_Y, PER_Z)
+                for jj in range(j0, j1 + j3 - j2):
+                    j = jj
+                    if PERIODIC and jj >= j1:
+                        j = jj - j1 + j2
+                    d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
+                    d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
+                    d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
+                    nb[k] = j  # kept only if in range: no branch to mispredict
+                    k += (d0 * d0 + d1 * d1 + d2 * d2 < rad2) & (j != i)
+
+
+@njit(cache=True)
+def build_list(x, cell, G, ns, nb, xref, prm):
+    """Verlet list (Verlet 1967, Phys. Rev. 159) of positions x, binned and
+    sorted by cell: every particle within r_l = support + skin of particle i,
+    nb[ns[i]:ns[i+1]-1] (the last slot of each is spare), from the cell grid; xref <- x.  While no particle has moved more than skin/2
+    from xref, every pair within the support is still in the list, so the pair
+    loops need not search the grid again.  Returns nb, replaced by a larger array
+    when the list outgrows it."""
+    lo, hi, inv_cell, ncell, cell_start, fill, order = G
+    n = x.shape[0]
+    _count_candidates(x, cell, cell_start, ncell, ns, prm)
+    ns[0] = 0
+    for i in range(n):
+        ns[i + 1] += ns[i]
+    if ns[n] > nb.shape[0]:
+        nb = np.empty(ns[n] + ns[n] // 4 + 16, np.int32)
+    _fill_candidates(x, cell, cell_start, ncell, ns, nb, prm)
+    for i in range(n):  # (x may be xref itself: see _relist)
+        for d in range(DIM):
+            xref[i, d] = x[i, d]
+    return nb
+
+
+@njit(cache=True)
+def _relist(S, G, ns, nb, xref, prm):
+    """The list again from xref, exactly as it was built: the state is still in
+    the cell order of xref (it is sorted only where the list is rebuilt), so
+    binning xref gives back the same cells and the walk the same candidates in
+    the same order.  A run therefore does not depend on where it was split into
+    calls, interrupted or resumed."""
+    lo, hi, inv_cell, ncell, cell_start, fill, order = G
+    bin_particles(xref, lo, inv_cell, ncell, S[10], cell_start, fill, order)
+    return build_list(xref, S[10], G, ns, nb, xref, prm)
+
+
+@njit(cache=True)
+def _moved2(x, xref, prm):
+    """Largest squared displacement of any particle since the list was built
+    (nearest image along periodic axes)."""
+    big = 0.0
+    for i in range(x.shape[0]):
+        s = 0.0
+        for d in range(DIM):
+            e = x[i, d] - xref[i, d]
+            if (d == 0 and PER_X) or (d == 1 and PER_Y) or (d == 2 and PER_Z):
+                e = nearest_image(e, prm[P_PERIOD + d], True)
+            s += e * e
+        if s > big:
+            big = s
+    return big
+
+
+# ------------------------------------------------------------------ SPH sums
+@njit(cache=True, parallel=True)
+def _summation_density(x, m, rhop, hk, ns, nb, prm):
+    """Density by summation, paper eq. (2): rho_i = sum_j m_j W_ij (self included);
+    with adaptive smoothing lengths W_ij = (W(r, h_i) + W(r, h_j)) / 2."""
+    hinv = 1.0 / prm[P_H]
+    sup2 = prm[P_SUPPORT2]
+    wn = prm[P_WNORM]
+    L0 = prm[P_PERIOD]
+    L1 = prm[P_PERIOD + 1]
+    L2 = prm[P_PERIOD + 2]
+    for i in prange(x.shape[0]):
+        xi0 = x[i, 0]
+        xi1 = x[i, 1] if DIM >= 2 else 0.0
+        xi2 = x[i, 2] if DIM >= 3 else 0.0
+        s = m[i] * _kernel_w(0.0, hk[i, 1] if VARH else wn)
+        for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
+            j = nb[k]
+            d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
+            d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
+            d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
+            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            if r2 < sup2:  # (the list holds no particle twice and not i itself)
+                r = math.sqrt(r2)
+                if VARH:
+                    s += m[j] * 0.5 * (_kernel_w(r * hk[i, 0], hk[i, 1]) + _kernel_w(r * hk[j, 0], hk[j, 1]))
+                else:
+                    s += m[j] * _kernel_w(r * hinv, wn)
         rhop[i] = s
 
 
@@ -196,7 +309,7 @@ def _equation_of_state(rhop, Ep, p, c, pr, prm):
 
 
 @njit(cache=True, parallel=True)
-def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, cell, cell_start, ncell, prm):
+def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, ns, nb, prm):
     """Pressure of the boundary particles extrapolated from the fluid (Adami, Hu &
     Adams 2012, J. Comput. Phys. 231, eq. 27), for a wall at rest:
         p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf,  r_wf = r_w - r_f,
@@ -213,8 +326,6 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, cell, cell_start, ncell, p
     c0 = prm[P_C0]
     gam = prm[P_GAMMA]
     nf = prm[P_NFLUID]
-    ry = ncell[3] if DIM >= 2 else 0
-    rz = ncell[3] if DIM >= 3 else 0
     L0 = prm[P_PERIOD]
     L1 = prm[P_PERIOD + 1]
     L2 = prm[P_PERIOD + 2]
@@ -226,24 +337,19 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, cell, cell_start, ncell, p
         xi2 = x[i, 2] if DIM >= 3 else 0.0
         sw = 0.0
         spw = 0.0
-        for oz in range(-rz, rz + 1):
-            for oy in range(-ry, ry + 1):
-                j0, j1, j2, j3 = row_span(cell[i], oy, oz, ncell, cell_start, PER_X, PER_Y, PER_Z)
-                for jj in range(j0, j1 + j3 - j2):
-                    j = jj
-                    if PERIODIC and jj >= j1:
-                        j = jj - j1 + j2
-                    if ids[j] >= nf:
-                        continue
-                    d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
-                    d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
-                    d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
-                    r2 = d0 * d0 + d1 * d1 + d2 * d2
-                    if r2 >= sup2:
-                        continue
-                    wij = _kernel_w(math.sqrt(r2) * hinv, wn)
-                    sw += wij
-                    spw += (p[j] + rhop[j] * (g0 * d0 + g1 * d1 + g2 * d2)) * wij
+        for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
+            j = nb[k]
+            if ids[j] >= nf:
+                continue
+            d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
+            d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
+            d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
+            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            if r2 >= sup2:
+                continue
+            wij = _kernel_w(math.sqrt(r2) * hinv, wn)
+            sw += wij
+            spw += (p[j] + rhop[j] * (g0 * d0 + g1 * d1 + g2 * d2)) * wij
         pw = spw / sw if sw > 0.0 else 0.0
         if pw <= -p0:
             pw = -0.999 * p0
@@ -258,7 +364,7 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, cell, cell_start, ncell, p
 
 
 @njit(cache=True, parallel=True)
-def _transport(x, rhop, m, cell, cell_start, ncell, ab, prm):
+def _transport(x, rhop, m, ns, nb, ab, prm):
     """Transport-velocity acceleration (Adami, Hu & Adams 2013, J. Comput. Phys. 241, eq. 13):
         ab_i = -(p_b/m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij,  V = m/rho.
     The particles are advected with u + dt/2 ab (see _drift): a constant
@@ -267,8 +373,6 @@ def _transport(x, rhop, m, cell, cell_start, ncell, ab, prm):
     sup2 = prm[P_SUPPORT2]
     gn = prm[P_GNORM]
     pb = prm[P_PB]
-    ry = ncell[3] if DIM >= 2 else 0
-    rz = ncell[3] if DIM >= 3 else 0
     L0 = prm[P_PERIOD]
     L1 = prm[P_PERIOD + 1]
     L2 = prm[P_PERIOD + 2]
@@ -280,24 +384,19 @@ def _transport(x, rhop, m, cell, cell_start, ncell, ab, prm):
         b0 = 0.0
         b1 = 0.0
         b2 = 0.0
-        for oz in range(-rz, rz + 1):
-            for oy in range(-ry, ry + 1):
-                j0, j1, j2, j3 = row_span(cell[i], oy, oz, ncell, cell_start, PER_X, PER_Y, PER_Z)
-                for jj in range(j0, j1 + j3 - j2):
-                    j = jj
-                    if PERIODIC and jj >= j1:
-                        j = jj - j1 + j2
-                    d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
-                    d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
-                    d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
-                    r2 = d0 * d0 + d1 * d1 + d2 * d2
-                    if r2 >= sup2 or r2 == 0.0:
-                        continue
-                    r = math.sqrt(r2)
-                    kb = (Vi2 + (m[j] / rhop[j]) ** 2) * _kernel_f(r * hinv, r, gn, hinv)
-                    b0 -= kb * d0
-                    b1 -= kb * d1
-                    b2 -= kb * d2
+        for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
+            j = nb[k]
+            d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
+            d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
+            d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
+            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            if r2 >= sup2 or r2 == 0.0:
+                continue
+            r = math.sqrt(r2)
+            kb = (Vi2 + (m[j] / rhop[j]) ** 2) * _kernel_f(r * hinv, r, gn, hinv)
+            b0 -= kb * d0
+            b1 -= kb * d1
+            b2 -= kb * d2
         kb = pb / m[i]
         ab[i, 0] = kb * b0
         if DIM >= 2:
@@ -307,7 +406,7 @@ def _transport(x, rhop, m, cell, cell_start, ncell, ab, prm):
 
 
 @njit(cache=True, parallel=True)
-def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, cell, cell_start, ncell, a, drho, dE, nnb, ab,
+def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
            flo, fhi, ft0, ft1, facc, prm, t, dt):
     """Rates of change by gathering over each particle's neighbours.
 
@@ -326,8 +425,11 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, cell, cell_start, ncell, a, dr
         a_i += 1/m_i sum_j (V_i^2 + V_j^2) (A_i + A_j)/2 . grad_i W_ij,  A = rho u (u~ - u).
     Body forces: gravity g; buoyancy eq. (20) (Foster & Metaxas 1997)
         a_i += -beta_T (T_i - T0) g, T = E / cv; scripted pushes in a box and time window.
-    Each particle sums its own pairs (gather): no atomics, results independent
-    of the thread count.
+    Each particle sums its own pairs (gather) over its Verlet list: no atomics,
+    results independent of the thread count.  With a fixed h the pair terms
+    have no branch on the distance or the approach: entries beyond the support
+    get grad W = 0, receding pairs mu = 0.  Disordered flows make those branches
+    random, and mispredicting them cost more than the arithmetic they skipped.
     """
     h = prm[P_H]
     hinv = 1.0 / h
@@ -345,8 +447,6 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, cell, cell_start, ncell, a, dr
     T0 = prm[P_T0]
     cv = prm[P_CV]
     nf = prm[P_NFLUID]
-    ry = ncell[3] if DIM >= 2 else 0
-    rz = ncell[3] if DIM >= 3 else 0
     L0 = prm[P_PERIOD]
     L1 = prm[P_PERIOD + 1]
     L2 = prm[P_PERIOD + 2]
@@ -379,73 +479,82 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, cell, cell_start, ncell, a, dr
         b2 = 0.0
         Vi2 = (m[i] / rhoi) ** 2 if TRANSPORT else 0.0
         cnt = 0
-        for oz in range(-rz, rz + 1):
-            for oy in range(-ry, ry + 1):
-                j0, j1, j2, j3 = row_span(cell[i], oy, oz, ncell, cell_start, PER_X, PER_Y, PER_Z)
-                for jj in range(j0, j1 + j3 - j2):
-                    j = jj
-                    if PERIODIC and jj >= j1:
-                        j = jj - j1 + j2
-                    d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
-                    d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
-                    d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
-                    r2 = d0 * d0 + d1 * d1 + d2 * d2
-                    if r2 >= sup2 or j == i:
-                        continue
-                    if VARH:  # the pair's support is 2 max(h_i, h_j)
-                        hm = max(hk[i, 3], hk[j, 3])
-                        if r2 >= 4.0 * hm * hm:
-                            continue
-                    cnt += 1
-                    if r2 == 0.0:
-                        continue  # coincident particles: grad W = 0 by symmetry
-                    r = math.sqrt(r2)
-                    if VARH:  # grad W_ij = (grad W(h_i) + grad W(h_j)) / 2, h_ij = (h_i + h_j) / 2
-                        f = 0.5 * (_kernel_f(r * hk[i, 0], r, hk[i, 2], hk[i, 0])
-                                   + _kernel_f(r * hk[j, 0], r, hk[j, 2], hk[j, 0]))
-                        hij = 0.5 * (hk[i, 3] + hk[j, 3])
-                        eta2 = eta_f2 * hij * hij
-                    else:
-                        f = _kernel_f(r * hinv, r, gn, hinv)  # grad_i W_ij = f * r_ij
-                        hij = h
-                    u0 = vi0 - vp[j, 0] if NEED_VP else 0.0
-                    u1 = vi1 - vp[j, 1] if NEED_VP and DIM >= 2 else 0.0
-                    u2 = vi2 - vp[j, 2] if NEED_VP and DIM >= 3 else 0.0
-                    udotr = u0 * d0 + u1 * d1 + u2 * d2
-                    rhoj = rhop[j]
-                    pij = pri + pr[j]
-                    if AV:
-                        if udotr < 0.0:
-                            mu = hij * udotr / (r2 + eta2)
-                            pij += (-alpha * 0.5 * (ci + c[j]) * mu + beta * mu * mu) / (0.5 * (rhoi + rhoj))
-                    fac = m[j] * pij * f
-                    a0 -= fac * d0
-                    a1 -= fac * d1
-                    a2 -= fac * d2
-                    if CONTINUITY:
-                        dr += m[j] * f * udotr
-                    if ENERGY:
-                        de += 0.5 * fac * udotr
-                    if TRANSPORT:
-                        # artificial stress 1/m_i sum_j (V_i^2 + V_j^2) (A_i + A_j)/2 . grad W,
-                        # A = rho u (u~ - u), u~ - u = dt/2 ab
-                        abi_g = (ab[i, 0] * d0 + (ab[i, 1] * d1 if DIM >= 2 else 0.0)
-                                 + (ab[i, 2] * d2 if DIM >= 3 else 0.0)) * f * rhoi
-                        abj_g = (ab[j, 0] * d0 + (ab[j, 1] * d1 if DIM >= 2 else 0.0)
-                                 + (ab[j, 2] * d2 if DIM >= 3 else 0.0)) * f * rhoj
-                        kb = 0.25 * dt * (Vi2 + (m[j] / rhoj) ** 2) / m[i]
-                        b0 += kb * (vi0 * abi_g + vp[j, 0] * abj_g)
-                        if DIM >= 2:
-                            b1 += kb * (vi1 * abi_g + vp[j, 1] * abj_g)
-                        if DIM >= 3:
-                            b2 += kb * (vi2 * abi_g + vp[j, 2] * abj_g)
-                    if VISC:
-                        kv = m[j] * nu * (rhoi + rhoj) / (rhoi * rhoj) * f * r2 / (r2 + eta2)
-                        a0 += kv * u0
-                        a1 += kv * u1
-                        a2 += kv * u2
-                        if ENERGY:
-                            de -= 0.5 * kv * (u0 * u0 + u1 * u1 + u2 * u2)
+        for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
+            j = nb[k]
+            d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
+            d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
+            d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
+            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            if VARH:
+                if r2 >= sup2:
+                    continue
+                hm = max(hk[i, 3], hk[j, 3])  # the pair's support is 2 max(h_i, h_j)
+                if r2 >= 4.0 * hm * hm:
+                    continue
+                cnt += 1
+                if r2 == 0.0:
+                    continue  # coincident particles: grad W = 0 by symmetry
+            else:
+                # No branch on the distance (random in a disordered flow): a list entry
+                # beyond the support gets f = 0 below, so it adds nothing; coincident
+                # particles (r = 0) have r_ij = 0 and add nothing either.
+                inside = r2 < sup2
+                cnt += inside
+            r = math.sqrt(r2)
+            u0 = vi0 - vp[j, 0] if NEED_VP else 0.0
+            u1 = vi1 - vp[j, 1] if NEED_VP and DIM >= 2 else 0.0
+            u2 = vi2 - vp[j, 2] if NEED_VP and DIM >= 3 else 0.0
+            udotr = u0 * d0 + u1 * d1 + u2 * d2
+            rhoj = rhop[j]
+            pij = pri + pr[j]
+            if VARH:  # grad W_ij = (grad W(h_i) + grad W(h_j)) / 2, h_ij = (h_i + h_j) / 2
+                f = 0.5 * (_kernel_f(r * hk[i, 0], r, hk[i, 2], hk[i, 0])
+                           + _kernel_f(r * hk[j, 0], r, hk[j, 2], hk[j, 0]))
+                hij = 0.5 * (hk[i, 3] + hk[j, 3])
+                eta2 = eta_f2 * hij * hij
+            else:
+                hij = h
+                if KERNEL == WENDLAND_C2:  # grad_i W_ij = f * r_ij
+                    f = wendland_dwdr_over_r_in_support(r * hinv, gn, hinv, DIM)
+                else:  # both pieces computed and one selected
+                    f = cubic_dwdr_over_r_select(r * hinv, 1.0 / r, gn, hinv)
+                f = f if inside else 0.0
+            if AV:
+                # no branch on the approach either: mu = h min(u.r, 0)/(r^2 + eta^2) is 0
+                # for receding pairs; one reciprocal gives 1/(r^2 + eta^2) and 1/rhobar
+                e2 = r2 + eta2
+                rs = rhoi + rhoj
+                inv = 1.0 / (e2 * rs)
+                mu = hij * min(udotr, 0.0) * rs * inv
+                pij += mu * (beta * mu - alpha * 0.5 * (ci + c[j])) * 2.0 * e2 * inv
+            fac = m[j] * pij * f
+            a0 -= fac * d0
+            a1 -= fac * d1
+            a2 -= fac * d2
+            if CONTINUITY:
+                dr += m[j] * f * udotr
+            if ENERGY:
+                de += 0.5 * fac * udotr
+            if TRANSPORT:
+                # artificial stress 1/m_i sum_j (V_i^2 + V_j^2) (A_i + A_j)/2 . grad W,
+                # A = rho u (u~ - u), u~ - u = dt/2 ab
+                abi_g = (ab[i, 0] * d0 + (ab[i, 1] * d1 if DIM >= 2 else 0.0)
+                         + (ab[i, 2] * d2 if DIM >= 3 else 0.0)) * f * rhoi
+                abj_g = (ab[j, 0] * d0 + (ab[j, 1] * d1 if DIM >= 2 else 0.0)
+                         + (ab[j, 2] * d2 if DIM >= 3 else 0.0)) * f * rhoj
+                kb = 0.25 * dt * (Vi2 + (m[j] / rhoj) ** 2) / m[i]
+                b0 += kb * (vi0 * abi_g + vp[j, 0] * abj_g)
+                if DIM >= 2:
+                    b1 += kb * (vi1 * abi_g + vp[j, 1] * abj_g)
+                if DIM >= 3:
+                    b2 += kb * (vi2 * abi_g + vp[j, 2] * abj_g)
+            if VISC:
+                kv = m[j] * nu * (rhoi + rhoj) / (rhoi * rhoj) * f * r2 / (r2 + eta2)
+                a0 += kv * u0
+                a1 += kv * u1
+                a2 += kv * u2
+                if ENERGY:
+                    de -= 0.5 * kv * (u0 * u0 + u1 * u1 + u2 * u2)
         if TRANSPORT:
             a0 += b0
             a1 += b1
@@ -487,7 +596,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, cell, cell_start, ncell, a, dr
 
 
 @njit(cache=True)
-def _evaluate(S, K, G, X, prm, t, dt):
+def _evaluate(S, K, G, X, ns, nb, prm, t, dt):
     """Predict, then density, EOS and rates at time t on the sorted state.
 
     dt is the step that led to t (0 at the start: the predictor is the identity).
@@ -501,14 +610,14 @@ def _evaluate(S, K, G, X, prm, t, dt):
         _smoothing_lengths(m, rho, hk, prm)
         prm[P_HMIN] = np.min(hk[:, 3])
     if SUMMATION:
-        _summation_density(x, m, rhop, hk, cell, cell_start, ncell, prm)
+        _summation_density(x, m, rhop, hk, ns, nb, prm)
         rho[:] = rhop
     _equation_of_state(rhop, Ep, p, c, pr, prm)
     if TRANSPORT:
-        _transport(x, rhop, m, cell, cell_start, ncell, ab, prm)
+        _transport(x, rhop, m, ns, nb, ab, prm)
     if BPART:
-        _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, cell, cell_start, ncell, prm)
-    _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, cell, cell_start, ncell, a, drho, dE, nnb, ab,
+        _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, ns, nb, prm)
+    _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
            flo, fhi, ft0, ft1, facc, prm, t, dt)
 
 
@@ -681,11 +790,13 @@ def next_dt(prm, umax, cmax, amax):
 
 # ------------------------------------------------------------ time stepping
 @njit(cache=True)
-def initialize(S, B, K, G, X, prm, sc, obs):
-    """Sort, density, EOS and rates at t = sc[0] and the first dt; obs[0]
-    describes the initial state.  Returns (status, particle at fault)."""
+def initialize(S, B, K, G, X, ns, nb, xref, prm, sc, obs):
+    """Sort, neighbour list, density, EOS and rates at t = sc[0] and the first
+    dt; obs[0] describes the initial state.  Returns (status, particle at fault,
+    the neighbour list array nb)."""
     _sort(S, B, G)
-    _evaluate(B, K, G, X, prm, sc[0], 0.0)
+    nb = build_list(B[0], B[10], G, ns, nb, xref, prm)
+    _evaluate(B, K, G, X, ns, nb, prm, sc[0], 0.0)
     _hand_back(B, S)
     status, bad, amax = observe(S, K, G, prm, obs, 0)
     dt, lim = next_dt(prm, obs[0, O_UMAX], obs[0, O_CMAX], amax)
@@ -696,7 +807,7 @@ def initialize(S, B, K, G, X, prm, sc, obs):
     obs[0, O_LIMIT] = lim
     obs[0, O_CFL] = 0.0
     obs[0, O_COURANT] = 0.0
-    return status, bad
+    return status, bad, nb
 
 
 @njit(cache=True, parallel=True)
@@ -773,20 +884,23 @@ def _fastest(v, umax):
 
 
 @njit(cache=True)
-def advance(S, B, K, G, W, X, prm, sc, t_stop, max_steps, obs, wrn):
+def advance(S, B, K, G, W, X, ns, nb, xref, prm, sc, t_stop, max_steps, obs, wrn):
     """Kick-drift-kick leap-frog steps until time t_stop or max_steps.
 
     Per step (paper eqs. 21-22):
       1. kick:    u, rho, E += dt/2 * rates(t)
       2. drift:   x += dt * u(t + dt/2); boundary collisions
-      3. sort particles by cell (counting sort, into the second buffer)
+      3. if a particle has moved skin/2 since the neighbour list was built:
+         sort particles by cell (counting sort, into the second buffer) and
+         build the list again (each call first rebuilds the list it left, see _relist)
       4. predict u, rho, E at t + dt (eq. 22); density, EOS, rates at t + dt
       5. kick:    u, rho, E += dt/2 * rates(t + dt)
       6. observables and stability checks; next dt from the limits
     sc = [t, dt_next, limit_next] is updated in place; the state is handed back
     in S.  A check set to warn (prm[P_WARN + code] = 1) does not stop the run:
     wrn[code] counts its violations and keeps the first time and particle.  Returns (steps taken, status code, sorted index at fault or -1);
-    obs[k] holds step k's observables.
+    obs[k] holds step k's observables.  The neighbour list array nb is returned
+    as a fourth value: it is replaced where the list outgrows it.
     """
     steps = 0
     status = S_OK
@@ -796,6 +910,8 @@ def advance(S, B, K, G, W, X, prm, sc, t_stop, max_steps, obs, wrn):
     cur = S
     buf = B
     flipped = False
+    skin2 = prm[P_SKIN] * prm[P_SKIN]
+    nb = _relist(cur, G, ns, nb, xref, prm)  # the state may have been restored since the last call
     while steps < max_steps and sc[0] < t_stop * (1.0 - 1e-12) and status == S_OK:
         t = sc[0]
         dt = sc[1]
@@ -804,10 +920,13 @@ def advance(S, B, K, G, W, X, prm, sc, t_stop, max_steps, obs, wrn):
             dt = t_end - t
             lim = LIMIT_END
         _step(cur, K, G, W, prm, dt, gap)           # 1, 2
-        _sort(cur, buf, G)                          # 3
-        cur, buf = buf, cur
-        flipped = not flipped
-        _evaluate(cur, K, G, X, prm, t + dt, dt)    # 4
+        rebuilt = 4.0 * _moved2(cur[0], xref, prm) >= skin2
+        if rebuilt:
+            _sort(cur, buf, G)                      # 3
+            cur, buf = buf, cur
+            flipped = not flipped
+            nb = build_list(cur[0], cur[10], G, ns, nb, xref, prm)
+        _evaluate(cur, K, G, X, ns, nb, prm, t + dt, dt)  # 4
         _kick_only(cur, prm, dt)                    # 5
         t = t + dt if lim != LIMIT_END else t_end
         sc[0] = t
@@ -817,6 +936,7 @@ def advance(S, B, K, G, W, X, prm, sc, t_stop, max_steps, obs, wrn):
         obs[steps, O_TIME] = t
         obs[steps, O_DT] = dt
         obs[steps, O_LIMIT] = lim
+        obs[steps, O_REBUILT] = 1.0 if rebuilt else 0.0
         obs[steps, O_CFL] = cfl
         obs[steps, O_COURANT] = (obs[steps, O_CMAX] + umax) * dt / (prm[P_HMIN] if VARH else prm[P_H])
         if status == S_OK and not cfl <= prm[P_CFL_MAX]:
@@ -843,4 +963,4 @@ def advance(S, B, K, G, W, X, prm, sc, t_stop, max_steps, obs, wrn):
         steps += 1
     if flipped:
         _hand_back(cur, buf)
-    return steps, status, bad
+    return steps, status, bad, nb

@@ -99,6 +99,16 @@ def cubic_dwdr_over_r(q, r, g_norm, hinv):
 
 
 @njit(cache=True, inline="always")
+def cubic_dwdr_over_r_select(q, rinv, g_norm, hinv):
+    """(dW/dr) / r for 0 <= q < 2 given 1/r, both pieces computed and one
+    selected: no branch to mispredict where neighbours sit at random distances."""
+    t = 2.0 - q
+    inner = g_norm * hinv * (-3.0 + 2.25 * q)
+    outer = -0.75 * g_norm * t * t * rinv
+    return inner if q <= 1.0 else outer
+
+
+@njit(cache=True, inline="always")
 def wendland_w(q, w_norm, dim):
     """Wendland C2 W at q = r/h; ``w_norm = sigma / h^D``."""
     if q >= 2.0:
@@ -114,6 +124,16 @@ def wendland_dwdr_over_r(q, r, g_norm, hinv, dim):
     """Wendland C2 (dW/dr) / r (no division anywhere)."""
     if q >= 2.0:
         return 0.0
+    t = 1.0 - 0.5 * q
+    if dim == 1:
+        return -3.0 * g_norm * hinv * t * t
+    return -5.0 * g_norm * hinv * t * t * t
+
+
+@njit(cache=True, inline="always")
+def wendland_dwdr_over_r_in_support(q, g_norm, hinv, dim):
+    """Wendland C2 (dW/dr) / r for q < 2, without the branch on q (the caller
+    masks pairs beyond the support)."""
     t = 1.0 - 0.5 * q
     if dim == 1:
         return -3.0 * g_norm * hinv * t * t

@@ -43,7 +43,9 @@ P_HDX = 41         # adaptive h: h_i = hdx (m_i / rho_i)^(1/D)
 P_HMAX = 42        # adaptive h: cap (the grid is built for it)
 P_SIGMA = 43       # kernel normalisation sigma_D
 P_HMIN = 44        # adaptive h: smallest h of the last evaluation (time-step limits)
-N_PRM = 45
+P_SKIN = 45        # neighbour-list skin (length): the list is rebuilt once a particle moves skin/2
+P_LIST2 = 46       # (support + skin)^2: the list's radius squared
+N_PRM = 47
 
 # ---- obs: per-step observables (one row per step)
 O_TIME = 0
@@ -59,13 +61,14 @@ O_UMAX = 11
 O_CMAX = 12
 O_RHO_DEV = 13     # max |rho - rho0| / rho0
 O_NEIGHBOURS = 14  # mean number of neighbours (excluding self)
-N_OBS = 15
+O_REBUILT = 15     # 1 where the step rebuilt the neighbour list (and sorted by cell)
+N_OBS = 16
 
 OBS_NAMES = {
     O_TIME: "time", O_DT: "dt", O_LIMIT: "dt_limit", O_CFL: "cfl", O_COURANT: "courant",
     O_EKIN: "kinetic_energy", O_ETHERM: "thermal_energy", O_EPOT: "potential_energy",
     O_UMAX: "max_speed", O_CMAX: "max_sound_speed", O_RHO_DEV: "max_density_deviation",
-    O_NEIGHBOURS: "mean_neighbours",
+    O_NEIGHBOURS: "mean_neighbours", O_REBUILT: "list_rebuilt",
 }
 
 # ---- dt limits

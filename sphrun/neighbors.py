@@ -1,5 +1,9 @@
 """Neighbour search on a uniform cell grid (paper sections IV-A and IV-E).
 
+The engine walks this grid only to build a Verlet list (radius support + skin,
+rebuilt once a particle has moved half the skin; see ``build_list`` in
+engine_template.pyt); its pair loops then run over the list.
+
 The domain is divided into cells no smaller than the kernel support 2h, so all
 neighbours of a particle lie in its own cell or the 3^D - 1 adjacent ones.
 Particles are binned with a counting sort: one pass counts particles per cell,
@@ -106,25 +110,42 @@ def bin_particles(x, lo, inv_cell, ncell, cell_of, cell_start, fill, order):
 
 
 @njit(cache=True, inline="always")
-def row_span(c, oy, oz, ncell, cell_start, px, py, pz):
-    """Sorted index ranges of the cells x-R .. x+R (R = ncell[3]) of cell ``c``'s
-    row shifted by (oy, oz), on a grid that may be periodic along each axis (px,
-    py, pz): [j0, j1) and [j2, j3), the second empty unless a periodic row wraps
-    around; empty where the row lies outside a non-periodic grid.  A periodic
-    axis needs at least 2R + 1 cells, so no cell is visited twice."""
+def cell_coords(c, ncell):
+    """(cx, cy, cz) of linear cell index c (x fastest).  The pair loops call this
+    once per particle: integer division is slow, and doing it for each of the
+    5^3 rows searched in 3D cost a fifth of a step."""
+    nx = ncell[0]
+    nxy = nx * ncell[1]
+    cz = c // nxy
+    rest = c - cz * nxy
+    cy = rest // nx
+    return rest - cy * nx, cy, cz
+
+
+@njit(cache=True, inline="always")
+def row_span(cx, cy, cz, ncell, cell_start, px, py, pz):
+    """Sorted index ranges of the cells cx-R .. cx+R (R = ncell[3]) of the row
+    (cy, cz) (which may lie up to R cells outside the grid), on a grid that may
+    be periodic along each axis (px, py, pz): [j0, j1) and [j2, j3), the second
+    empty unless a periodic row wraps around; empty where the row lies outside a
+    non-periodic grid.  A periodic axis needs at least 2R + 1 cells, so no cell
+    is visited twice."""
     nx = ncell[0]
     ny = ncell[1]
     nz = ncell[2]
     r = ncell[3]
-    cx = c % nx
-    cy = (c // nx) % ny + oy
-    cz = c // (nx * ny) + oz
     if py:
-        cy = cy % ny
+        if cy < 0:
+            cy += ny
+        elif cy >= ny:
+            cy -= ny
     elif cy < 0 or cy >= ny:
         return 0, 0, 0, 0
     if pz:
-        cz = cz % nz
+        if cz < 0:
+            cz += nz
+        elif cz >= nz:
+            cz -= nz
     elif cz < 0 or cz >= nz:
         return 0, 0, 0, 0
     base = nx * (cy + ny * cz)
@@ -161,9 +182,10 @@ def _walk(xs, cell_of, cell_start, ncell, radius2, starts, out, per, length):
     write = out.shape[0] > 0
     for i in range(n):
         k = 0
+        cx, cy, cz = cell_coords(cell_of[i], ncell)
         for oz in range(-ozr, ozr + 1):
             for oy in range(-oyr, oyr + 1):
-                j0, j1, j2, j3 = row_span(cell_of[i], oy, oz, ncell, cell_start, per[0], per[1], per[2])
+                j0, j1, j2, j3 = row_span(cx, cy + oy, cz + oz, ncell, cell_start, per[0], per[1], per[2])
                 for jj in range(j0, j1 + j3 - j2):
                     j = jj if jj < j1 else jj - j1 + j2
                     if j == i:

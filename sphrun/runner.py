@@ -29,7 +29,7 @@ from . import __version__
 from . import config as C
 from . import layout as L
 from .boundaries import Walls, build_walls
-from .engine import EngineSpec, Simulation, bytes_per_particle
+from .engine import EngineSpec, Simulation, bytes_per_particle, neighbour_list_entries
 from .errors import OutputError, SphrunError
 from .io import TrajectoryWriter
 from .scenes import build_particles, check_memory, count_particles
@@ -95,7 +95,7 @@ class ScenePlan:
 def plan(cfg: C.SceneConfig, source: str = "<config>") -> ScenePlan:
     walls = build_walls(cfg, source)
     spec = EngineSpec.from_config(cfg, walls.count)
-    return ScenePlan(walls, spec, count_particles(cfg), bytes_per_particle(spec))
+    return ScenePlan(walls, spec, count_particles(cfg), bytes_per_particle(spec, neighbour_list_entries(cfg)))
 
 
 def git_commit(path: Path) -> Optional[str]:

@@ -55,8 +55,8 @@ def test_specialised_equals_general_with_neutral_terms(av):
 def test_memory_follows_the_terms():
     minimal = _run(_base(physics__artificial_viscosity=None, physics__density="summation"), steps=1)
     general = _run(_base(**NEUTRAL), steps=1)
-    for sim in (minimal, general):
-        assert sim.nbytes_per_particle() == bytes_per_particle(sim.spec)
+    for sim in (minimal, general):  # the arrays the terms need, plus the neighbour list as allocated
+        assert sim.nbytes_per_particle() == pytest.approx(bytes_per_particle(sim.spec) + 4 * sim.nb.size / sim.n)
     assert bytes_per_particle(minimal.spec) < bytes_per_particle(general.spec)
     # no energy, rate or predicted-velocity arrays where no term needs them
     x, v, rho, E, T, m, ids, a, drho, dE, cell = minimal.S
@@ -85,7 +85,8 @@ def test_float32_build_halves_the_arrays_and_tracks_float64():
     assert f32.spec.float32 and not f64.spec.float32
     reals = [a for a in (*f32.S, *f32.K[:7]) if a.dtype.kind == "f"]
     assert reals and all(a.dtype == np.float32 for a in reals)
-    assert f32.nbytes_per_particle() == bytes_per_particle(f32.spec) < 0.65 * bytes_per_particle(f64.spec)
+    assert f32.nbytes_per_particle() == pytest.approx(bytes_per_particle(f32.spec) + 4 * f32.nb.size / f32.n)
+    assert bytes_per_particle(f32.spec) < 0.65 * bytes_per_particle(f64.spec)  # the list is int32 in both
     assert f32.obs.dtype == np.float64 and f32.prm.dtype == np.float64
     # the trajectories part by rounding only: positions within 1e-5 of the box size
     dx = np.abs(f32.field("position").astype(np.float64) - f64.field("position"))

@@ -1,0 +1,98 @@
+"""The engine's Verlet list: every pair within the support is found at every
+step, the list is rebuilt only when particles have moved half the skin, and
+the skin changes the sums' order, not the physics."""
+
+import numpy as np
+import pytest
+
+from sphrun import layout as L
+from sphrun.engine import Simulation, bytes_per_particle, neighbour_list_entries
+from sphrun.neighbors import brute_force_lists
+from sphrun.scenes import build_particles
+
+from conftest import cfg_of, scene
+
+
+def _sim(data):
+    cfg = cfg_of(data)
+    sim = Simulation(cfg, build_particles(cfg))
+    sim.initialize()
+    return sim
+
+
+def _collapse(dim=2, **kw):
+    """A column that collapses under gravity in a box: particles move several
+    spacings, so the list must be rebuilt many times."""
+    g = [0.0] * dim
+    g[-1] = -9.81
+    hi = [2.0] * (dim - 1) + [1.5]
+    col = [0.4] * (dim - 1) + [0.8]
+    return scene(dim, domain__lo=[0.0] * dim, domain__hi=hi, particles__spacing=0.05 if dim == 2 else 0.1,
+                 particles__blocks=[{"kind": "lattice", "lo": [0.0] * dim, "hi": col}],
+                 physics__gravity=g, physics__artificial_viscosity={"alpha": 0.1, "beta": 0.0},
+                 material__eos={"kind": "tait", "c0": 30.0, "gamma": 7.0},
+                 boundaries=[{"kind": "box", "lo": [0.0] * dim, "hi": hi}], time__end=10.0, **kw)
+
+
+def _assert_counts_exact(sim, period=None):
+    x = sim.S[0].astype(np.float64)
+    want = np.array([len(s) for s in brute_force_lists(x, 2.0 * sim.h, period=period)])
+    assert np.array_equal(sim.K[7], want)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_every_pair_within_the_support_is_found_while_particles_move(dim):
+    sim = _sim(_collapse(dim))
+    rebuilt = 0
+    moved = 0.0
+    x0 = sim.field("position")
+    for _ in range(8):
+        rep = sim.advance(1e9, 40)
+        assert rep.status == L.S_OK
+        rebuilt += int(rep.obs[:, L.O_REBUILT].sum())
+        _assert_counts_exact(sim)
+    moved = np.abs(sim.field("position") - x0).max()
+    assert moved > 2.0 * sim.cfg.particles.spacing  # the column really collapsed
+    assert 3 <= rebuilt < 320  # rebuilt when needed, not every step
+
+
+def test_periodic_pairs_are_found_across_the_seam_while_particles_move():
+    data = scene(2, domain__lo=[0.0, 0.0], domain__hi=[1.0, 1.0], domain__periodic=[True, True],
+                 particles__spacing=0.05,
+                 particles__blocks=[{"kind": "lattice", "lo": [0.0, 0.0], "hi": [1.0, 1.0],
+                                     "fields": {"velocity": ["-cos(2*pi*x) * sin(2*pi*y)",
+                                                             "sin(2*pi*x) * cos(2*pi*y)"]}}],
+                 material__eos={"kind": "tait", "c0": 10.0, "gamma": 7.0}, time__end=10.0)
+    sim = _sim(data)
+    rebuilt = 0
+    for _ in range(5):
+        rep = sim.advance(1e9, 30)
+        assert rep.status == L.S_OK
+        rebuilt += int(rep.obs[:, L.O_REBUILT].sum())
+        _assert_counts_exact(sim, period=[1.0, 1.0])
+    assert rebuilt >= 2
+
+
+def test_skin_changes_the_order_of_the_sums_not_the_physics():
+    """With no skin the list is rebuilt (and the particles sorted) every step;
+    with a skin of 0.3 it is reused.  The trajectories agree to round-off."""
+    runs = {}
+    for skin in (0.0, 0.3):
+        sim = _sim(_collapse(2, run__neighbour_skin=skin))
+        rep = sim.advance(1e9, 150)
+        runs[skin] = (sim.field("position"), sim.field("velocity"), rep.obs[:, L.O_REBUILT].sum())
+    assert runs[0.0][2] == 150
+    assert runs[0.3][2] < 40
+    scale = np.abs(runs[0.0][1]).max()
+    assert np.abs(runs[0.0][0] - runs[0.3][0]).max() < 1e-9
+    assert np.abs(runs[0.0][1] - runs[0.3][1]).max() < 1e-8 * scale
+
+
+def test_list_memory_is_estimated_before_allocating():
+    cfg = cfg_of(_collapse(2))
+    sim = Simulation(cfg, build_particles(cfg))
+    sim.initialize()
+    used = sim.ns[-1] / sim.n  # entries and one spare slot per particle
+    est = neighbour_list_entries(cfg)
+    assert used <= est <= 2.0 * used  # enough for the lattice, not wildly more
+    assert bytes_per_particle(sim.spec, est) - bytes_per_particle(sim.spec) == 4 * np.ceil(est)
