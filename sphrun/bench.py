@@ -1,12 +1,14 @@
 """Engine benchmarks: cost per particle-step on standard scenes, and its scaling.
 
-Scenes: a stiff-gas block at rest on the floor of a closed box (the start of
-a dam break), h = 1.3 dx, cubic spline, float64 (about 21 neighbours in 2D and
-75 in 3D), and the paper's 1000-particle 3D stability run for the small-scene
-step rate.  Timings exclude compilation (a warm-up chunk runs first) and
-include everything a step does: kick, drift, walls, sort, density, EOS, rates,
-kick, observables and checks.  Each figure is the best of ``repeats`` timed
-chunks, since shared machines are noisy.
+Scenes: a stiff-gas block on the floor of a closed box (the start of a dam
+break), h = 1.3 dx, cubic spline, float64 (about 21 neighbours in 2D and 75 in
+3D), at rest and sheared at up to c0/10 (so the neighbour list is rebuilt as
+often as in a fast flow), and the paper's 1000-particle 3D stability run for
+the small-scene step rate.  Timings exclude compilation (a warm-up chunk runs
+first) and include everything a step does: kick, drift, walls, list checks and
+rebuilds (with the sort), density, EOS, rates, kick, observables and checks.
+Each figure is the best of ``repeats`` timed chunks, since shared machines are
+noisy.
 """
 
 from __future__ import annotations
@@ -21,23 +23,29 @@ from typing import Optional
 
 import numba
 
+from . import layout as L
 from .config import load_config, parse_config
-from .engine import Simulation, bytes_per_particle
+from .engine import Simulation
 from .plotting import pyplot
 from .scenes import build_particles
 
 
-def block_scene(dim: int, n: int, hdx: float = 1.3, cell_size: str = "auto", precision: str = "float64") -> dict:
-    """A block of ~n particles (side 1 m) at rest in a box, under gravity."""
+def block_scene(dim: int, n: int, hdx: float = 1.3, cell_size: str = "auto", precision: str = "float64",
+                moving: bool = False) -> dict:
+    """A block of ~n particles (side 1 m) at rest in a box, under gravity; or,
+    ``moving``, sheared along x at up to c0/10 (4.5 m/s at the top, the design
+    Mach number of a weakly compressible flow), so the neighbour list is rebuilt
+    as often as in a fast flow."""
     side = max(1, round(n ** (1.0 / dim)))
     dx = 1.0 / side
     dom_hi = [2.0] * (dim - 1) + [1.5]
     g = [0.0] * dim
     g[-1] = -9.81
-    return {
-        "name": f"block{dim}d", "dimension": dim,
+    scene = {
+        "dimension": dim,
         "domain": {"lo": [0.0] * dim, "hi": dom_hi},
         "particles": {"spacing": dx, "blocks": [{"kind": "lattice", "lo": [0.0] * dim, "hi": [1.0] * dim}]},
+        "name": f"block{dim}d" + ("_moving" if moving else ""),
         "kernel": {"hdx": hdx},
         "material": {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 45.0, "gamma": 7.0}},
         "physics": {"gravity": g, "artificial_viscosity": {"alpha": 0.1, "beta": 0.0}},
@@ -45,6 +53,10 @@ def block_scene(dim: int, n: int, hdx: float = 1.3, cell_size: str = "auto", pre
         "time": {"end": 1e9},
         "run": {"cell_size": cell_size, "precision": precision},
     }
+    if moving:
+        axis = "yz"[dim - 2]
+        scene["particles"]["blocks"][0]["fields"] = {"velocity": [f"4.5 * {axis}"] + ["0"] * (dim - 1)}
+    return scene
 
 
 @dataclass
@@ -60,6 +72,7 @@ class BenchResult:
     ns_per_pair: float
     steps_per_second: float
     bytes_per_particle: int
+    list_rebuilds: float  # fraction of the steps that rebuilt the neighbour list
 
 
 def machine() -> str:
@@ -89,20 +102,21 @@ def measure(sim: Simulation, scene: str, steps: int, repeats: int = 3) -> BenchR
                 break
             done += rep.steps
         best = min(best, (time.perf_counter() - t0) / max(done, 1))
-        neigh = float(rep.obs[:, 14].mean())
+        neigh = float(rep.obs[:, L.O_NEIGHBOURS].mean())
+        rebuilt = float(rep.obs[:, L.O_REBUILT].mean())
     per = best / sim.n
     return BenchResult(
         scene=scene, dim=sim.dim, particles=sim.n, neighbours=neigh, steps=steps, threads=numba.get_num_threads(),
         cell_size=sim.cfg.run.cell_size, us_per_particle_step=per * 1e6,
         ns_per_pair=per * 1e9 / max(neigh, 1e-9), steps_per_second=1.0 / best,
-        bytes_per_particle=bytes_per_particle(sim.spec),
+        bytes_per_particle=round(sim.nbytes_per_particle()), list_rebuilds=rebuilt,
     )
 
 
 def block(dim: int, n: int, steps: int, cell_size: str = "auto", repeats: int = 3,
-          precision: str = "float64") -> BenchResult:
-    cfg = parse_config(block_scene(dim, n, cell_size=cell_size, precision=precision))
-    name = f"block {dim}D" + (" f32" if precision == "float32" else "")
+          precision: str = "float64", moving: bool = False) -> BenchResult:
+    cfg = parse_config(block_scene(dim, n, cell_size=cell_size, precision=precision, moving=moving))
+    name = f"block {dim}D" + (" moving" if moving else "") + (" f32" if precision == "float32" else "")
     return measure(Simulation(cfg, build_particles(cfg)), name, steps, repeats)
 
 
@@ -119,7 +133,9 @@ def standard(quick: bool = False, cell_size: str = "auto", precision: str = "flo
     if quick:
         return [block(2, 2000, 20, cell_size, 1, precision), block(3, 2000, 10, cell_size, 1, precision)]
     return [block(2, 100_000, 100, cell_size, precision=precision),
+            block(2, 100_000, 100, cell_size, precision=precision, moving=True),
             block(3, 100_000, 30, cell_size, precision=precision),
+            block(3, 100_000, 30, cell_size, precision=precision, moving=True),
             stability_1000(2000, cell_size, precision=precision)]
 
 

@@ -413,10 +413,11 @@ def bench(
     else:
         results = B.standard(quick, cell_size, precision)
     out.print(f"{'scene':18s} {'particles':>10s} {'neigh':>6s} {'us/p-step':>10s} {'ns/pair':>8s} "
-              f"{'steps/s':>9s} {'B/particle':>10s}")
+              f"{'steps/s':>9s} {'B/particle':>10s} {'rebuilds':>8s}")
     for r in results:
         out.print(f"{r.scene:18s} {r.particles:10,d} {r.neighbours:6.1f} {r.us_per_particle_step:10.3f} "
-                  f"{r.ns_per_pair:8.2f} {r.steps_per_second:9.1f} {r.bytes_per_particle:10d}")
+                  f"{r.ns_per_pair:8.2f} {r.steps_per_second:9.1f} {r.bytes_per_particle:10d} "
+                  f"{r.list_rebuilds:8.0%}")
     B.write_csv(results, csv_path)
     out.print(f"table: {csv_path}")
     if scaling:

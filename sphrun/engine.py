@@ -352,6 +352,7 @@ class Simulation:
         self.ns = np.zeros(n + 1, np.int64)
         self.nb = np.zeros(max(16, int(n * neighbour_list_entries(cfg))), np.int32)
         self.xref = arr(n, d)
+        self.relist = False  # set where the state is replaced (restore): advance rebuilds the list first
         self.W = self.walls.as_tuple()
         pushes = cfg.physics.external_forces
         self.X = (
@@ -444,7 +445,7 @@ class Simulation:
         self.prm[L.P_E_SCALE] = max(abs(self.prm[L.P_E0]), o[L.O_EKIN], 1e-300)
         # a call that takes no step: compiles advance now, not inside the first timed chunk
         self.engine.advance(self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref,
-                            self.prm, self.sc,
+                            False, self.prm, self.sc,
                             float(self.sc[0]), 0, self.obs[1:], self.warnings)
         self.initialized = True
         return StepReport(0, int(status), int(bad), self.obs[:1].copy())
@@ -455,8 +456,9 @@ class Simulation:
             self.initialize()
         max_steps = int(min(max_steps, self.obs.shape[0]))
         steps, status, bad, self.nb = self.engine.advance(
-            self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref, self.prm, self.sc,
-            float(t_stop), max_steps, self.obs, self.warnings)
+            self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref, self.relist,
+            self.prm, self.sc, float(t_stop), max_steps, self.obs, self.warnings)
+        self.relist = False
         self.step += int(steps)
         return StepReport(int(steps), int(status), int(bad), self.obs[:steps].copy())
 
@@ -507,6 +509,7 @@ class Simulation:
         self.sc[:] = (attrs["time"], attrs["dt_next"], attrs["limit_next"])
         self.step = int(attrs["step"])
         self.initialized = True
+        self.relist = True  # the list of the checkpointed run, rebuilt from xref by the next advance
 
     def frame(self) -> dict[str, np.ndarray]:
         """The output fields of the current state, in particle-id order."""

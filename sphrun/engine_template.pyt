@@ -103,9 +103,13 @@ def _hand_back(S, B):
 
 # ------------------------------------------------------------ neighbour list
 @njit(cache=True, parallel=True)
-def _count_candidates(x, cell, cell_start, ncell, ns, prm):
-    """ns[i + 1] <- how many particles lie within support + skin of particle i
-    (itself excluded): a branch-free count over the cell rows (sphrun.neighbors)."""
+def _candidates(x, cell, cell_start, ncell, ns, nb, prm, fill):
+    """The particles within support + skin of each particle (itself excluded),
+    walking the cell rows (sphrun.neighbors.row_span).  Counting (fill False):
+    ns[i + 1] <- that number plus one spare slot.  Filling: nb[ns[i]:ns[i+1]-1]
+    <- them, in the order of the cell rows, so each list runs through memory in
+    order.  Without branches: every candidate is written and the slot advanced
+    only for one in range, so the last candidates may overwrite the spare slot."""
     rad2 = prm[P_LIST2]
     ry = ncell[3] if DIM >= 2 else 0
     rz = ncell[3] if DIM >= 3 else 0
@@ -116,7 +120,7 @@ def _count_candidates(x, cell, cell_start, ncell, ns, prm):
         xi0 = x[i, 0]
         xi1 = x[i, 1] if DIM >= 2 else 0.0
         xi2 = x[i, 2] if DIM >= 3 else 0.0
-        cnt = 0
+        k = ns[i] if fill else 0
         cx, cy, cz = cell_coords(cell[i], ncell)
         for oz in range(-rz, rz + 1):
             for oy in range(-ry, ry + 1):
@@ -128,42 +132,11 @@ def _count_candidates(x, cell, cell_start, ncell, ns, prm):
                     d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
                     d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
                     d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
-                    cnt += d0 * d0 + d1 * d1 + d2 * d2 < rad2
-        # itself excluded, one spare slot included (_fill_candidates); at least
-        # the spare slot where a non-finite position counted not even itself
-        ns[i + 1] = max(cnt, 1)
-
-
-@njit(cache=True, parallel=True)
-def _fill_candidates(x, cell, cell_start, ncell, ns, nb, prm):
-    """nb[ns[i]:ns[i+1]-1] <- the particles counted by _count_candidates, in the
-    order of the cell rows (so each list runs through memory in order).  Every
-    candidate is written and the slot advanced only for one in range, so each
-    list ends with one spare slot that the last candidates may overwrite."""
-    rad2 = prm[P_LIST2]
-    ry = ncell[3] if DIM >= 2 else 0
-    rz = ncell[3] if DIM >= 3 else 0
-    L0 = prm[P_PERIOD]
-    L1 = prm[P_PERIOD + 1]
-    L2 = prm[P_PERIOD + 2]
-    for i in prange(x.shape[0]):
-        xi0 = x[i, 0]
-        xi1 = x[i, 1] if DIM >= 2 else 0.0
-        xi2 = x[i, 2] if DIM >= 3 else 0.0
-        k = ns[i]
-        cx, cy, cz = cell_coords(cell[i], ncell)
-        for oz in range(-rz, rz + 1):
-            for oy in range(-ry, ry + 1):
-                j0, j1, j2, j3 = row_span(cx, cy + oy, cz + oz, ncell, cell_start, PER_X, PER_Y, PER_Z)
-                for jj in range(j0, j1 + j3 - j2):
-                    j = jj
-                    if PERIODIC and jj >= j1:
-                        j = jj - j1 + j2
-                    d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
-                    d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
-                    d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
-                    nb[k] = j  # kept only if in range: no branch to mispredict
+                    if fill:
+                        nb[k] = j
                     k += (d0 * d0 + d1 * d1 + d2 * d2 < rad2) & (j != i)
+        if not fill:
+            ns[i + 1] = k + 1
 
 
 @njit(cache=True)
@@ -176,13 +149,13 @@ def build_list(x, cell, G, ns, nb, xref, prm):
     when the list outgrows it."""
     lo, hi, inv_cell, ncell, cell_start, fill, order = G
     n = x.shape[0]
-    _count_candidates(x, cell, cell_start, ncell, ns, prm)
+    _candidates(x, cell, cell_start, ncell, ns, nb, prm, False)
     ns[0] = 0
     for i in range(n):
         ns[i + 1] += ns[i]
     if ns[n] > nb.shape[0]:
         nb = np.empty(ns[n] + ns[n] // 4 + 16, np.int32)
-    _fill_candidates(x, cell, cell_start, ncell, ns, nb, prm)
+    _candidates(x, cell, cell_start, ncell, ns, nb, prm, True)
     for i in range(n):  # (x may be xref itself: see _relist)
         for d in range(DIM):
             xref[i, d] = x[i, d]
@@ -884,7 +857,7 @@ def _fastest(v, umax):
 
 
 @njit(cache=True)
-def advance(S, B, K, G, W, X, ns, nb, xref, prm, sc, t_stop, max_steps, obs, wrn):
+def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, sc, t_stop, max_steps, obs, wrn):
     """Kick-drift-kick leap-frog steps until time t_stop or max_steps.
 
     Per step (paper eqs. 21-22):
@@ -892,7 +865,8 @@ def advance(S, B, K, G, W, X, ns, nb, xref, prm, sc, t_stop, max_steps, obs, wrn
       2. drift:   x += dt * u(t + dt/2); boundary collisions
       3. if a particle has moved skin/2 since the neighbour list was built:
          sort particles by cell (counting sort, into the second buffer) and
-         build the list again (each call first rebuilds the list it left, see _relist)
+         build the list again (after a restore, relist first rebuilds the
+         list the checkpointed run had, see _relist)
       4. predict u, rho, E at t + dt (eq. 22); density, EOS, rates at t + dt
       5. kick:    u, rho, E += dt/2 * rates(t + dt)
       6. observables and stability checks; next dt from the limits
@@ -911,7 +885,8 @@ def advance(S, B, K, G, W, X, ns, nb, xref, prm, sc, t_stop, max_steps, obs, wrn
     buf = B
     flipped = False
     skin2 = prm[P_SKIN] * prm[P_SKIN]
-    nb = _relist(cur, G, ns, nb, xref, prm)  # the state may have been restored since the last call
+    if relist:  # the state was restored (or changed) since the list was built
+        nb = _relist(cur, G, ns, nb, xref, prm)
     while steps < max_steps and sc[0] < t_stop * (1.0 - 1e-12) and status == S_OK:
         t = sc[0]
         dt = sc[1]

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from sphrun import layout as L
+from sphrun.config import load_config
 from sphrun.engine import Simulation, bytes_per_particle, neighbour_list_entries
 from sphrun.neighbors import brute_force_lists
 from sphrun.scenes import build_particles
 
-from conftest import cfg_of, scene
+from conftest import ROOT, cfg_of, scene
 
 
 def _sim(data):
@@ -57,13 +58,12 @@ def test_every_pair_within_the_support_is_found_while_particles_move(dim):
 
 
 def test_periodic_pairs_are_found_across_the_seam_while_particles_move():
-    data = scene(2, domain__lo=[0.0, 0.0], domain__hi=[1.0, 1.0], domain__periodic=[True, True],
-                 particles__spacing=0.05,
-                 particles__blocks=[{"kind": "lattice", "lo": [0.0, 0.0], "hi": [1.0, 1.0],
-                                     "fields": {"velocity": ["-cos(2*pi*x) * sin(2*pi*y)",
-                                                             "sin(2*pi*x) * cos(2*pi*y)"]}}],
-                 material__eos={"kind": "tait", "c0": 10.0, "gamma": 7.0}, time__end=10.0)
-    sim = _sim(data)
+    """The Taylor-Green case (periodic in x and y, Wendland kernel, summation
+    density, transport velocity) at a coarse spacing."""
+    cfg = load_config(ROOT / "configs" / "validation" / "taylor_green.yaml",
+                      {"particles.spacing": 0.05, "time.end": 10.0})
+    sim = Simulation(cfg, build_particles(cfg))
+    sim.initialize()
     rebuilt = 0
     for _ in range(5):
         rep = sim.advance(1e9, 30)
