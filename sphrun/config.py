@@ -358,9 +358,10 @@ class Run(_Strict):
         "float64", description="particle arrays in float64 or float32 (half the memory traffic; sums, "
                                "parameters and observables stay float64)")
     cell_size: Literal["auto", "support", "half_support"] = Field(
-        "auto", description="neighbour grid cells: the support 2h (the paper's, 3^D cells searched), "
-                            "h (5^D cells searched, fewer candidate pairs), or auto: h in 3D, where "
-                            "that is 1.2x faster, 2h in 1D and 2D, where it makes no difference")
+        "auto", description="neighbour grid cells, walked to build the neighbour list: the list radius "
+                            "(1 + skin) 2h (the paper's grid, 3^D cells searched), half of it (5^D cells, "
+                            "fewer candidate pairs), or auto: half in 3D, where that is 1.2x faster, the "
+                            "whole radius in 1D and 2D, where it makes no difference")
     neighbour_skin: float = Field(
         0.1, ge=0.0, le=1.0,
         description="Verlet-list skin as a fraction of the kernel support 2h: the neighbour list holds "
