@@ -50,16 +50,18 @@ def main() -> None:
     kernels = {
         "bin (serial)": lambda: M.bin_particles(x, lo, inv_cell, ncell, cell.copy(), cell_start, fill, order),
         "gather": lambda: M._gather(order, x, v, rho, E, T, m, ids, acc, drho, dE, cell, *sim.B),
-        "predict": lambda: M._predict(v, rho, E, acc, drho, dE, vp, rhop, Ep, 1e-6),
-        "eos": lambda: M._equation_of_state(rhop, Ep, p, c, pr, prm),
+        "predict (+eos)": lambda: M._predict(v, rho, E, acc, drho, dE, vp, rhop, Ep, p, c, pr, prm, 1e-6),
         "list build": lambda: M._relist(sim.S, sim.G, sim.ns, sim.nb, sim.xref, prm),  # bin + build
         "list check": lambda: M._moved2(x, sim.xref, prm),
         "rates": lambda: M._rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, sim.ns, sim.nb, acc, drho, dE,
                                   nnb, ab, flo, fhi, ft0, ft1, facc, prm, 0.0, 1e-6),
         "observe": lambda: M.observe(sim.S, sim.K, sim.G, prm, obs, 0),
         "kick": lambda: M._kick(v, rho, E, acc, drho, dE, ids, prm[L.P_NFLUID], 0.0),
-        "drift": lambda: M._drift(x, v, xo, ab, ids, *sim.W, 0.0, 1e-9, lo, prm),
+        "kick + drift": lambda: M._kick_drift(x, v, rho, E, acc, drho, dE, xo, ab, ids, *sim.W, 0.0, 1e-9, lo,
+                                              prm),
     }
+    if not M.EOS_IN_PREDICT:  # summed density: the equation of state is a loop of its own
+        kernels["eos"] = lambda: M._equation_of_state(rhop, Ep, p, c, pr, prm)
     print(f"{sim.dim}D, {sim.n:,} particles, cells reach {int(ncell[3])}")
     total = 0.0
     for name, f in kernels.items():

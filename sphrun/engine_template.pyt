@@ -44,6 +44,9 @@ PAIR_MATH = {"reassoc", "contract", "nsz"}
 # the pair terms need the (predicted) velocity only for these terms
 NEED_VP = AV or VISC or CONTINUITY or ENERGY or TRANSPORT
 PERIODIC = PER_X or PER_Y or PER_Z
+# the predicted density is final (no summation, no smoothing lengths from it):
+# the equation of state runs in the predictor's loop
+EOS_IN_PREDICT = not SUMMATION and not VARH
 
 
 @njit(cache=True, inline="always")
@@ -60,7 +63,7 @@ def _kernel_f(q, r, gn, hinv):
     if KERNEL == WENDLAND_C2:
         return wendland_dwdr_over_r(q, r, gn, hinv, DIM)
     return cubic_dwdr_over_r(q, r, gn, hinv)
-BLOCK = 2048  # particles per reduction block (fixed: sums do not depend on threads)
+BLOCK = 512   # particles per reduction block (fixed: sums do not depend on threads)
 N_PART = 14   # partial observables per block
 
 
@@ -256,10 +259,15 @@ def _smoothing_lengths(m, rho, hk, prm):
 
 
 @njit(cache=True, parallel=True)
-def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, dt):
+def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, p, c, pr, prm, dt):
     """Leap-frog predictor, paper eq. (22): velocity, density and energy at the
-    new whole step from the half step and the previous rates."""
+    new whole step from the half step and the previous rates; then, where the
+    density is not summed (EOS_IN_PREDICT), the equation of state in the same loop."""
     hdt = 0.5 * dt
+    gam = prm[P_GAMMA]
+    rho0 = prm[P_RHO0]
+    p0 = prm[P_P0]
+    c0 = prm[P_C0]
     for i in prange(v.shape[0]):
         if NEED_VP:
             for d in range(DIM):
@@ -268,24 +276,32 @@ def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, dt):
             rhop[i] = rho[i] + hdt * drho[i]
         if ENERGY:
             Ep[i] = E[i] + hdt * dE[i]
+        if EOS_IN_PREDICT:
+            _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0)
+
+
+@njit(cache=True, inline="always")
+def _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0):
+    """Pressure and sound speed of particle i from its predicted density and
+    energy: ideal gas eqs. (10)/(18), or Tait eq. (11) with c^2 = dp/drho; and
+    pr = p / rho^2, the particle's share of the pressure term (13)."""
+    if EOS == IDEAL_GAS:
+        p[i] = ideal_gas_pressure(rhop[i], Ep[i], gam)
+        c[i] = ideal_gas_sound_speed(Ep[i], gam)
+    else:
+        p[i], c[i] = tait_pressure_and_sound_speed(rhop[i], rho0, p0, c0, gam)
+    pr[i] = p[i] / (rhop[i] * rhop[i])
 
 
 @njit(cache=True, parallel=True)
 def _equation_of_state(rhop, Ep, p, c, pr, prm):
-    """Pressure and sound speed from the predicted density and energy:
-    ideal gas eqs. (10)/(18), or Tait eq. (11) with c^2 = dp/drho; and
-    pr = p / rho^2, the particle's share of the pressure term (13)."""
+    """The equation of state (_eos_at) of every particle, after a summed density."""
     gam = prm[P_GAMMA]
     rho0 = prm[P_RHO0]
     p0 = prm[P_P0]
     c0 = prm[P_C0]
     for i in prange(rhop.shape[0]):
-        if EOS == IDEAL_GAS:
-            p[i] = ideal_gas_pressure(rhop[i], Ep[i], gam)
-            c[i] = ideal_gas_sound_speed(Ep[i], gam)
-        else:
-            p[i], c[i] = tait_pressure_and_sound_speed(rhop[i], rho0, p0, c0, gam)
-        pr[i] = p[i] / (rhop[i] * rhop[i])
+        _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0)
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
@@ -585,14 +601,15 @@ def _evaluate(S, K, G, X, ns, nb, prm, t, dt):
     xo, vp, rhop, Ep, p, c, pr, nnb, part, ab, hk = K
     lo, hi, inv_cell, ncell, cell_start, fill, order = G
     flo, fhi, ft0, ft1, facc = X
-    _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, dt)
+    _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, p, c, pr, prm, dt)
     if VARH:
         _smoothing_lengths(m, rho, hk, prm)
         prm[P_HMIN] = np.min(hk[:, 3])
     if SUMMATION:
         _summation_density(x, m, rhop, hk, ns, nb, prm)
         rho[:] = rhop
-    _equation_of_state(rhop, Ep, p, c, pr, prm)
+    if not EOS_IN_PREDICT:
+        _equation_of_state(rhop, Ep, p, c, pr, prm)
     if TRANSPORT:
         _transport(x, rhop, m, ns, nb, ab, prm)
     if BPART:
@@ -790,32 +807,42 @@ def initialize(S, B, K, G, X, ns, nb, xref, prm, sc, obs):
     return status, bad, nb
 
 
+@njit(cache=True, inline="always")
+def _kick_at(i, v, rho, E, a, drho, dE, hdt):
+    """Leap-frog half kick of particle i, paper eq. (21): u, rho, E advanced by
+    hdt = dt/2 with their rates."""
+    for d in range(DIM):
+        v[i, d] += hdt * a[i, d]
+    if CONTINUITY:
+        rho[i] += hdt * drho[i]
+    if ENERGY:
+        E[i] += hdt * dE[i]
+
+
 @njit(cache=True, parallel=True)
 def _kick(v, rho, E, a, drho, dE, ids, nf, dt):
-    """Leap-frog half kick, paper eq. (21): u, rho, E advanced dt/2 with their rates
-    (boundary particles, ids >= nf, stay at rest)."""
+    """The second half kick of a step (boundary particles, ids >= nf, stay at rest)."""
     hdt = 0.5 * dt
     for i in prange(v.shape[0]):
         if BPART and ids[i] >= nf:
             continue
-        for d in range(DIM):
-            v[i, d] += hdt * a[i, d]
-        if CONTINUITY:
-            rho[i] += hdt * drho[i]
-        if ENERGY:
-            E[i] += hdt * dE[i]
+        _kick_at(i, v, rho, E, a, drho, dE, hdt)
 
 
 @njit(cache=True, parallel=True)
-def _drift(x, v, xo, ab, ids, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap, lo, prm):
-    """Positions advanced a whole step with the half-step velocity (plus
-    dt/2 ab with the transport velocity, Adami et al. 2013), then walls; along a
-    periodic axis a particle leaving [lo, lo + L) re-enters at the other side.
-    Boundary particles do not move."""
+def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ids, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap, lo,
+                prm):
+    """The first half kick, then positions advanced a whole step with the
+    half-step velocity (plus dt/2 ab with the transport velocity, Adami et al.
+    2013), then walls; along a periodic axis a particle leaving [lo, lo + L)
+    re-enters at the other side.  Boundary particles do not move.  One loop for
+    both: each parallel loop costs microseconds to start, which small scenes feel."""
     nf = prm[P_NFLUID]
+    hdt = 0.5 * dt
     for i in prange(x.shape[0]):
         if BPART and ids[i] >= nf:
             continue
+        _kick_at(i, v, rho, E, a, drho, dE, hdt)
         for d in range(DIM):
             if WALLS:
                 xo[i, d] = x[i, d]
@@ -841,8 +868,8 @@ def _step(S, K, G, W, prm, dt, gap):
     x, v, rho, E, T, m, ids, a, drho, dE, cell = S
     xo, vp, rhop, Ep, p, c, pr, nnb, part, ab, hk = K
     wp, wn, wnv, wv, wr, wf, w2, ws, we = W
-    _kick(v, rho, E, a, drho, dE, ids, prm[P_NFLUID], dt)
-    _drift(x, v, xo, ab, ids, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap, G[0], prm)
+    _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ids, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap, G[0],
+                prm)
 
 
 @njit(cache=True)
