@@ -177,8 +177,8 @@ def _relist(S, G, ns, nb, xref, prm):
     """The list again from xref, exactly as it was built: the state is still in
     the cell order of xref (it is sorted only where the list is rebuilt), so
     binning xref gives back the same cells and the walk the same candidates in
-    the same order.  A run therefore does not depend on where it was split into
-    calls, interrupted or resumed."""
+    the same order.  A resumed run therefore repeats the uninterrupted one bit
+    for bit."""
     lo, hi, inv_cell, ncell, cell_start, fill, order = G
     bin_particles(xref, lo, inv_cell, ncell, S[10], cell_start, fill, order)
     return build_list(xref, S[10], G, ns, nb, xref, prm)

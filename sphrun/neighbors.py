@@ -4,8 +4,9 @@ The engine walks this grid only to build a Verlet list (radius support + skin,
 rebuilt once a particle has moved half the skin; see ``build_list`` in
 engine_template.pyt); its pair loops then run over the list.
 
-The domain is divided into cells no smaller than the kernel support 2h, so all
-neighbours of a particle lie in its own cell or the 3^D - 1 adjacent ones.
+The domain is divided into cells no smaller than the search radius (the kernel
+support 2h; in the engine, plus the list's skin), so all neighbours of a
+particle lie in its own cell or the 3^D - 1 adjacent ones (5^D with half-size cells).
 Particles are binned with a counting sort: one pass counts particles per cell,
 a prefix sum gives each cell's first slot, a second pass writes the particle
 indices in cell order.  The engine then reorders the particle arrays by this
@@ -111,7 +112,7 @@ def bin_particles(x, lo, inv_cell, ncell, cell_of, cell_start, fill, order):
 
 @njit(cache=True, inline="always")
 def cell_coords(c, ncell):
-    """(cx, cy, cz) of linear cell index c (x fastest).  The pair loops call this
+    """(cx, cy, cz) of linear cell index c (x fastest).  The grid walks call this
     once per particle: integer division is slow, and doing it for each of the
     5^3 rows searched in 3D cost a fifth of a step."""
     nx = ncell[0]
