@@ -124,6 +124,19 @@ def cell_coords(c, ncell):
 
 
 @njit(cache=True, inline="always")
+def _row_index(k, n, periodic):
+    """Cell index k (up to n outside [0, n)) wrapped onto the n cells of a
+    periodic axis; -1 where it lies off an open axis's grid."""
+    if periodic:
+        if k < 0:
+            return k + n
+        if k >= n:
+            return k - n
+        return k
+    return k if 0 <= k < n else -1
+
+
+@njit(cache=True, inline="always")
 def row_span(cx, cy, cz, ncell, cell_start, px, py, pz):
     """Sorted index ranges of the cells cx-R .. cx+R (R = ncell[3]) of the row
     (cy, cz) (which may lie up to R cells outside the grid), on a grid that may
@@ -133,21 +146,10 @@ def row_span(cx, cy, cz, ncell, cell_start, px, py, pz):
     is visited twice."""
     nx = ncell[0]
     ny = ncell[1]
-    nz = ncell[2]
     r = ncell[3]
-    if py:
-        if cy < 0:
-            cy += ny
-        elif cy >= ny:
-            cy -= ny
-    elif cy < 0 or cy >= ny:
-        return 0, 0, 0, 0
-    if pz:
-        if cz < 0:
-            cz += nz
-        elif cz >= nz:
-            cz -= nz
-    elif cz < 0 or cz >= nz:
+    cy = _row_index(cy, ny, py)
+    cz = _row_index(cz, ncell[2], pz)
+    if cy < 0 or cz < 0:
         return 0, 0, 0, 0
     base = nx * (cy + ny * cz)
     if px and cx - r < 0:
