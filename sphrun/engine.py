@@ -517,9 +517,9 @@ class Simulation:
 
     def nbytes_per_particle(self) -> float:
         """Bytes of per-particle arrays actually allocated, divided by N."""
-        per = [a for a in (*self.S, *self.B, *self.K[:8], self.K[9], self.K[10], self.G[6], self.ns,
+        per = [a for a in (*self.S, *self.B, *self.K[:8], self.K[9], self.K[10], self.G[6], self.ns[:-1],
                            self.xref, self.nb)]
-        return (sum(a.nbytes for a in per) - self.ns[-1:].nbytes) / self.n
+        return sum(a.nbytes for a in per) / self.n
 
     def frame_fields(self) -> list[str]:
         names = ["position", "velocity", "density", "pressure"]

@@ -152,12 +152,13 @@ def _candidates(x, cell, cell_start, ncell, ns, nb, prm, fill):
 @njit(cache=True)
 def build_list(x, cell, G, ns, nb, xref, prm):
     """Verlet list (Verlet 1967, Phys. Rev. 159) of positions x, binned and
-    sorted by cell: every particle within r_l = support + skin of particle i,
-    nb[ns[i]:ns[i+1]-1] (the last slot of each is spare), from the cell grid; xref <- x.  While no particle has moved more than skin/2
-    from xref, every pair within the support is still in the list, so the pair
-    loops need not search the grid again.  Returns nb, replaced by a larger array
-    when the list outgrows it."""
-    lo, hi, inv_cell, ncell, cell_start, fill, order = G
+    sorted by cell: every particle within r_l = support + skin of particle i
+    in nb[ns[i]:ns[i+1]-1] (the last slot of each is spare); xref <- x.  While
+    no particle has moved more than skin/2 from xref, every pair within the
+    support is still in the list, so the pair loops need not search the grid
+    again.  Returns nb, replaced by a larger array when the list outgrows it."""
+    ncell = G[3]
+    cell_start = G[4]
     n = x.shape[0]
     _candidates(x, cell, cell_start, ncell, ns, nb, prm, False)
     ns[0] = 0

@@ -45,7 +45,6 @@ def _assert_counts_exact(sim, period=None):
 def test_every_pair_within_the_support_is_found_while_particles_move(dim):
     sim = _sim(_collapse(dim))
     rebuilt = 0
-    moved = 0.0
     x0 = sim.field("position")
     for _ in range(8):
         rep = sim.advance(1e9, 40)
