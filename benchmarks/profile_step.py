@@ -19,7 +19,7 @@ import numpy as np
 from sphrun import bench as B
 from sphrun import layout as L
 from sphrun.config import load_config, parse_config
-from sphrun.engine import Simulation
+from sphrun.simulation import Simulation
 from sphrun.paper import configs_dir
 from sphrun.scenes import build_particles
 
@@ -45,7 +45,7 @@ def main() -> None:
     xo, vp, rhop, Ep, p, c, pr, nnb, part, ab, hk = sim.K
     lo, hi, inv_cell, ncell, cell_start, fill, order = sim.G
     flo, fhi, ft0, ft1, facc = sim.X
-    prm = sim.prm
+    prm = sim.params
     obs = np.zeros((4, L.N_OBS))
     kernels = {
         "bin (serial)": lambda: M.bin_particles(x, lo, inv_cell, ncell, cell.copy(), cell_start, fill, order),
@@ -56,7 +56,7 @@ def main() -> None:
         "rates": lambda: M._rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, sim.ns, sim.nb, acc, drho, dE,
                                   nnb, ab, flo, fhi, ft0, ft1, facc, prm, 0.0, 1e-6),
         "observe": lambda: M.observe(sim.S, sim.K, sim.G, prm, obs, 0),
-        "kick": lambda: M._kick(v, rho, E, acc, drho, dE, ids, prm[L.P_NFLUID], 0.0),
+        "kick": lambda: M._kick(v, rho, E, acc, drho, dE, ids, prm.n_fluid, 0.0),
         "kick + drift": lambda: M._kick_drift(x, v, rho, E, acc, drho, dE, xo, ab, ids, *sim.W, 0.0, 1e-9, lo,
                                               prm),
     }

@@ -25,7 +25,7 @@ import numba
 
 from . import layout as L
 from .config import load_config, parse_config
-from .engine import Simulation
+from .simulation import Simulation
 from .plotting import pyplot
 from .scenes import build_particles
 

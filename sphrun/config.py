@@ -214,6 +214,15 @@ class TransportVelocity(_Strict):
     background_pressure: float = Field(gt=0.0, description="p_b [Pa]; Adami et al. use about rho0 c0^2")
 
 
+class DensityDiffusion(_Strict):
+    """Density diffusion (delta-SPH) in the continuity equation, against the pressure
+    noise of weakly compressible flows: Molteni & Colagrossi 2009 (Comput. Phys.
+    Commun. 180), drho_i/dt += 2 delta h c0 sum_j (rho_i - rho_j) (-r_ij . grad_i W_ij)/r^2 V_j."""
+
+    kind: Literal["molteni"] = Field("molteni", description="molteni: Molteni & Colagrossi 2009")
+    delta: float = Field(0.1, ge=0.0, le=1.0, description="delta; 0.1 is the usual choice")
+
+
 class Physics(_Strict):
     density: Literal["summation", "continuity"] = Field(
         "continuity", description="summation (eq. 2) or continuity equation (eq. 15)"
@@ -226,6 +235,9 @@ class Physics(_Strict):
     external_forces: list[PushForce] = []
     transport_velocity: Optional[TransportVelocity] = Field(
         None, description="advect particles with a transport velocity (internal flows; needs summation density)")
+    density_diffusion: Optional[DensityDiffusion] = Field(
+        None, description="density diffusion (delta-SPH) in the continuity equation; needs a Tait fluid and "
+                          "physics.density: continuity")
 
 
 # ----------------------------------------------------------------------- boundaries
@@ -510,6 +522,11 @@ def _check_semantics(cfg: SceneConfig) -> None:
                                            "velocity or boundary particles")
     if ph.transport_velocity is not None and ph.density != "summation":
         raise _Semantic("physics.transport_velocity", "needs physics.density: summation")
+    if ph.density_diffusion is not None:
+        if ph.density != "continuity":
+            raise _Semantic("physics.density_diffusion", "needs physics.density: continuity")
+        if not isinstance(cfg.material.eos, Tait):
+            raise _Semantic("physics.density_diffusion", "needs a Tait fluid (its coefficient is delta h c0)")
     if ph.buoyancy is not None and ph.gravity is None:
         raise _Semantic("physics.buoyancy", "needs physics.gravity (buoyancy acts against gravity)")
     for i, b in enumerate(cfg.boundaries):

@@ -29,7 +29,8 @@ from . import __version__
 from . import config as C
 from . import layout as L
 from .boundaries import Walls, build_walls
-from .engine import EngineSpec, Simulation, bytes_per_particle, neighbour_list_entries
+from .engine import EngineSpec, bytes_per_particle
+from .simulation import Simulation, engine_spec, neighbour_list_entries
 from .errors import OutputError, SphrunError
 from .io import TrajectoryWriter
 from .scenes import build_particles, check_memory, count_particles
@@ -94,7 +95,7 @@ class ScenePlan:
 
 def plan(cfg: C.SceneConfig, source: str = "<config>") -> ScenePlan:
     walls = build_walls(cfg, source)
-    spec = EngineSpec.from_config(cfg, walls.count)
+    spec = engine_spec(cfg)
     return ScenePlan(walls, spec, count_particles(cfg), bytes_per_particle(spec, neighbour_list_entries(cfg)))
 
 
@@ -298,7 +299,7 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
             raise OutputError(f"{run_dir}: the run has reached its end time; nothing to resume")
         sim.restore(arrays, attrs)
         obs_before = writer.read_observables()
-        sim.prm[L.P_E_SCALE] = max(sim.prm[L.P_E_SCALE], float(obs_before[:, L.O_EKIN].max()))
+        sim.raise_energy_scale(float(obs_before[:, L.O_EKIN].max()))
     except BaseException:
         writer.close()
         raise

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from sphrun import layout as L
-from sphrun.engine import Simulation
+from sphrun.simulation import Simulation
 from sphrun.scenes import build_particles
 
 from conftest import cfg_of, scene

@@ -10,11 +10,11 @@ import pytest
 
 from sphrun import kernels as K
 from sphrun.config import load_config
-from sphrun.engine import Simulation
+from sphrun.simulation import Simulation
 from sphrun.eos import tait_hydrostatic_pressure
 from sphrun.errors import ConfigError
 from sphrun.expressions import compile_formula
-from sphrun.neighbors import brute_force_lists, neighbor_lists
+from sphrun.neighbours import brute_force_lists, neighbour_lists
 from sphrun.scenes import build_particles
 from sphrun import validation as V
 
@@ -56,7 +56,7 @@ def test_periodic_neighbours_match_nearest_image_brute_force(dim, reach):
     per = [True] * dim
     if dim == 3:
         per[2] = False  # mixed: periodic in x and y only
-    got = neighbor_lists(x, lo, hi, radius, reach=reach, periodic=per)
+    got = neighbour_lists(x, lo, hi, radius, reach=reach, periodic=per)
     want = brute_force_lists(x, radius, period=[(h - l) if p else 0 for l, h, p in zip(lo, hi, per)])
     assert got == want
     assert sum(map(len, got)) > sum(map(len, brute_force_lists(x, radius)))  # pairs across the seam exist

@@ -7,8 +7,9 @@ import pytest
 
 from sphrun import layout as L
 from sphrun.config import load_config
-from sphrun.engine import Simulation, bytes_per_particle, neighbour_list_entries
-from sphrun.neighbors import brute_force_lists
+from sphrun.engine import bytes_per_particle
+from sphrun.simulation import Simulation, neighbour_list_entries
+from sphrun.neighbours import brute_force_lists
 from sphrun.scenes import build_particles
 
 from conftest import ROOT, cfg_of, scene

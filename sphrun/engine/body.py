@@ -1,38 +1,52 @@
+"""The engine body: every compiled function of a step, for one variant.
 
-# ---------------------------------------------------------------------------
-# Body of a generated sphrun engine module.  sphrun.engine prepends the scene's
-# term switches (DIM, SUMMATION, ENERGY, ...) as module constants, so numba
-# folds every disabled term out of the compiled code; see sphrun/engine.py.
-#
-# Serial orchestrators (initialize, advance, observe) take tuples of arrays:
-#   S = (x, v, rho, E, T, m, ids, a, drho, dE, cell)  particle state, sorted by cell
-#   B = a second S: the state is gathered into it in cell order, then swapped
-# Boundary particles (BPART) are the particles with ids >= prm[P_NFLUID].
-#   K = (xo, vp, rhop, Ep, p, c, pr, nnb, part, ab, hk)  scratch (hk: adaptive h only) (pr = p / rho^2; xo: walls only,
-#                                                     vp: velocity-dependent terms only,
-#                                                     ab: transport velocity only)
-#   G = (lo, hi, inv_cell, ncell, cell_start, fill, order)
-#   ns, nb, xref: the neighbour list (build_list): particle i's candidates are
-#      nb[ns[i]:ns[i+1]-1], all particles within support + skin of it when the
-#      list was built from positions xref
-#   W = (point, normal, nvert, verts, restitution, friction, two_sided, solid, exit_face)
-#   X = (lo, hi, t_start, t_end, acceleration)       scripted pushes
-# Parallel kernels take plain arrays: numba 0.68 loses prange writes into
-# arrays unpacked from a tuple argument.  Arrays of a term that is off have
-# length 0.
-# ---------------------------------------------------------------------------
+sphrun.engine.build generates a module per engine variant from this file,
+replacing the marked switch import below with the variant's constants (DIM,
+SUMMATION, ENERGY, ...; see sphrun.engine.terms), so numba folds every
+disabled term out of the compiled code.  Imported as it is, the body is the
+general build of sphrun.engine.switches (every term on, in 3D).
+
+Glossary (the names every pair loop uses, as in sphrun.engine.pairs):
+  i, j        the particle and its neighbour (sorted indices); k runs over i's list
+  d0, d1, d2  r_ij = x_i - x_j, nearest image along periodic axes (_separation)
+  r2, r       |r_ij|^2, |r_ij|
+  f           grad_i W_ij = f r_ij (kernel gradient over r)
+  u0, u1, u2  u_ij = u_i - u_j from the predicted velocities; udotr = u_ij . r_ij
+  pij         p_i/rho_i^2 + p_j/rho_j^2 (+ Pi_ij with artificial viscosity)
+  hij, eta2   the pair's smoothing length and (eta h_ij)^2
+
+Serial orchestrators (initialize, advance, observe) take named containers
+(sphrun.engine.state): S and B (State: the particle state sorted by cell, and
+a second buffer the reorder gathers into), K (Scratch), G (GridArrays), W
+(WallArrays), X (Pushes); prm is the immutable Params tuple
+(sphrun.engine.terms.PARAMS) and cnt the counters array (sphrun.engine.codes
+C_*).  The neighbour list is ns, nb, xref: particle i's candidates are
+nb[ns[i]:ns[i+1]-1], every particle within support + skin of it when the list
+was built from positions xref.  Boundary particles (BOUNDARY_PARTICLES) are the
+particles with ids >= prm.n_fluid.  Parallel kernels take plain arrays: numba
+0.68 loses prange writes into arrays unpacked from a tuple argument.  Arrays of
+a term that is off have length 0.
+"""
 import math
 
 import numpy as np
 from numba import njit, prange
 
-from sphrun.boundaries import collide_particle, touches_no_wall
-from sphrun.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
-                        tait_pressure_and_sound_speed)
-from sphrun.kernels import (WENDLAND_C2, cubic_dwdr_over_r, cubic_dwdr_over_r_select, cubic_w,
-                            wendland_dwdr_over_r, wendland_dwdr_over_r_in_support, wendland_w)
-from sphrun.layout import *  # noqa: F401,F403  (slot and code constants)
-from sphrun.neighbors import bin_particles, cell_coords, nearest_image, row_span
+from sphrun.engine.codes import (C_DT_NEXT, C_E0, C_E_SCALE, C_HMIN, C_LIMIT_NEXT, C_TIME, LIMIT_CONVECTIVE,
+                                 LIMIT_END, LIMIT_FIXED, LIMIT_FORCE, LIMIT_MAX, LIMIT_VISCOUS, O_CFL,
+                                 O_CMAX, O_COURANT, O_DT, O_EKIN, O_EPOT, O_ETHERM, O_LIMIT, O_MOM,
+                                 O_NEIGHBOURS, O_REBUILT, O_RHO_DEV, O_TIME, O_UMAX, S_CFL, S_DENSITY,
+                                 S_DOMAIN, S_ENERGY, S_NONFINITE, S_OK)
+from sphrun.engine.collide import collide_particle, touches_no_wall
+from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
+                               tait_pressure_and_sound_speed)
+from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
+from sphrun.engine.kernels import (WENDLAND_C2, cubic_dwdr_over_r, cubic_dwdr_over_r_select, cubic_w,
+                                   wendland_dwdr_over_r, wendland_dwdr_over_r_in_support, wendland_w)
+from sphrun.engine.pairs import (continuity, molteni_diffusion, monaghan_pi, morris_viscosity, transport_push,
+                                 transport_stress)
+from sphrun.engine.switches import *  # noqa: F401,F403  sphrun: variant switches
+from sphrun.engine.terms import DIFFUSION_MOLTENI
 
 # The pair loops may reassociate sums, fuse multiply-adds and ignore the sign of
 # zero (LLVM fast-math flags reassoc, contract, nsz), but keep IEEE NaN and
@@ -42,11 +56,13 @@ from sphrun.neighbors import bin_particles, cell_coords, nearest_image, row_span
 PAIR_MATH = {"reassoc", "contract", "nsz"}
 
 # the pair terms need the (predicted) velocity only for these terms
+CONTINUITY = not SUMMATION
+TEMP_FIELD = BUOYANCY and not ENERGY
 NEED_VP = AV or VISC or CONTINUITY or ENERGY or TRANSPORT
-PERIODIC = PER_X or PER_Y or PER_Z
+PERIODIC = PERIODIC_X or PERIODIC_Y or PERIODIC_Z
 # the predicted density is final (no summation, no smoothing lengths from it):
 # the equation of state runs in the predictor's loop
-EOS_IN_PREDICT = not SUMMATION and not VARH
+EOS_IN_PREDICT = not SUMMATION and not ADAPTIVE_H
 
 
 @njit(cache=True, inline="always")
@@ -63,6 +79,31 @@ def _kernel_f(q, r, gn, hinv):
     if KERNEL == WENDLAND_C2:
         return wendland_dwdr_over_r(q, r, gn, hinv, DIM)
     return cubic_dwdr_over_r(q, r, gn, hinv)
+
+
+@njit(cache=True, inline="always")
+def _separation(xi0, xi1, xi2, x, j, L0, L1, L2):
+    """r_ij = x_i - x_j (nearest image along periodic axes) and r_ij^2, given x_i."""
+    d0 = nearest_image(xi0 - x[j, 0], L0, PERIODIC_X)
+    d1 = nearest_image(xi1 - x[j, 1], L1, PERIODIC_Y) if DIM >= 2 else 0.0
+    d2 = nearest_image(xi2 - x[j, 2], L2, PERIODIC_Z) if DIM >= 3 else 0.0
+    return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
+
+
+@njit(cache=True, inline="always")
+def _period(prm, d):
+    """The period of axis d."""
+    if d == 0:
+        return prm.period_x
+    return prm.period_y if d == 1 else prm.period_z
+
+
+@njit(cache=True, inline="always")
+def _position(x, i):
+    """x_i, padded with zeros to three components."""
+    return x[i, 0], x[i, 1] if DIM >= 2 else 0.0, x[i, 2] if DIM >= 3 else 0.0
+
+
 BLOCK = 512   # particles per reduction block (fixed: sums do not depend on threads)
 N_PART = 14   # partial observables per block
 
@@ -94,21 +135,16 @@ def _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell,
 @njit(cache=True)
 def _sort(S, B, G):
     """Counting sort by cell into B (the caller then swaps S and B)."""
-    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
-    x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2 = B
-    lo, hi, inv_cell, ncell, cell_start, fill, order = G
-    bin_particles(x, lo, inv_cell, ncell, cell, cell_start, fill, order)
-    _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell,
-            x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2)
+    bin_particles(S.x, G.lo, G.inv_cell, G.ncell, S.cell, G.cell_start, G.fill, G.order)
+    _gather(G.order, S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell,
+            B.x, B.v, B.rho, B.E, B.T, B.m, B.ids, B.a, B.drho, B.dE, B.cell)
 
 
 @njit(cache=True)
 def _hand_back(S, B):
     """B <- S in the same order (once per call to advance, to hand the state back)."""
-    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
-    x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2 = B
-    _gather(np.arange(x.shape[0]), x, v, rho, E, T, m, ids, a, drho, dE, cell,
-            x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2)
+    _gather(np.arange(S.x.shape[0]), S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell,
+            B.x, B.v, B.rho, B.E, B.T, B.m, B.ids, B.a, B.drho, B.dE, B.cell)
 
 
 # ------------------------------------------------------------ neighbour list
@@ -120,31 +156,27 @@ def _candidates(x, cell, cell_start, ncell, ns, nb, prm, fill):
     <- them, in the order of the cell rows, so each list runs through memory in
     order.  Without branches: every candidate is written and the slot advanced
     only for one in range, so the last candidates may overwrite the spare slot."""
-    rad2 = prm[P_LIST2]
+    rad2 = prm.list2
     ry = ncell[3] if DIM >= 2 else 0
     rz = ncell[3] if DIM >= 3 else 0
-    L0 = prm[P_PERIOD]
-    L1 = prm[P_PERIOD + 1]
-    L2 = prm[P_PERIOD + 2]
+    L0 = prm.period_x
+    L1 = prm.period_y
+    L2 = prm.period_z
     for i in prange(x.shape[0]):
-        xi0 = x[i, 0]
-        xi1 = x[i, 1] if DIM >= 2 else 0.0
-        xi2 = x[i, 2] if DIM >= 3 else 0.0
+        xi0, xi1, xi2 = _position(x, i)
         k = ns[i] if fill else 0
         cx, cy, cz = cell_coords(cell[i], ncell)
         for oz in range(-rz, rz + 1):
             for oy in range(-ry, ry + 1):
-                j0, j1, j2, j3 = row_span(cx, cy + oy, cz + oz, ncell, cell_start, PER_X, PER_Y, PER_Z)
+                j0, j1, j2, j3 = row_span(cx, cy + oy, cz + oz, ncell, cell_start, PERIODIC_X, PERIODIC_Y, PERIODIC_Z)
                 for jj in range(j0, j1 + j3 - j2):
                     j = jj
                     if PERIODIC and jj >= j1:
                         j = jj - j1 + j2  # the wrapped part of a periodic row
-                    d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
-                    d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
-                    d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
+                    d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
                     if fill:
                         nb[k] = j
-                    k += (d0 * d0 + d1 * d1 + d2 * d2 < rad2) & (j != i)
+                    k += (r2 < rad2) & (j != i)
         if not fill:
             ns[i + 1] = k + 1
 
@@ -157,8 +189,8 @@ def build_list(x, cell, G, ns, nb, xref, prm):
     no particle has moved more than skin/2 from xref, every pair within the
     support is still in the list, so the pair loops need not search the grid
     again.  Returns nb, replaced by a larger array when the list outgrows it."""
-    ncell = G[3]
-    cell_start = G[4]
+    ncell = G.ncell
+    cell_start = G.cell_start
     n = x.shape[0]
     _candidates(x, cell, cell_start, ncell, ns, nb, prm, False)
     ns[0] = 0
@@ -180,9 +212,8 @@ def _relist(S, G, ns, nb, xref, prm):
     binning xref gives back the same cells and the walk the same candidates in
     the same order.  A resumed run therefore repeats the uninterrupted one bit
     for bit."""
-    lo, hi, inv_cell, ncell, cell_start, fill, order = G
-    bin_particles(xref, lo, inv_cell, ncell, S[10], cell_start, fill, order)
-    return build_list(xref, S[10], G, ns, nb, xref, prm)
+    bin_particles(xref, G.lo, G.inv_cell, G.ncell, S.cell, G.cell_start, G.fill, G.order)
+    return build_list(xref, S.cell, G, ns, nb, xref, prm)
 
 
 @njit(cache=True)
@@ -194,8 +225,8 @@ def _moved2(x, xref, prm):
         s = 0.0
         for d in range(DIM):
             e = x[i, d] - xref[i, d]
-            if (d == 0 and PER_X) or (d == 1 and PER_Y) or (d == 2 and PER_Z):
-                e = nearest_image(e, prm[P_PERIOD + d], True)
+            if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
+                e = nearest_image(e, _period(prm, d), True)
             s += e * e
         if s > big:
             big = s
@@ -207,26 +238,21 @@ def _moved2(x, xref, prm):
 def _summation_density(x, m, rhop, hk, ns, nb, prm):
     """Density by summation, paper eq. (2): rho_i = sum_j m_j W_ij (self included);
     with adaptive smoothing lengths W_ij = (W(r, h_i) + W(r, h_j)) / 2."""
-    hinv = 1.0 / prm[P_H]
-    sup2 = prm[P_SUPPORT2]
-    wn = prm[P_WNORM]
-    L0 = prm[P_PERIOD]
-    L1 = prm[P_PERIOD + 1]
-    L2 = prm[P_PERIOD + 2]
+    hinv = 1.0 / prm.h
+    sup2 = prm.support2
+    wn = prm.wnorm
+    L0 = prm.period_x
+    L1 = prm.period_y
+    L2 = prm.period_z
     for i in prange(x.shape[0]):
-        xi0 = x[i, 0]
-        xi1 = x[i, 1] if DIM >= 2 else 0.0
-        xi2 = x[i, 2] if DIM >= 3 else 0.0
-        s = m[i] * _kernel_w(0.0, hk[i, 1] if VARH else wn)
+        xi0, xi1, xi2 = _position(x, i)
+        s = m[i] * _kernel_w(0.0, hk[i, 1] if ADAPTIVE_H else wn)
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
-            d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
-            d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
-            d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
-            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
             if r2 < sup2:  # (the list holds no particle twice and not i itself)
                 r = math.sqrt(r2)
-                if VARH:
+                if ADAPTIVE_H:
                     s += m[j] * 0.5 * (_kernel_w(r * hk[i, 0], hk[i, 1]) + _kernel_w(r * hk[j, 0], hk[j, 1]))
                 else:
                     s += m[j] * _kernel_w(r * hinv, wn)
@@ -239,9 +265,9 @@ def _smoothing_lengths(m, rho, hk, prm):
     iteration; Monaghan 1992, Price 2012 J. Comput. Phys. 231):
         h_i = hdx (m_i / rho_i)^(1/D),  capped at the grid's h_max.
     hk[i] = (1/h_i, sigma/h_i^D, sigma/h_i^(D+1), h_i)."""
-    hdx = prm[P_HDX]
-    hmax = prm[P_HMAX]
-    sig = prm[P_SIGMA]
+    hdx = prm.hdx
+    hmax = prm.h_max
+    sig = prm.sigma
     for i in prange(m.shape[0]):
         vol = m[i] / rho[i]
         hi = hdx * (vol if DIM == 1 else (math.sqrt(vol) if DIM == 2 else vol ** (1.0 / 3.0)))
@@ -265,10 +291,10 @@ def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, p, c, pr, prm, dt):
     new whole step from the half step and the previous rates; then, where the
     density is not summed (EOS_IN_PREDICT), the equation of state in the same loop."""
     hdt = 0.5 * dt
-    gam = prm[P_GAMMA]
-    rho0 = prm[P_RHO0]
-    p0 = prm[P_P0]
-    c0 = prm[P_C0]
+    gam = prm.gamma
+    rho0 = prm.rho0
+    p0 = prm.p0
+    c0 = prm.c0
     for i in prange(v.shape[0]):
         if NEED_VP:
             for d in range(DIM):
@@ -297,10 +323,10 @@ def _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0):
 @njit(cache=True, parallel=True)
 def _equation_of_state(rhop, Ep, p, c, pr, prm):
     """The equation of state (_eos_at) of every particle, after a summed density."""
-    gam = prm[P_GAMMA]
-    rho0 = prm[P_RHO0]
-    p0 = prm[P_P0]
-    c0 = prm[P_C0]
+    gam = prm.gamma
+    rho0 = prm.rho0
+    p0 = prm.p0
+    c0 = prm.c0
     for i in prange(rhop.shape[0]):
         _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0)
 
@@ -312,36 +338,31 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, ns, nb, prm):
         p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf,  r_wf = r_w - r_f,
     rho_w from the inverse Tait EOS, u_w = 0 (no-slip).  A boundary particle with
     no fluid neighbour gets p = 0."""
-    hinv = 1.0 / prm[P_H]
-    sup2 = prm[P_SUPPORT2]
-    wn = prm[P_WNORM]
-    g0 = prm[P_G]
-    g1 = prm[P_G + 1]
-    g2 = prm[P_G + 2]
-    rho0 = prm[P_RHO0]
-    p0 = prm[P_P0]
-    c0 = prm[P_C0]
-    gam = prm[P_GAMMA]
-    nf = prm[P_NFLUID]
-    L0 = prm[P_PERIOD]
-    L1 = prm[P_PERIOD + 1]
-    L2 = prm[P_PERIOD + 2]
+    hinv = 1.0 / prm.h
+    sup2 = prm.support2
+    wn = prm.wnorm
+    g0 = prm.g_x
+    g1 = prm.g_y
+    g2 = prm.g_z
+    rho0 = prm.rho0
+    p0 = prm.p0
+    c0 = prm.c0
+    gam = prm.gamma
+    nf = prm.n_fluid
+    L0 = prm.period_x
+    L1 = prm.period_y
+    L2 = prm.period_z
     for i in prange(x.shape[0]):
         if ids[i] < nf:
             continue
-        xi0 = x[i, 0]
-        xi1 = x[i, 1] if DIM >= 2 else 0.0
-        xi2 = x[i, 2] if DIM >= 3 else 0.0
+        xi0, xi1, xi2 = _position(x, i)
         sw = 0.0
         spw = 0.0
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
             if ids[j] >= nf:
                 continue
-            d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
-            d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
-            d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
-            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
             if r2 >= sup2:
                 continue
             wij = _kernel_w(math.sqrt(r2) * hinv, wn)
@@ -366,31 +387,26 @@ def _transport(x, rhop, m, ns, nb, ab, prm):
         ab_i = -(p_b/m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij,  V = m/rho.
     The particles are advected with u + dt/2 ab (see _drift): a constant
     background pressure p_b pushes them from crowded to sparse places."""
-    hinv = 1.0 / prm[P_H]
-    sup2 = prm[P_SUPPORT2]
-    gn = prm[P_GNORM]
-    pb = prm[P_PB]
-    L0 = prm[P_PERIOD]
-    L1 = prm[P_PERIOD + 1]
-    L2 = prm[P_PERIOD + 2]
+    hinv = 1.0 / prm.h
+    sup2 = prm.support2
+    gn = prm.gnorm
+    pb = prm.pb
+    L0 = prm.period_x
+    L1 = prm.period_y
+    L2 = prm.period_z
     for i in prange(x.shape[0]):
-        xi0 = x[i, 0]
-        xi1 = x[i, 1] if DIM >= 2 else 0.0
-        xi2 = x[i, 2] if DIM >= 3 else 0.0
+        xi0, xi1, xi2 = _position(x, i)
         Vi2 = (m[i] / rhop[i]) ** 2
         b0 = 0.0
         b1 = 0.0
         b2 = 0.0
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
-            d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
-            d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
-            d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
-            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
             if r2 >= sup2 or r2 == 0.0:
                 continue
             r = math.sqrt(r2)
-            kb = (Vi2 + (m[j] / rhop[j]) ** 2) * _kernel_f(r * hinv, r, gn, hinv)
+            kb = transport_push(Vi2, (m[j] / rhop[j]) ** 2, _kernel_f(r * hinv, r, gn, hinv))
             b0 -= kb * d0
             b1 -= kb * d1
             b2 -= kb * d2
@@ -408,53 +424,50 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
     """Rates of change by gathering over each particle's neighbours.
 
     Momentum, eq. (14), with the symmetric pressure term (13) and Monaghan's
-    artificial viscosity (17):
+    artificial viscosity (17, pairs.monaghan_pi):
         a_i = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) grad_i W_ij
-    Pi_ij = (-alpha cbar_ij mu_ij + beta mu_ij^2) / rhobar_ij if u_ij.r_ij < 0,
-        mu_ij = h u_ij.r_ij / (r_ij^2 + eta^2), eta = 0.1 h by default.
-    Continuity, eq. (15):  drho_i/dt = sum_j m_j u_ij . grad_i W_ij
+    Continuity, eq. (15) (pairs.continuity):  drho_i/dt = sum_j m_j u_ij . grad_i W_ij,
+        plus density diffusion (delta-SPH, pairs.molteni_diffusion) where switched on
     Energy, eq. (16):      dE_i/dt = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) u_ij . grad_i W_ij
-    Viscosity, eq. (19) in the form of Morris, Fox & Zhu 1997 (J. Comput. Phys. 136):
-        a_i += sum_j m_j (mu_i + mu_j)/(rho_i rho_j) r_ij . grad_i W_ij / (r_ij^2 + eta^2) u_ij,
-        mu = rho nu, with its dissipation added to dE_i/dt so total energy is kept.
-    Transport velocity (Adami, Hu & Adams 2013, J. Comput. Phys. 241, eq. 10):
-        the artificial stress of advecting with u~ = u + dt/2 ab (ab from _transport),
-        a_i += 1/m_i sum_j (V_i^2 + V_j^2) (A_i + A_j)/2 . grad_i W_ij,  A = rho u (u~ - u).
-    Body forces: gravity g; buoyancy eq. (20) (Foster & Metaxas 1997)
-        a_i += -beta_T (T_i - T0) g, T = E / cv; scripted pushes in a box and time window.
+    Viscosity, eq. (19) in the form of Morris, Fox & Zhu 1997 (pairs.morris_viscosity),
+        with its dissipation added to dE_i/dt so total energy is kept.
+    Transport velocity (Adami, Hu & Adams 2013, pairs.transport_stress): the
+        artificial stress of advecting with u~ = u + dt/2 ab (ab from _transport).
+    Body forces: gravity g (a runtime value: 0 where a scene has none); buoyancy
+        eq. (20) (Foster & Metaxas 1997) a_i += -beta_T (T_i - T0) g, T = E / cv;
+        scripted pushes in a box and time window (a loop over none where a scene has none).
     Each particle sums its own pairs (gather) over its Verlet list: no atomics,
     results independent of the thread count.  With a fixed h the pair terms
     have no branch on the distance or the approach: entries beyond the support
     get grad W = 0, receding pairs mu = 0.  Disordered flows make those branches
     random, and mispredicting them cost more than the arithmetic they skipped.
     """
-    h = prm[P_H]
+    h = prm.h
     hinv = 1.0 / h
-    sup2 = prm[P_SUPPORT2]
-    gn = prm[P_GNORM]
-    alpha = prm[P_ALPHA]
-    beta = prm[P_BETA]
-    eta2 = prm[P_ETA2]
-    eta_f2 = prm[P_ETA2] / (h * h)  # (eta / h)^2, for per-pair smoothing lengths
-    nu = prm[P_NU]
-    g0 = prm[P_G]
-    g1 = prm[P_G + 1]
-    g2 = prm[P_G + 2]
-    bb = prm[P_BUOY_BETA]
-    T0 = prm[P_T0]
-    cv = prm[P_CV]
-    nf = prm[P_NFLUID]
-    L0 = prm[P_PERIOD]
-    L1 = prm[P_PERIOD + 1]
-    L2 = prm[P_PERIOD + 2]
+    sup2 = prm.support2
+    gn = prm.gnorm
+    alpha = prm.alpha
+    beta = prm.beta
+    eta2 = prm.eta2
+    eta_f2 = prm.eta2 / (h * h)  # (eta / h)^2, for per-pair smoothing lengths
+    nu = prm.nu
+    diffusion = prm.diffusion
+    g0 = prm.g_x
+    g1 = prm.g_y
+    g2 = prm.g_z
+    bb = prm.buoy_beta
+    T0 = prm.T0
+    cv = prm.cv
+    nf = prm.n_fluid
+    L0 = prm.period_x
+    L1 = prm.period_y
+    L2 = prm.period_z
     for i in prange(x.shape[0]):
-        xi0 = x[i, 0]
-        xi1 = x[i, 1] if DIM >= 2 else 0.0
-        xi2 = x[i, 2] if DIM >= 3 else 0.0
+        xi0, xi1, xi2 = _position(x, i)
         vi0 = vp[i, 0] if NEED_VP else 0.0
         vi1 = vp[i, 1] if NEED_VP and DIM >= 2 else 0.0
         vi2 = vp[i, 2] if NEED_VP and DIM >= 3 else 0.0
-        if BPART and ids[i] >= nf:  # boundary particle: no motion, no rates
+        if BOUNDARY_PARTICLES and ids[i] >= nf:  # boundary particle: no motion, no rates
             for d in range(DIM):
                 a[i, d] = 0.0
             if CONTINUITY:
@@ -478,11 +491,8 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
         cnt = 0
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
-            d0 = nearest_image(xi0 - x[j, 0], L0, PER_X)
-            d1 = nearest_image(xi1 - x[j, 1], L1, PER_Y) if DIM >= 2 else 0.0
-            d2 = nearest_image(xi2 - x[j, 2], L2, PER_Z) if DIM >= 3 else 0.0
-            r2 = d0 * d0 + d1 * d1 + d2 * d2
-            if VARH:
+            d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
+            if ADAPTIVE_H:
                 if r2 >= sup2:
                     continue
                 hm = max(hk[i, 3], hk[j, 3])  # the pair's support is 2 max(h_i, h_j)
@@ -504,7 +514,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
             udotr = u0 * d0 + u1 * d1 + u2 * d2
             rhoj = rhop[j]
             pij = pri + pr[j]
-            if VARH:  # grad W_ij = (grad W(h_i) + grad W(h_j)) / 2, h_ij = (h_i + h_j) / 2
+            if ADAPTIVE_H:  # grad W_ij = (grad W(h_i) + grad W(h_j)) / 2, h_ij = (h_i + h_j) / 2
                 f = 0.5 * (_kernel_f(r * hk[i, 0], r, hk[i, 2], hk[i, 0])
                            + _kernel_f(r * hk[j, 0], r, hk[j, 2], hk[j, 0]))
                 hij = 0.5 * (hk[i, 3] + hk[j, 3])
@@ -517,36 +527,31 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
                     f = cubic_dwdr_over_r_select(r * hinv, 1.0 / r, gn, hinv)
                 f = f if inside else 0.0
             if AV:
-                # no branch on the approach either: mu = h min(u.r, 0)/(r^2 + eta^2) is 0
-                # for receding pairs; one reciprocal gives 1/(r^2 + eta^2) and 1/rhobar
-                e2 = r2 + eta2
-                rs = rhoi + rhoj
-                inv = 1.0 / (e2 * rs)
-                mu = hij * min(udotr, 0.0) * rs * inv
-                pij += mu * (beta * mu - alpha * 0.5 * (ci + c[j])) * 2.0 * e2 * inv
+                pij += monaghan_pi(r2, eta2, rhoi, rhoj, hij, udotr, ci, c[j], alpha, beta)
             fac = m[j] * pij * f
             a0 -= fac * d0
             a1 -= fac * d1
             a2 -= fac * d2
             if CONTINUITY:
-                dr += m[j] * f * udotr
+                dr += continuity(m[j], f, udotr)
+                if DENSITY_DIFFUSION == DIFFUSION_MOLTENI:
+                    ddr = molteni_diffusion(diffusion, rhoi, rhoj, m[j], f, r2, eta2)
+                    if BOUNDARY_PARTICLES:  # between fluid particles only
+                        ddr = ddr if ids[j] < nf else 0.0
+                    dr += ddr
             if ENERGY:
                 de += 0.5 * fac * udotr
             if TRANSPORT:
-                # artificial stress 1/m_i sum_j (V_i^2 + V_j^2) (A_i + A_j)/2 . grad W,
-                # A = rho u (u~ - u), u~ - u = dt/2 ab
-                abi_g = (ab[i, 0] * d0 + (ab[i, 1] * d1 if DIM >= 2 else 0.0)
-                         + (ab[i, 2] * d2 if DIM >= 3 else 0.0)) * f * rhoi
-                abj_g = (ab[j, 0] * d0 + (ab[j, 1] * d1 if DIM >= 2 else 0.0)
-                         + (ab[j, 2] * d2 if DIM >= 3 else 0.0)) * f * rhoj
-                kb = 0.25 * dt * (Vi2 + (m[j] / rhoj) ** 2) / m[i]
+                abi_r = ab[i, 0] * d0 + (ab[i, 1] * d1 if DIM >= 2 else 0.0) + (ab[i, 2] * d2 if DIM >= 3 else 0.0)
+                abj_r = ab[j, 0] * d0 + (ab[j, 1] * d1 if DIM >= 2 else 0.0) + (ab[j, 2] * d2 if DIM >= 3 else 0.0)
+                kb, abi_g, abj_g = transport_stress(Vi2, (m[j] / rhoj) ** 2, m[i], dt, abi_r, abj_r, f, rhoi, rhoj)
                 b0 += kb * (vi0 * abi_g + vp[j, 0] * abj_g)
                 if DIM >= 2:
                     b1 += kb * (vi1 * abi_g + vp[j, 1] * abj_g)
                 if DIM >= 3:
                     b2 += kb * (vi2 * abi_g + vp[j, 2] * abj_g)
             if VISC:
-                kv = m[j] * nu * (rhoi + rhoj) / (rhoi * rhoj) * f * r2 / (r2 + eta2)
+                kv = morris_viscosity(m[j], nu, rhoi, rhoj, f, r2, eta2)
                 a0 += kv * u0
                 a1 += kv * u1
                 a2 += kv * u2
@@ -556,30 +561,28 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
             a0 += b0
             a1 += b1
             a2 += b2
-        if GRAVITY:
-            a0 += g0
-            a1 += g1
-            a2 += g2
+        a0 += g0  # gravity: a runtime value, 0 where a scene has none
+        a1 += g1
+        a2 += g2
         if BUOYANCY:
             Ti = Ep[i] / cv if ENERGY else T[i]
             bf = -bb * (Ti - T0)
             a0 += bf * g0
             a1 += bf * g1
             a2 += bf * g2
-        if EXTERNAL:
-            for k in range(ft0.shape[0]):
-                if t >= ft0[k] and t <= ft1[k]:
-                    inside = xi0 >= flo[k, 0] and xi0 <= fhi[k, 0]
+        for k in range(ft0.shape[0]):  # scripted pushes (none: no iteration)
+            if t >= ft0[k] and t <= ft1[k]:
+                inside = xi0 >= flo[k, 0] and xi0 <= fhi[k, 0]
+                if DIM >= 2:
+                    inside = inside and xi1 >= flo[k, 1] and xi1 <= fhi[k, 1]
+                if DIM >= 3:
+                    inside = inside and xi2 >= flo[k, 2] and xi2 <= fhi[k, 2]
+                if inside:
+                    a0 += facc[k, 0]
                     if DIM >= 2:
-                        inside = inside and xi1 >= flo[k, 1] and xi1 <= fhi[k, 1]
+                        a1 += facc[k, 1]
                     if DIM >= 3:
-                        inside = inside and xi2 >= flo[k, 2] and xi2 <= fhi[k, 2]
-                    if inside:
-                        a0 += facc[k, 0]
-                        if DIM >= 2:
-                            a1 += facc[k, 1]
-                        if DIM >= 3:
-                            a2 += facc[k, 2]
+                        a2 += facc[k, 2]
         a[i, 0] = a0
         if DIM >= 2:
             a[i, 1] = a1
@@ -593,30 +596,26 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
 
 
 @njit(cache=True)
-def _evaluate(S, K, G, X, ns, nb, prm, t, dt):
+def _evaluate(S, K, G, X, ns, nb, prm, cnt, t, dt):
     """Predict, then density, EOS and rates at time t on the sorted state.
 
     dt is the step that led to t (0 at the start: the predictor is the identity).
     """
-    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
-    xo, vp, rhop, Ep, p, c, pr, nnb, part, ab, hk = K
-    lo, hi, inv_cell, ncell, cell_start, fill, order = G
-    flo, fhi, ft0, ft1, facc = X
-    _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, p, c, pr, prm, dt)
-    if VARH:
-        _smoothing_lengths(m, rho, hk, prm)
-        prm[P_HMIN] = np.min(hk[:, 3])
+    _predict(S.v, S.rho, S.E, S.a, S.drho, S.dE, K.vp, K.rhop, K.Ep, K.p, K.c, K.pr, prm, dt)
+    if ADAPTIVE_H:
+        _smoothing_lengths(S.m, S.rho, K.hk, prm)
+        cnt[C_HMIN] = np.min(K.hk[:, 3])
     if SUMMATION:
-        _summation_density(x, m, rhop, hk, ns, nb, prm)
-        rho[:] = rhop
+        _summation_density(S.x, S.m, K.rhop, K.hk, ns, nb, prm)
+        S.rho[:] = K.rhop
     if not EOS_IN_PREDICT:
-        _equation_of_state(rhop, Ep, p, c, pr, prm)
+        _equation_of_state(K.rhop, K.Ep, K.p, K.c, K.pr, prm)
     if TRANSPORT:
-        _transport(x, rhop, m, ns, nb, ab, prm)
-    if BPART:
-        _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, ns, nb, prm)
-    _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
-           flo, fhi, ft0, ft1, facc, prm, t, dt)
+        _transport(S.x, K.rhop, S.m, ns, nb, K.ab, prm)
+    if BOUNDARY_PARTICLES:
+        _boundary_pressure(S.x, K.vp, K.rhop, S.m, S.ids, K.p, K.c, K.pr, ns, nb, prm)
+    _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb, K.ab,
+           X.lo, X.hi, X.t_start, X.t_end, X.acceleration, prm, t, dt)
 
 
 # ------------------------------------------------------------ observables
@@ -626,13 +625,13 @@ def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, part, lo, hi, prm):
     (fixed blocks: the sums do not depend on the thread count)."""
     n = x.shape[0]
     nblk = part.shape[0]
-    g0 = prm[P_G]
-    g1 = prm[P_G + 1]
-    g2 = prm[P_G + 2]
-    rho0 = prm[P_RHO0]
-    p0 = prm[P_P0]
-    gam = prm[P_GAMMA]
-    rf = prm[P_RHO_FACTOR]
+    g0 = prm.g_x
+    g1 = prm.g_y
+    g2 = prm.g_z
+    rho0 = prm.rho0
+    p0 = prm.p0
+    gam = prm.gamma
+    rf = prm.rho_factor
     for b in prange(nblk):
         ek = 0.0
         et = 0.0
@@ -664,12 +663,12 @@ def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, part, lo, hi, prm):
                 et += mi * E[i]
                 if bad_nf < 0 and not math.isfinite(E[i]):
                     bad_nf = i
-            elif EOS == TAIT and not (BPART and ids[i] >= prm[P_NFLUID]):
+            elif EOS == TAIT and not (BOUNDARY_PARTICLES and ids[i] >= prm.n_fluid):
                 if rho[i] > 0.0:
                     et += mi * tait_energy(rho[i], rho0, p0, gam)
-            if GRAVITY:
-                ep -= mi * (g0 * x[i, 0] + (g1 * x[i, 1] if DIM >= 2 else 0.0)
-                            + (g2 * x[i, 2] if DIM >= 3 else 0.0))
+            # gravity is a runtime value: 0 where a scene has none
+            ep -= mi * (g0 * x[i, 0] + (g1 * x[i, 1] if DIM >= 2 else 0.0)
+                        + (g2 * x[i, 2] if DIM >= 3 else 0.0))
             m0 += mi * v[i, 0]
             if DIM >= 2:
                 m1 += mi * v[i, 1]
@@ -708,10 +707,8 @@ def observe(S, K, G, prm, obs, row):
     Checks, in order: non-finite values, particles outside the domain, density
     out of bounds.  The CFL check is done by the caller, which knows dt.
     """
-    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
-    xo, vp, rhop, Ep, p, c, pr, nnb, part, ab, hk = K
-    lo, hi, inv_cell, ncell, cell_start, fill, order = G
-    _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, part, lo, hi, prm)
+    part = K.part
+    _reduce_blocks(S.x, S.v, S.rho, S.E, S.m, S.ids, S.a, K.c, K.nnb, part, G.lo, G.hi, prm)
     nblk = part.shape[0]
     ek = 0.0
     et = 0.0
@@ -754,53 +751,53 @@ def observe(S, K, G, prm, obs, row):
     obs[row, O_UMAX] = math.sqrt(u2max)
     obs[row, O_CMAX] = cmax
     obs[row, O_RHO_DEV] = rdev
-    obs[row, O_NEIGHBOURS] = nsum / x.shape[0]
+    obs[row, O_NEIGHBOURS] = nsum / S.x.shape[0]
     return status, bad, math.sqrt(a2max)
 
 
 @njit(cache=True)
-def next_dt(prm, umax, cmax, amax):
+def next_dt(prm, cnt, umax, cmax, amax):
     """Time step from the named limits (Monaghan 1992; Morris et al. 1997):
     convective C h/(c + |u|)max, force C_f sqrt(h/|a|max), viscous C_v h^2/nu,
     capped at dt_max (adaptive h: the smallest h).  Returns (dt, limit code)."""
-    if prm[P_DT_FIXED] > 0.0:
-        return prm[P_DT_FIXED], LIMIT_FIXED
-    h = prm[P_HMIN] if VARH else prm[P_H]
+    if prm.dt_fixed > 0.0:
+        return prm.dt_fixed, LIMIT_FIXED
+    h = cnt[C_HMIN] if ADAPTIVE_H else prm.h
     dt = np.inf
     lim = LIMIT_CONVECTIVE
     if cmax + umax > 0.0:
-        dt = prm[P_CFL] * h / (cmax + umax)
+        dt = prm.cfl * h / (cmax + umax)
     if amax > 0.0:
-        dtf = prm[P_FORCE_C] * math.sqrt(h / amax)
+        dtf = prm.force_c * math.sqrt(h / amax)
         if dtf < dt:
             dt = dtf
             lim = LIMIT_FORCE
-    if VISC and prm[P_NU] > 0.0:
-        dtv = prm[P_VISC_C] * h * h / prm[P_NU]
+    if VISC and prm.nu > 0.0:
+        dtv = prm.visc_c * h * h / prm.nu
         if dtv < dt:
             dt = dtv
             lim = LIMIT_VISCOUS
-    if dt > prm[P_DT_MAX]:
-        dt = prm[P_DT_MAX]
+    if dt > prm.dt_max:
+        dt = prm.dt_max
         lim = LIMIT_MAX
     return dt, lim
 
 
 # ------------------------------------------------------------ time stepping
 @njit(cache=True)
-def initialize(S, B, K, G, X, ns, nb, xref, prm, sc, obs):
-    """Sort, neighbour list, density, EOS and rates at t = sc[0] and the first
-    dt; obs[0] describes the initial state.  Returns (status, particle at fault,
-    the neighbour list array nb)."""
+def initialize(S, B, K, G, X, ns, nb, xref, prm, cnt, obs):
+    """Sort, neighbour list, density, EOS and rates at t = cnt[C_TIME] and the
+    first dt; obs[0] describes the initial state.  Returns (status, particle at
+    fault, the neighbour list array nb)."""
     _sort(S, B, G)
-    nb = build_list(B[0], B[10], G, ns, nb, xref, prm)
-    _evaluate(B, K, G, X, ns, nb, prm, sc[0], 0.0)
+    nb = build_list(B.x, B.cell, G, ns, nb, xref, prm)
+    _evaluate(B, K, G, X, ns, nb, prm, cnt, cnt[C_TIME], 0.0)
     _hand_back(B, S)
     status, bad, amax = observe(S, K, G, prm, obs, 0)
-    dt, lim = next_dt(prm, obs[0, O_UMAX], obs[0, O_CMAX], amax)
-    sc[1] = dt
-    sc[2] = lim
-    obs[0, O_TIME] = sc[0]
+    dt, lim = next_dt(prm, cnt, obs[0, O_UMAX], obs[0, O_CMAX], amax)
+    cnt[C_DT_NEXT] = dt
+    cnt[C_LIMIT_NEXT] = lim
+    obs[0, O_TIME] = cnt[C_TIME]
     obs[0, O_DT] = 0.0
     obs[0, O_LIMIT] = lim
     obs[0, O_CFL] = 0.0
@@ -825,23 +822,23 @@ def _kick(v, rho, E, a, drho, dE, ids, nf, dt):
     """The second half kick of a step (boundary particles, ids >= nf, stay at rest)."""
     hdt = 0.5 * dt
     for i in prange(v.shape[0]):
-        if BPART and ids[i] >= nf:
+        if BOUNDARY_PARTICLES and ids[i] >= nf:
             continue
         _kick_at(i, v, rho, E, a, drho, dE, hdt)
 
 
 @njit(cache=True, parallel=True)
-def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ids, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap, lo,
+def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ids, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, dt, gap, lo,
                 prm):
     """The first half kick, then positions advanced a whole step with the
     half-step velocity (plus dt/2 ab with the transport velocity, Adami et al.
     2013), then walls; along a periodic axis a particle leaving [lo, lo + L)
     re-enters at the other side.  Boundary particles do not move.  One loop for
     both: each parallel loop costs microseconds to start, which small scenes feel."""
-    nf = prm[P_NFLUID]
+    nf = prm.n_fluid
     hdt = 0.5 * dt
     for i in prange(x.shape[0]):
-        if BPART and ids[i] >= nf:
+        if BOUNDARY_PARTICLES and ids[i] >= nf:
             continue
         _kick_at(i, v, rho, E, a, drho, dE, hdt)
         for d in range(DIM):
@@ -851,12 +848,12 @@ def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ids, wp, wn, wnv, wv, wr, wf,
                 x[i, d] += dt * (v[i, d] + 0.5 * dt * ab[i, d])
             else:
                 x[i, d] += dt * v[i, d]
-        if WALLS and not touches_no_wall(i, x, xo, wp, wn, wnv, ws):
-            collide_particle(i, x, xo, v, wp, wn, wnv, wv, wr, wf, w2, ws, we, gap)
+        if WALLS and not touches_no_wall(i, x, xo, wp, wnrm, wnv, ws):
+            collide_particle(i, x, xo, v, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, gap)
         if PERIODIC:
             for d in range(DIM):
-                if (d == 0 and PER_X) or (d == 1 and PER_Y) or (d == 2 and PER_Z):
-                    length = prm[P_PERIOD + d]
+                if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
+                    length = _period(prm, d)
                     f = (x[i, d] - lo[d]) / length
                     if f < 0.0 or f >= 1.0:
                         x[i, d] -= length * math.floor(f)
@@ -866,17 +863,15 @@ def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ids, wp, wn, wnv, wv, wr, wf,
 
 @njit(cache=True)
 def _step(S, K, G, W, prm, dt, gap):
-    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
-    xo, vp, rhop, Ep, p, c, pr, nnb, part, ab, hk = K
-    wp, wn, wnv, wv, wr, wf, w2, ws, we = W
-    _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ids, wp, wn, wnv, wv, wr, wf, w2, ws, we, dt, gap, G[0],
-                prm)
+    """Steps 1 and 2 of advance: the first half kick, the drift and the walls."""
+    _kick_drift(S.x, S.v, S.rho, S.E, S.a, S.drho, S.dE, K.xo, K.ab, S.ids, W.point, W.normal, W.nvert,
+                W.verts, W.restitution, W.friction, W.two_sided, W.solid, W.exit_face, dt, gap, G.lo, prm)
 
 
 @njit(cache=True)
 def _kick_only(S, prm, dt):
-    x, v, rho, E, T, m, ids, a, drho, dE, cell = S
-    _kick(v, rho, E, a, drho, dE, ids, prm[P_NFLUID], dt)
+    """Step 5 of advance: the second half kick."""
+    _kick(S.v, S.rho, S.E, S.a, S.drho, S.dE, S.ids, prm.n_fluid, dt)
 
 
 @njit(cache=True)
@@ -892,7 +887,7 @@ def _fastest(v, umax):
 
 
 @njit(cache=True)
-def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, sc, t_stop, max_steps, obs, wrn):
+def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, cnt, t_stop, max_steps, obs, wrn):
     """Kick-drift-kick leap-frog steps until time t_stop or max_steps.
 
     Per step (paper eqs. 21-22):
@@ -905,71 +900,74 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, sc, t_stop, max_steps, 
       4. predict u, rho, E at t + dt (eq. 22); density, EOS, rates at t + dt
       5. kick:    u, rho, E += dt/2 * rates(t + dt)
       6. observables and stability checks; next dt from the limits
-    sc = [t, dt_next, limit_next] is updated in place; the state is handed back
-    in S.  A check set to warn (prm[P_WARN + code] = 1) does not stop the run:
-    wrn[code] counts its violations and keeps the first time and particle.  Returns (steps taken, status code, sorted index at fault or -1);
+    The counters (time, next dt and its limit, energy scale) are updated in
+    place; the state is handed back in S.  A check set to warn (bit ``code`` of
+    prm.warn) does not stop the run: wrn[code] counts its violations and keeps
+    the first time and particle.  Returns (steps taken, status code, sorted
+    index at fault or -1);
     obs[k] holds step k's observables.  The neighbour list array nb is returned
     as a fourth value: it is replaced where the list outgrows it.
     """
     steps = 0
     status = S_OK
     bad = -1
-    t_end = prm[P_T_END]
-    gap = 1e-6 * prm[P_H]  # wall clearance after a contact
+    t_end = prm.t_end
+    gap = 1e-6 * prm.h  # wall clearance after a contact
     cur = S
     buf = B
     flipped = False
-    skin2 = prm[P_SKIN] * prm[P_SKIN]
+    skin2 = prm.skin * prm.skin
     if relist:  # the state was restored (or changed) since the list was built
         nb = _relist(cur, G, ns, nb, xref, prm)
-    while steps < max_steps and sc[0] < t_stop * (1.0 - 1e-12) and status == S_OK:
-        t = sc[0]
-        dt = sc[1]
-        lim = sc[2]
+    warn = int(prm.warn)
+    while steps < max_steps and cnt[C_TIME] < t_stop * (1.0 - 1e-12) and status == S_OK:
+        t = cnt[C_TIME]
+        dt = cnt[C_DT_NEXT]
+        lim = cnt[C_LIMIT_NEXT]
         if t + dt >= t_end * (1.0 - 1e-12):
             dt = t_end - t
             lim = LIMIT_END
         _step(cur, K, G, W, prm, dt, gap)           # 1, 2
-        rebuilt = 4.0 * _moved2(cur[0], xref, prm) >= skin2
+        rebuilt = 4.0 * _moved2(cur.x, xref, prm) >= skin2
         if rebuilt:
             _sort(cur, buf, G)                      # 3
             cur, buf = buf, cur
             flipped = not flipped
-            nb = build_list(cur[0], cur[10], G, ns, nb, xref, prm)
-        _evaluate(cur, K, G, X, ns, nb, prm, t + dt, dt)  # 4
+            nb = build_list(cur.x, cur.cell, G, ns, nb, xref, prm)
+        _evaluate(cur, K, G, X, ns, nb, prm, cnt, t + dt, dt)  # 4
         _kick_only(cur, prm, dt)                    # 5
         t = t + dt if lim != LIMIT_END else t_end
-        sc[0] = t
+        cnt[C_TIME] = t
         status, bad, amax = observe(cur, K, G, prm, obs, steps)  # 6
         umax = obs[steps, O_UMAX]
-        cfl = umax * dt / prm[P_DX]
+        cfl = umax * dt / prm.dx
         obs[steps, O_TIME] = t
         obs[steps, O_DT] = dt
         obs[steps, O_LIMIT] = lim
         obs[steps, O_REBUILT] = 1.0 if rebuilt else 0.0
         obs[steps, O_CFL] = cfl
-        obs[steps, O_COURANT] = (obs[steps, O_CMAX] + umax) * dt / (prm[P_HMIN] if VARH else prm[P_H])
-        if status == S_OK and not cfl <= prm[P_CFL_MAX]:
+        obs[steps, O_COURANT] = (obs[steps, O_CMAX] + umax) * dt / (cnt[C_HMIN] if ADAPTIVE_H else prm.h)
+        if status == S_OK and not cfl <= prm.cfl_max:
             status = S_CFL
-            bad = _fastest(cur[1], umax)
-        if status == S_OK and prm[P_E_GROWTH] > 0.0:
+            bad = _fastest(cur.v, umax)
+        if status == S_OK and prm.e_growth > 0.0:
             ek = obs[steps, O_EKIN]
-            if ek > prm[P_E_SCALE]:
-                prm[P_E_SCALE] = ek
-            growth = (ek + obs[steps, O_ETHERM] + obs[steps, O_EPOT] - prm[P_E0]) / prm[P_E_SCALE]
-            if not growth <= prm[P_E_GROWTH]:
+            if ek > cnt[C_E_SCALE]:
+                cnt[C_E_SCALE] = ek
+            growth = (ek + obs[steps, O_ETHERM] + obs[steps, O_EPOT] - cnt[C_E0]) / cnt[C_E_SCALE]
+            if not growth <= prm.e_growth:
                 status = S_ENERGY
                 bad = -1
-        if status != S_OK and status != S_NONFINITE and prm[P_WARN + status] > 0.0:
+        if status != S_OK and status != S_NONFINITE and (warn >> status) & 1:
             if wrn[status, 0] == 0:
-                wrn[status, 1] = sc[0]
+                wrn[status, 1] = cnt[C_TIME]
                 wrn[status, 2] = bad
             wrn[status, 0] += 1
             status = S_OK
             bad = -1
-        dtn, limn = next_dt(prm, umax, obs[steps, O_CMAX], amax)
-        sc[1] = dtn
-        sc[2] = limn
+        dtn, limn = next_dt(prm, cnt, umax, obs[steps, O_CMAX], amax)
+        cnt[C_DT_NEXT] = dtn
+        cnt[C_LIMIT_NEXT] = limn
         steps += 1
     if flipped:
         _hand_back(cur, buf)

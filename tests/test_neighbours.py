@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra.numpy import arrays
 
-from sphrun.neighbors import brute_force_lists, make_grid, neighbor_lists, sort_by_cell
+from sphrun.neighbours import brute_force_lists, make_grid, neighbour_lists, sort_by_cell
 
 
 @pytest.mark.parametrize("dim", [1, 2, 3])
@@ -13,7 +13,7 @@ from sphrun.neighbors import brute_force_lists, make_grid, neighbor_lists, sort_
 def test_random_clouds(dim, n):
     rng = np.random.default_rng(n + dim)
     x = rng.random((n, dim))
-    assert neighbor_lists(x, [0.0] * dim, [1.0] * dim, 0.15) == brute_force_lists(x, 0.15)
+    assert neighbour_lists(x, [0.0] * dim, [1.0] * dim, 0.15) == brute_force_lists(x, 0.15)
 
 
 @settings(max_examples=60, deadline=None)
@@ -29,7 +29,7 @@ def test_hypothesis_lattice_and_random_points(dim, data, radius):
     coords = data.draw(arrays(np.float64, (n, dim), elements=st.one_of(
         st.sampled_from([0.0, 0.05, 0.1, 0.25, 0.5, 1.0]),
         st.floats(0.0, 1.0, allow_nan=False, width=64))))
-    got = neighbor_lists(coords, [0.0] * dim, [1.0] * dim, radius)
+    got = neighbour_lists(coords, [0.0] * dim, [1.0] * dim, radius)
     assert got == brute_force_lists(coords, radius)
 
 
@@ -52,4 +52,4 @@ def test_grid_is_coarsened_for_sparse_domains_but_stays_exact():
     x = rng.random((30, 3))
     grid = make_grid([0, 0, 0], [1, 1, 1], 0.01, max_cells=1000)
     assert grid.total <= 1000 and np.all(1.0 / grid.inv_cell >= 0.01)
-    assert neighbor_lists(x, [0] * 3, [1] * 3, 0.3, max_cells=1000) == brute_force_lists(x, 0.3)
+    assert neighbour_lists(x, [0] * 3, [1] * 3, 0.3, max_cells=1000) == brute_force_lists(x, 0.3)

@@ -1,0 +1,83 @@
+r"""Pair terms: what one neighbour j adds to particle i's sums.
+
+Each function is the pair body of one term, inlined into the fused loops of
+:mod:`sphrun.engine.body` under that term's switch.  They use the pair
+quantities the body names once for every loop (its glossary):
+
+    r_ij = x_i - x_j (nearest image), r2 = |r_ij|^2, grad_i W_ij = f r_ij,
+    u_ij = u_i - u_j (predicted velocities), udotr = u_ij . r_ij,
+    eta2 = (eta h)^2, the regulariser of 1/r^2.
+
+The functions are plain arithmetic on scalars (no switches, no arrays), so a
+term's formula reads here as its reference writes it.
+"""
+
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def monaghan_pi(r2, eta2, rhoi, rhoj, hij, udotr, ci, cj, alpha, beta):
+    """Monaghan artificial viscosity (paper eq. 17; Monaghan 1992, Annu. Rev.
+    Astron. Astrophys. 30), added to the pair's p_i/rho_i^2 + p_j/rho_j^2:
+
+        Pi_ij = (-alpha cbar_ij mu_ij + beta mu_ij^2) / rhobar_ij,
+        mu_ij = h_ij min(u_ij . r_ij, 0) / (r_ij^2 + eta^2).
+
+    No branch on the approach: mu = 0 for receding pairs.  One reciprocal gives
+    both 1/(r^2 + eta^2) and 1/rhobar = 2/(rho_i + rho_j)."""
+    e2 = r2 + eta2
+    rs = rhoi + rhoj
+    inv = 1.0 / (e2 * rs)
+    mu = hij * min(udotr, 0.0) * rs * inv
+    return mu * (beta * mu - alpha * 0.5 * (ci + cj)) * 2.0 * e2 * inv
+
+
+@njit(cache=True, inline="always")
+def continuity(mj, f, udotr):
+    """Continuity equation (paper eq. 15): drho_i/dt += m_j u_ij . grad_i W_ij."""
+    return mj * f * udotr
+
+
+@njit(cache=True, inline="always")
+def morris_viscosity(mj, nu, rhoi, rhoj, f, r2, eta2):
+    """Physical viscosity in the form of Morris, Fox & Zhu 1997 (J. Comput. Phys.
+    136; paper eq. 19), mu = rho nu:
+
+        du_i/dt += K u_ij,  K = m_j (mu_i + mu_j)/(rho_i rho_j) r_ij . grad_i W_ij / (r_ij^2 + eta^2).
+
+    Returns K; with the energy equation its dissipation -K |u_ij|^2 / 2 goes
+    into dE_i/dt, so total energy is kept."""
+    return mj * nu * (rhoi + rhoj) / (rhoi * rhoj) * f * r2 / (r2 + eta2)
+
+
+@njit(cache=True, inline="always")
+def molteni_diffusion(coef, rhoi, rhoj, mj, f, r2, eta2):
+    """Density diffusion, delta-SPH of Molteni & Colagrossi 2009 (Comput. Phys.
+    Commun. 180, their eq. 9):
+
+        drho_i/dt += delta h c0 sum_j psi_ij . grad_i W_ij V_j,
+        psi_ij = 2 (rho_j - rho_i) r_ji / |r_ij|^2,  V_j = m_j / rho_j,
+
+    which with grad_i W_ij = f r_ij is 2 delta h c0 (rho_i - rho_j) f r^2/(r^2 + eta^2) V_j
+    (``coef`` = delta h c0).  Antisymmetric in i, j, so sum_i V_i drho_i/dt is unchanged."""
+    return 2.0 * coef * (rhoi - rhoj) * f * r2 / (r2 + eta2) * mj / rhoj
+
+
+@njit(cache=True, inline="always")
+def transport_push(Vi2, Vj2, f):
+    """Transport-velocity acceleration (Adami, Hu & Adams 2013, J. Comput. Phys.
+    241, eq. 13), per unit -p_b/m_i r_ij:
+
+        a_b,i = -(p_b/m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij,  V = m/rho."""
+    return (Vi2 + Vj2) * f
+
+
+@njit(cache=True, inline="always")
+def transport_stress(Vi2, Vj2, mi, dt, abi_r, abj_r, f, rhoi, rhoj):
+    """Artificial stress of advecting with u~ = u + dt/2 a_b (Adami, Hu & Adams
+    2013, eq. 10): a_i += 1/m_i sum_j (V_i^2 + V_j^2) (A_i + A_j)/2 . grad_i W_ij,
+    A = rho u (u~ - u).  Given abi_r = a_b,i . r_ij and abj_r = a_b,j . r_ij, it
+    returns (k, gi, gj): the term is k (u_i gi + u_j gj)."""
+    gi = abi_r * f * rhoi
+    gj = abj_r * f * rhoj
+    return 0.25 * dt * (Vi2 + Vj2) / mi, gi, gj

@@ -1,0 +1,24 @@
+"""Switches of the general build: the constants :mod:`sphrun.engine.body` sees
+when it is imported as it is (every term on, in 3D; equal to
+``sphrun.engine.terms.general_spec().constants()``).  A generated engine
+variant replaces the import of this module with its own constants."""
+
+from .eos import TAIT
+from .kernels import WENDLAND_C2
+
+DIM = 3
+SUMMATION = False
+ENERGY = True
+EOS = TAIT
+AV = True
+VISC = True
+DENSITY_DIFFUSION = 1
+BUOYANCY = True
+WALLS = True
+ADAPTIVE_H = False
+BOUNDARY_PARTICLES = True
+TRANSPORT = True
+PERIODIC_X = True
+PERIODIC_Y = True
+PERIODIC_Z = True
+KERNEL = WENDLAND_C2

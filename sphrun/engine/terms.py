@@ -1,0 +1,490 @@
+"""The registry of the engine's terms: every switch, parameter and array declared once.
+
+A *switch* selects what a variant of the engine computes (a field of
+:class:`EngineSpec`).  A compile-time switch becomes a module constant of the
+generated engine, named ``switch.name.upper()`` (a tuple switch one constant
+per axis, ``NAME_X``, ``NAME_Y``, ``NAME_Z``), so numba folds a disabled term
+out of the machine code.  A runtime switch (``runtime=True``) only describes
+the scene: its term always runs, at a neutral value where the scene does not
+use it (gravity 0, no pushes), so it does not multiply the variants.
+
+A *term* is one piece of physics or numerics: its title, equation, formula and
+reference (listed by ``sphrun explain`` and written into every output file),
+the parameters it reads and the per-particle arrays it needs.  It is active
+where ``active(spec)`` says, usually where its own switch is on.
+
+A *parameter* is a float the compiled code reads from the immutable
+:data:`Params` tuple, filled by :func:`pack_params` from the scene's config
+keys (``key``), from inputs the front end computes (``"@name"``) or from other
+parameters (``derive``).
+
+Adding a term: a :class:`Term` entry here (with its switch and parameters),
+its pair function in :mod:`sphrun.engine.pairs`, one call under its switch in
+:mod:`sphrun.engine.body`, and its config model in :mod:`sphrun.config`.
+:class:`EngineSpec`, the generated header, ``explain``, the fields and bytes
+per particle and the parameter packing follow from this module.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+from dataclasses import asdict, dataclass, field, make_dataclass
+from typing import Any, Callable, Optional
+
+from .codes import CHECK_KEYS
+from .eos import IDEAL_GAS, TAIT
+from .kernels import CUBIC_SPLINE, KERNELS, SUPPORT, WENDLAND_C2, sigma
+
+# density diffusion (delta-SPH) kinds, the values of the density_diffusion switch
+DIFFUSION_NONE = 0
+DIFFUSION_MOLTENI = 1
+DIFFUSION_KINDS = {"molteni": DIFFUSION_MOLTENI}
+
+
+def _present(value) -> bool:
+    """A term switched on by an optional config model or a non-empty list."""
+    return value is not None and value != []
+
+
+@dataclass(frozen=True)
+class Switch:
+    """One field of :class:`EngineSpec`: where its value comes from and what it compiles to.
+
+    ``of`` turns the value at config key ``key`` into the switch value (a
+    ``"@name"`` key is an input the front end computes).
+    """
+
+    name: str
+    key: str
+    default: Any = False
+    of: Callable[[Any], Any] = bool
+    runtime: bool = False
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One float of :data:`Params`.
+
+    The value is ``of(config value at key)`` (``"@name"``: an input of the
+    front end; ``index``: one component of a vector), ``default`` where the key
+    is absent or None (a callable default takes the parameters so far), or
+    ``derive(values)`` from the parameters declared before it.  ``lo``/``hi``
+    are the bounds the compiled code relies on (inclusive unless ``open``).
+    """
+
+    name: str
+    doc: str
+    key: Optional[str] = None
+    index: Optional[int] = None
+    of: Optional[Callable[[Any], float]] = None
+    default: Any = 0.0
+    derive: Optional[Callable[[dict], float]] = None
+    lo: Optional[float] = None
+    hi: Optional[float] = None
+    open: bool = False
+    unit: str = ""
+
+
+@dataclass(frozen=True)
+class Term:
+    """One term of the engine: what it computes, from which switch, with what."""
+
+    name: str
+    title: Callable[[Any], str] | str
+    equation: str
+    formula: Callable[[Any], str] | str
+    reference: str = ""
+    switch: Optional[Switch] = None
+    active: Optional[Callable[[Any], bool]] = None
+    params: tuple[Param, ...] = ()
+    arrays: tuple[str, ...] = ()
+
+    def is_active(self, spec) -> bool:
+        if self.active is not None:
+            return bool(self.active(spec))
+        if self.switch is not None:
+            return bool(getattr(spec, self.switch.name))
+        return True
+
+    def describe(self, spec) -> tuple[str, str, str]:
+        title = self.title(spec) if callable(self.title) else self.title
+        formula = self.formula(spec) if callable(self.formula) else self.formula
+        return title, self.equation, formula
+
+
+@dataclass(frozen=True)
+class Array:
+    """A per-particle array: its container (state arrays are double-buffered for
+    the reorder), components (1, "D" or a number), type, and the label
+    ``explain`` lists it under (None: not listed)."""
+
+    name: str
+    group: str            # "state", "scratch" or "list"
+    comps: Any = 1        # 1, "D" or an int
+    dtype: str = "real"   # "real" (float64 or float32), "int64", "int32"
+    label: Optional[str] = None
+    always: bool = False  # carried by every variant (otherwise only where an active term names it)
+
+    def nbytes(self, spec) -> int:
+        size = {"real": 4 if spec.float32 else 8, "int64": 8, "int32": 4}[self.dtype]
+        comps = spec.dim if self.comps == "D" else self.comps
+        return comps * size * (2 if self.group == "state" else 1)
+
+
+# ------------------------------------------------------------------ arrays
+#: every per-particle array, in the order ``explain`` lists the labelled ones
+ARRAYS = (
+    Array("x", "state", "D", label="position", always=True),
+    Array("v", "state", "D", label="velocity", always=True),
+    Array("a", "state", "D", label="acceleration", always=True),
+    Array("rho", "state", label="density", always=True),
+    Array("m", "state", label="mass", always=True),
+    Array("p", "scratch", label="pressure", always=True),
+    Array("c", "scratch", label="sound_speed", always=True),
+    Array("drho", "state", label="density rate"),
+    Array("E", "state", label="internal_energy"),
+    Array("dE", "state", label="internal_energy rate"),
+    Array("T", "state", label="temperature"),
+    Array("xo", "scratch", "D", label="position before the drift (walls)"),
+    Array("vp", "scratch", "D", label="predicted velocity"),
+    Array("ab", "scratch", "D", label="transport-velocity acceleration"),
+    Array("ids", "state", dtype="int64", always=True),
+    Array("cell", "state", dtype="int64", always=True),
+    Array("rhop", "scratch", always=True),
+    Array("pr", "scratch", always=True),
+    Array("nnb", "scratch", dtype="int32", always=True),
+    Array("order", "scratch", dtype="int64", always=True),   # the grid's sort order
+    Array("Ep", "scratch"),
+    Array("hk", "scratch", 4),
+    Array("xref", "list", "D", always=True),                 # positions of the list's build
+    Array("ns", "list", dtype="int64", always=True),         # list offsets
+)
+ARRAY = {a.name: a for a in ARRAYS}
+
+# ---------------------------------------------------------------- switches
+DIM = Switch("dim", "dimension", 3, int, doc="dimension D")
+SUMMATION = Switch("summation", "physics.density", of=lambda v: v == "summation",
+                   doc="density by summation (else the continuity equation)")
+ENERGY = Switch("energy", "physics.energy_equation", doc="thermal energy equation")
+EOS = Switch("eos", "material.eos.kind", TAIT, lambda v: IDEAL_GAS if v == "ideal_gas" else TAIT,
+             doc="equation of state (IDEAL_GAS or TAIT)")
+AV = Switch("av", "physics.artificial_viscosity", of=_present, doc="Monaghan artificial viscosity")
+VISC = Switch("visc", "physics.viscosity", of=_present, doc="physical viscosity")
+DIFFUSION = Switch("density_diffusion", "physics.density_diffusion.kind", DIFFUSION_NONE,
+                   lambda v: DIFFUSION_KINDS.get(v, DIFFUSION_NONE), doc="density diffusion kind (delta-SPH)")
+GRAVITY = Switch("gravity", "physics.gravity", of=_present, runtime=True, doc="gravity (g = 0 where off)")
+BUOYANCY = Switch("buoyancy", "physics.buoyancy", of=_present, doc="buoyancy")
+EXTERNAL = Switch("external", "physics.external_forces", of=_present, runtime=True,
+                  doc="scripted pushes (a loop over none where off)")
+WALLS = Switch("walls", "boundaries", of=_present, doc="wall collisions")
+ADAPTIVE_H = Switch("adaptive_h", "kernel.adaptive", doc="adaptive smoothing lengths")
+BOUNDARY_PARTICLES = Switch("boundary_particles", "particles.blocks", of=lambda blocks: any(b.boundary for b in blocks),
+                            doc="fixed boundary particles")
+TRANSPORT = Switch("transport", "physics.transport_velocity", of=_present, doc="transport velocity")
+PERIODIC = Switch("periodic", "domain.periodic", (False, False, False),
+                  lambda v: tuple(bool(f) for f in (list(v or []) + [False] * 3)[:3]), doc="periodic axes")
+KERNEL = Switch("kernel", "kernel.kind", CUBIC_SPLINE, lambda v: KERNELS[v], doc="smoothing kernel")
+FLOAT32 = Switch("float32", "run.precision", of=lambda v: v == "float32", runtime=True,
+                 doc="float32 particle arrays (no constant: numba specialises every function on the arrays' type)")
+
+
+def _needs_velocity(s) -> bool:
+    """Do the pair terms use the predicted velocity?"""
+    return s.av or s.visc or not s.summation or s.energy or s.transport
+
+
+def _kernel_title(s) -> str:
+    return "kernel: cubic B-spline" if s.kernel == CUBIC_SPLINE else "kernel: Wendland C2"
+
+
+def _kernel_formula(s) -> str:
+    if s.kernel == CUBIC_SPLINE:
+        return f"W = sigma/h^{s.dim} {{1 - 3/2 s^2 + 3/4 s^3 | 1/4 (2 - s)^3}}, s = r/h, support 2h"
+    return (f"W = sigma/h^{s.dim} " + ("t^3 (3/2 q + 1)" if s.dim == 1 else "t^4 (2 q + 1)")
+            + ", t = 1 - q/2, q = r/h, support 2h")
+
+
+def _skin(v: dict) -> float:
+    return v["neighbour_skin"] * SUPPORT * v["h_max"]
+
+
+# ------------------------------------------------------------------- terms
+#: every term, in the order ``explain`` and output files list them
+TERMS = (
+    Term("dimension", "dimension", "-", "", switch=DIM, active=lambda s: False),
+    Term("kernel", _kernel_title, "eqs. 3-4", _kernel_formula,
+         "Monaghan & Lattanzio 1985 (cubic spline); Wendland 1995, Dehnen & Aly 2012 (Wendland C2)",
+         switch=KERNEL, active=lambda s: True, params=(
+             Param("hdx", "h in units of the spacing", "kernel.hdx", lo=0.5, hi=4.0, open=True),
+             Param("dx", "particle spacing (the paper's CFL number)", "particles.spacing", lo=0.0, open=True,
+                   unit="m"),
+             Param("h", "smoothing length h = hdx dx", derive=lambda v: v["hdx"] * v["dx"], unit="m"),
+             Param("h_max", "largest smoothing length (adaptive h: its cap; the grid is built for it)",
+                   "@h_max", unit="m"),
+             Param("support2", "(2h)^2 (adaptive h: (2 h_max)^2)",
+                   derive=lambda v: (SUPPORT * (v["h_max"] if v["adaptive_h"] else v["h"])) ** 2),
+             Param("wnorm", "sigma / h^D", derive=lambda v: sigma(v["dim"], v["kernel"]) / v["h"] ** v["dim"]),
+             Param("gnorm", "sigma / h^(D+1)",
+                   derive=lambda v: sigma(v["dim"], v["kernel"]) / v["h"] ** (v["dim"] + 1)),
+             Param("sigma", "kernel normalisation sigma_D", derive=lambda v: sigma(v["dim"], v["kernel"])),
+         )),
+    Term("summation", "density: summation", "eq. 2", "rho_i = sum_j m_j W_ij", switch=SUMMATION),
+    Term("continuity", "density: continuity", "eq. 15", "drho_i/dt = sum_j m_j u_ij . grad_i W_ij",
+         active=lambda s: not s.summation, arrays=("drho", "vp")),
+    Term("eos", lambda s: "eos: ideal gas" if s.eos == IDEAL_GAS else "eos: Tait stiff gas",
+         lambda s: "eqs. 10, 18" if s.eos == IDEAL_GAS else "eq. 11",
+         lambda s: "p = (gamma - 1) rho E, c = sqrt(gamma p / rho)" if s.eos == IDEAL_GAS else
+         "p = p0 ((rho/rho0)^gamma - 1), p0 = rho0 c0^2/gamma, c^2 = c0^2 (rho/rho0)^(gamma-1)",
+         "Monaghan 1994 (Tait)", switch=EOS, active=lambda s: True, params=(
+             Param("rho0", "reference density", "material.rho0", lo=0.0, hi=1e9, open=True, unit="kg/m^3"),
+             Param("gamma", "adiabatic index / Tait exponent", "material.eos.gamma", lo=1.0),
+             Param("c0", "Tait reference sound speed", "material.eos.c0", lo=0.0, hi=3e8, open=True, unit="m/s"),
+             Param("p0", "Tait reference pressure rho0 c0^2 / gamma",
+                   derive=lambda v: v["rho0"] * v["c0"] ** 2 / v["gamma"] if v["eos"] == TAIT else 0.0,
+                   unit="Pa"),
+             Param("cv", "specific heat at constant volume (T = E / cv)", "material.cv", lo=0.0, open=True),
+         )),
+    Term("momentum", "momentum: pressure gradient", "eqs. 13-14",
+         lambda s: "du_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2" + (" + Pi_ij" if s.av else "")
+         + ") grad_i W_ij"),
+    Term("artificial_viscosity", "artificial viscosity: Monaghan", "eq. 17",
+         "Pi_ij = (-alpha cbar mu_ij + beta mu_ij^2)/rhobar, mu_ij = h u_ij.r_ij/(r^2 + eta^2), u_ij.r_ij < 0",
+         "Monaghan 1992, Annu. Rev. Astron. Astrophys. 30", switch=AV, arrays=("vp",), params=(
+             Param("alpha", "linear coefficient", "physics.artificial_viscosity.alpha", lo=0.0),
+             Param("beta", "quadratic coefficient", "physics.artificial_viscosity.beta", lo=0.0),
+             Param("eta", "eta / h in mu_ij (also the regulariser of the other pair terms)",
+                   "physics.artificial_viscosity.eta", default=0.1, lo=0.0, hi=1.0, open=True),
+             Param("eta2", "(eta h)^2", derive=lambda v: (v["eta"] * v["h"]) ** 2),
+         )),
+    Term("energy", "thermal energy equation", "eq. 16",
+         "dE_i/dt = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) u_ij . grad_i W_ij",
+         switch=ENERGY, arrays=("E", "dE", "Ep", "vp")),
+    Term("viscosity", "viscosity: Morris et al. 1997", "eq. 19",
+         "du_i/dt += sum_j m_j (mu_i + mu_j)/(rho_i rho_j) r_ij.grad_i W_ij/(r^2 + eta^2) u_ij",
+         "Morris, Fox & Zhu 1997, J. Comput. Phys. 136", switch=VISC, arrays=("vp",), params=(
+             Param("nu", "kinematic viscosity", "physics.viscosity.nu", lo=0.0, unit="m^2/s"),
+         )),
+    Term("density_diffusion", "density diffusion: Molteni & Colagrossi 2009", "their eq. 9",
+         "drho_i/dt += 2 delta h c0 sum_j (rho_i - rho_j) (-grad_i W_ij . r_ij)/(r^2 + eta^2) m_j/rho_j",
+         "Molteni & Colagrossi 2009, Comput. Phys. Commun. 180", switch=DIFFUSION, params=(
+             Param("delta", "delta-SPH coefficient", "physics.density_diffusion.delta", lo=0.0, hi=1.0),
+             Param("diffusion", "delta h c0, the diffusion coefficient of the density",
+                   derive=lambda v: v["delta"] * v["h"] * v["c0"], unit="m^2/s"),
+         )),
+    Term("gravity", "gravity", "eq. 7", "du_i/dt += g", switch=GRAVITY, params=(
+        Param("g_x", "gravity, x", "physics.gravity", index=0, unit="m/s^2"),
+        Param("g_y", "gravity, y", "physics.gravity", index=1, unit="m/s^2"),
+        Param("g_z", "gravity, z", "physics.gravity", index=2, unit="m/s^2"),
+    )),
+    Term("buoyancy", "buoyancy: Foster and Metaxas 1997", "eq. 20",
+         lambda s: "du_i/dt += -beta (T_i - T0) g, T = " + ("E / cv" if s.energy else "per-particle T"),
+         "Foster & Metaxas 1997, Graph. Models Image Process. 58", switch=BUOYANCY,
+         arrays=("T",), params=(
+             Param("buoy_beta", "thermal expansion coefficient", "physics.buoyancy.beta", lo=0.0, unit="1/K"),
+             Param("T0", "reference temperature", "physics.buoyancy.T0", lo=0.0, open=True, unit="K"),
+         )),
+    Term("external", "scripted pushes", "eq. 14 (F)", "du_i/dt += a_k inside box k during [t0_k, t1_k]",
+         switch=EXTERNAL),
+    Term("walls", "boundaries: point/plane collision", "section IV-D",
+         "d = (P - X).n < 0: P -= (1 + e) d n, V_N -> -e V_N, V_T -> (1 - f) V_T", "Witkin 1993",
+         switch=WALLS, arrays=("xo",)),
+    Term("adaptive_h", "adaptive smoothing length", "Monaghan 1992; Price 2012",
+         "h_i = hdx (m_i/rho_i)^(1/D) from the last step's density; W_ij = (W(h_i) + W(h_j))/2",
+         "Price 2012, J. Comput. Phys. 231", switch=ADAPTIVE_H, arrays=("hk",)),
+    Term("boundary_particles", "boundary particles: Adami, Hu & Adams 2012", "their eq. 27",
+         "fixed; p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf, u_w = 0",
+         "Adami, Hu & Adams 2012, J. Comput. Phys. 231", switch=BOUNDARY_PARTICLES, params=(
+             Param("n_fluid", "particles with ids >= this are boundary particles", "@n_fluid"),
+         )),
+    Term("transport", "transport velocity: Adami, Hu & Adams 2013", "their eqs. 13-14",
+         "x += dt (u + dt/2 a_b), a_b,i = -(p_b/m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij, V = m/rho "
+         "(without their artificial-stress term)",
+         "Adami, Hu & Adams 2013, J. Comput. Phys. 241", switch=TRANSPORT, arrays=("ab", "vp"), params=(
+             Param("pb", "background pressure", "physics.transport_velocity.background_pressure", lo=0.0,
+                   open=True, unit="Pa"),
+         )),
+    Term("periodic", lambda s: "boundaries: periodic along " + ", ".join("xyz"[k] for k in range(s.dim)
+                                                                       if s.periodic[k]),
+         "nearest image", "r_ij -> r_ij - L round(r_ij / L); x -> lo + (x - lo) mod L after the drift",
+         switch=PERIODIC, active=lambda s: any(s.periodic), params=(
+             Param("period_x", "period (domain length) along x", "@length", index=0, unit="m"),
+             Param("period_y", "period along y", "@length", index=1, unit="m"),
+             Param("period_z", "period along z", "@length", index=2, unit="m"),
+         )),
+    Term("float32", "precision: float32 particle arrays", "-",
+         "state and scratch stored as float32; pair sums, parameters, observables in float64", switch=FLOAT32),
+    Term("integrator", "integrator: leap-frog kick-drift-kick", "eqs. 21-22",
+         "u += dt/2 a; x += dt u; predict u, rho, E (eq. 22); rates; u += dt/2 a", params=(
+             Param("cfl", "Courant number of the convective limit", "time.cfl", lo=0.0, hi=10.0, open=True),
+             Param("force_c", "force-limit factor", "time.force_factor", lo=0.0, hi=10.0, open=True),
+             Param("visc_c", "viscous-limit factor", "time.viscous_factor", lo=0.0, hi=10.0, open=True),
+             Param("dt_fixed", "fixed time step (0: adaptive)", "time.dt", lo=0.0, open=True, unit="s"),
+             Param("t_end", "end time", "time.end", lo=0.0, open=True, unit="s"),
+             Param("dt_max", "upper bound of the adaptive dt (default end / 10)", "time.dt_max",
+                   default=lambda v: v["t_end"] / 10.0, lo=0.0, open=True, unit="s"),
+         )),
+    Term("neighbour_list", "neighbour list: Verlet", "section IV-E",
+         "cells of (1 + skin) 2h / R, list of all j within (1 + skin) 2h, rebuilt once a particle moved skin h",
+         "Verlet 1967, Phys. Rev. 159", active=lambda s: False, params=(
+             Param("neighbour_skin", "skin as a fraction of the support", "run.neighbour_skin", lo=0.0, hi=1.0),
+             Param("skin", "skin (length)", derive=_skin, unit="m"),
+             Param("list2", "(support + skin)^2, the list's radius squared",
+                   derive=lambda v: (math.sqrt(v["support2"]) + v["skin"]) ** 2),
+         )),
+    Term("checks", "stability checks", "-", "", active=lambda s: False, params=(
+        Param("cfl_max", "bound on the paper's CFL number", "checks.cfl_max", lo=0.0, open=True),
+        Param("rho_factor", "density bound factor (0: off)", "checks.density_factor", lo=1.0, open=True),
+        Param("e_growth", "bound on the energy growth (0: off)", "checks.energy_growth", lo=0.0, open=True),
+        Param("warn", "checks that warn instead of stop, a bit per status code", "checks.warn",
+              of=lambda names: float(sum(1 << CHECK_KEYS[n] for n in names))),
+    )),
+)
+TERM = {t.name: t for t in TERMS}
+
+#: every switch, in the order of the registry: the fields of EngineSpec
+SWITCHES = tuple({t.switch.name: t.switch for t in TERMS if t.switch is not None}.values())
+#: every parameter: the fields of Params
+PARAMS = tuple(p for t in TERMS for p in t.params)
+
+Params = namedtuple("Params", [p.name for p in PARAMS], module=__name__)
+Params.__doc__ = "The scene's real parameters, as the compiled engine reads them (see PARAMS)."
+
+
+class _SpecMethods:
+    """Everything an engine variant is derived from its switches."""
+
+    @property
+    def temp_field(self) -> bool:
+        """A per-particle temperature array: buoyancy without an energy equation."""
+        return self.buoyancy and not self.energy
+
+    @property
+    def needs_velocity(self) -> bool:
+        """Do the pair terms use the predicted velocity (AV, viscosity, continuity, energy,
+        transport velocity)?"""
+        return _needs_velocity(self)
+
+    def active(self) -> list[Term]:
+        return [t for t in TERMS if t.is_active(self)]
+
+    def terms(self) -> list[tuple[str, str, str]]:
+        """(term, paper equation, formula) of every term this variant computes."""
+        return [t.describe(self) for t in self.active()]
+
+    def active_terms(self) -> list[str]:
+        """Names of the terms this variant computes, for output files and reports."""
+        return [f"{name} ({eq})" for name, eq, _ in self.terms()]
+
+    def arrays(self) -> list[Array]:
+        """The per-particle arrays this variant allocates (others have length 0)."""
+        named = {a for t in self.active() for a in t.arrays}
+        if self.temp_field:
+            named.add("T")
+        elif "T" in named:
+            named.discard("T")  # buoyancy with the energy equation: T = E / cv
+        return [a for a in ARRAYS if a.always or a.name in named]
+
+    def carries(self, name: str) -> bool:
+        return any(a.name == name for a in self.arrays())
+
+    def fields(self) -> list[str]:
+        """Per-particle arrays this variant carries, by label."""
+        return [a.label for a in self.arrays() if a.label is not None]
+
+    def compiled(self) -> dict[str, Any]:
+        """The compile-time switches and their values: what selects the machine code."""
+        return {s.name: getattr(self, s.name) for s in SWITCHES if not s.runtime}
+
+    def constants(self) -> dict[str, Any]:
+        """The module constants of this variant's engine."""
+        out = {}
+        for name, value in self.compiled().items():
+            if isinstance(value, tuple):
+                out.update({f"{name.upper()}_{ax}": v for ax, v in zip("XYZ", value)})
+            else:
+                out[name.upper()] = value
+        return out
+
+    def header(self) -> str:
+        """The lines that replace the body's switch import in the generated module."""
+        lines = [f"# sphrun engine variant {asdict(self)}", "# generated file: do not edit"]
+        lines += [f"{k} = {v!r}" for k, v in self.constants().items()]
+        return "\n".join(lines) + "\n"
+
+
+EngineSpec = make_dataclass(
+    "EngineSpec", [(s.name, type(s.default), field(default=s.default)) for s in SWITCHES],
+    bases=(_SpecMethods,), frozen=True)
+EngineSpec.__module__ = __name__
+EngineSpec.__doc__ = ("Switches of an engine variant, one field per Switch of the registry "
+                      "(compile-time ones select the machine code, runtime ones describe the scene).")
+
+
+def variant(spec) -> "EngineSpec":
+    """The spec with every runtime switch at its default: specs that compile to the same
+    machine code map to the same variant."""
+    return EngineSpec(**{s.name: getattr(spec, s.name) if not s.runtime else s.default for s in SWITCHES})
+
+
+def general_spec(dim: int = 3, **overrides) -> "EngineSpec":
+    """The general build of a dimension: every term on (the body's default switches)."""
+    on = dict(dim=dim, summation=False, energy=True, eos=TAIT, av=True, visc=True,
+              density_diffusion=DIFFUSION_MOLTENI, gravity=True, buoyancy=True, external=True, walls=True,
+              adaptive_h=False, boundary_particles=True, transport=True, periodic=(True, True, True),
+              kernel=WENDLAND_C2, float32=False)
+    on.update(overrides)
+    return EngineSpec(**on)
+
+
+def bytes_per_particle(spec, list_entries: float = 0.0) -> int:
+    """Engine memory per particle (state, rates, scratch, grid, and a neighbour
+    list of ``list_entries`` int32 entries per particle), in bytes."""
+    return sum(a.nbytes(spec) for a in spec.arrays()) + 4 * math.ceil(list_entries)
+
+
+def _lookup(cfg, key: str):
+    """The config value at a dotted key (None where a model on the way is absent)."""
+    node = cfg
+    for part in key.split("."):
+        node = getattr(node, part, None)
+        if node is None:
+            return None
+    return node
+
+
+def switches_of(cfg, inputs: Optional[dict] = None) -> dict[str, Any]:
+    """Every switch's value for a scene (``cfg`` is read through the switches' config keys)."""
+    inputs = inputs or {}
+    out = {}
+    for s in SWITCHES:
+        value = inputs[s.key[1:]] if s.key.startswith("@") else _lookup(cfg, s.key)
+        out[s.name] = s.of(value) if value is not None or s.of is _present else s.default
+    return out
+
+
+def pack_params(spec, cfg, inputs: dict) -> "Params":
+    """The Params of a scene: each parameter from its config key, input or
+    derivation, in registry order; a value outside its declared bounds is an error."""
+    v: dict[str, Any] = {s.name: getattr(spec, s.name) for s in SWITCHES}
+    for p in PARAMS:
+        if p.derive is not None:
+            value = p.derive(v)
+        else:
+            raw = inputs[p.key[1:]] if p.key.startswith("@") else _lookup(cfg, p.key)
+            if raw is not None and p.index is not None:
+                raw = raw[p.index] if p.index < len(raw) else None
+            if raw is None:
+                value = p.default(v) if callable(p.default) else p.default
+            else:
+                value = p.of(raw) if p.of is not None else raw
+        value = float(value)
+        if p.derive is None and raw is not None and (p.lo is not None or p.hi is not None):
+            lo_bad = p.lo is not None and (value <= p.lo if p.open else value < p.lo)
+            hi_bad = p.hi is not None and value > p.hi
+            if lo_bad or hi_bad:
+                raise ValueError(f"parameter {p.name} ({p.key}) = {value!r} is outside its bounds "
+                                 f"{'(' if p.open else '['}{p.lo}, {p.hi}]")
+        v[p.name] = value
+    return Params(**{p.name: v[p.name] for p in PARAMS})

@@ -1,0 +1,262 @@
+"""A run's driver: a scene translated into the engine's inputs, and the state it steps.
+
+:func:`engine_inputs` is the one translation from a scene config to what the
+compiled engine takes (:mod:`sphrun.engine`): the :class:`EngineSpec` of
+switches, the immutable :data:`Params`, the pushes; the engine itself never
+sees a config.  :class:`Simulation` owns the struct-of-arrays state of one run
+(allocated from the registry's arrays) and drives the compiled
+``initialize``/``advance`` functions; it holds no global state, so many runs
+can share one process.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from . import config as C
+from .boundaries import Walls, build_walls
+from .engine import codes as L
+from .engine.build import engine_module
+from .engine.kernels import SUPPORT
+from .engine.state import GridArrays, Pushes, Scratch, State
+from .engine.terms import ARRAY, EngineSpec, Params, pack_params, switches_of
+from .neighbours import make_grid
+from .scenes import ParticleSet
+
+
+def engine_spec(cfg: C.SceneConfig) -> EngineSpec:
+    """The switches of a scene, read through the registry's config keys."""
+    return EngineSpec(**switches_of(cfg))
+
+
+def largest_h(cfg: C.SceneConfig, particles: ParticleSet) -> float:
+    """The largest smoothing length the grid must serve: h = hdx dx, or with
+    adaptive h its cap (kernel.h_max, default twice the largest initial h)."""
+    h = cfg.kernel.hdx * cfg.particles.spacing
+    if not cfg.kernel.adaptive:
+        return h
+    vol = particles.mass / particles.rho
+    h0 = cfg.kernel.hdx * vol ** (1.0 / cfg.dimension)
+    return cfg.kernel.h_max or 2.0 * float(h0.max())
+
+
+def engine_inputs(cfg: C.SceneConfig, particles: ParticleSet) -> tuple[EngineSpec, Params, Pushes]:
+    """A scene as the engine takes it: switches, parameters and scripted pushes."""
+    spec = engine_spec(cfg)
+    d = cfg.dimension
+    length = np.zeros(3)
+    length[:d] = np.asarray(cfg.domain.hi) - np.asarray(cfg.domain.lo)
+    prm = pack_params(spec, cfg, {"h_max": largest_h(cfg, particles), "n_fluid": particles.fluid,
+                                  "length": [float(v) for v in length]})
+    pushes = cfg.physics.external_forces
+    X = Pushes(
+        np.array([f.lo for f in pushes], np.float64).reshape(-1, d),
+        np.array([f.hi for f in pushes], np.float64).reshape(-1, d),
+        np.array([f.t_start for f in pushes], np.float64),
+        np.array([f.t_end for f in pushes], np.float64),
+        np.array([f.acceleration for f in pushes], np.float64).reshape(-1, d),
+    )
+    return spec, prm, X
+
+
+def neighbour_list_entries(cfg: C.SceneConfig) -> float:
+    """Expected neighbour-list entries per particle, with room for 25 % compression:
+    the particles of spacing dx within (1 + skin) 2h, h = hdx dx."""
+    d = cfg.dimension
+    r = (1.0 + cfg.run.neighbour_skin) * SUPPORT * cfg.kernel.hdx
+    ball = {1: 2.0 * r, 2: math.pi * r * r, 3: 4.0 / 3.0 * math.pi * r**3}[d]
+    return 1.25 * ball + 1.0  # and a spare slot
+
+
+def _allocate(spec: EngineSpec, names, n: int, real) -> dict[str, np.ndarray]:
+    """Zeroed per-particle arrays by name; an array the spec does not carry has length 0."""
+    out = {}
+    for name in names:
+        a = ARRAY[name]
+        dtype = {"real": real, "int64": np.int64, "int32": np.int32}[a.dtype]
+        comps = () if a.comps == 1 else ((spec.dim,) if a.comps == "D" else (a.comps,))
+        out[name] = np.zeros((n if spec.carries(name) else 0, *comps), dtype=dtype)
+    return out
+
+
+@dataclass
+class StepReport:
+    """What one call to :meth:`Simulation.advance` did."""
+
+    steps: int
+    status: int
+    particle: int  # sorted index at fault, -1 if none
+    obs: np.ndarray  # (steps, N_OBS)
+
+
+class Simulation:
+    """State and compiled engine of one run."""
+
+    def __init__(self, cfg: C.SceneConfig, particles: ParticleSet, walls: Optional[Walls] = None,
+                 source: str = "<config>", obs_rows: int = 4096):
+        self.cfg = cfg
+        self.walls = walls if walls is not None else build_walls(cfg, source)
+        self.spec, self.params, self.X = engine_inputs(cfg, particles)
+        self.engine = engine_module(self.spec)
+        sp = self.spec
+        d = cfg.dimension
+        n = particles.n
+        self.n = n
+        self.dim = d
+        f8 = np.float32 if sp.float32 else np.float64  # particle arrays; parameters stay float64
+        st = _allocate(sp, State._fields, n, f8)
+        st["x"] = np.ascontiguousarray(particles.x, dtype=f8)
+        st["v"] = np.ascontiguousarray(particles.v, dtype=f8)
+        st["rho"] = particles.rho.astype(f8).copy()
+        if sp.carries("E"):
+            st["E"] = particles.energy.astype(f8).copy()
+        if sp.carries("T"):
+            st["T"] = particles.temperature.astype(f8).copy()
+        st["m"] = particles.mass.astype(f8).copy()
+        st["ids"] = np.arange(n, dtype=np.int64)
+        self.S = State(**st)
+        self.B = State(*(np.empty_like(q) for q in self.S))  # reorder buffer
+        nblk = max(1, -(-n // self.engine.BLOCK))
+        sc = _allocate(sp, [f for f in Scratch._fields if f != "part"], n, f8)
+        sc["rhop"] = self.S.rho.copy()
+        sc["Ep"] = self.S.E.copy()
+        self.K = Scratch(part=np.zeros((nblk, self.engine.N_PART)), **sc)
+        prm = self.params
+        self.h = prm.h
+        self.h_max = prm.h_max
+        self.skin = prm.skin
+        reach = C.grid_reach(cfg)
+        self.grid = make_grid(cfg.domain.lo, cfg.domain.hi, SUPPORT * self.h_max + self.skin,
+                              max_cells=max(8 * n, 1 << 16) * reach**d,
+                              reach=reach, periodic=cfg.domain.periodic)
+        g = self.grid
+        self.G = GridArrays(g.lo, np.asarray(cfg.domain.hi, np.float64), g.inv_cell, g.ncell,
+                            np.zeros(g.total + 1, np.int64), np.zeros(g.total, np.int64), np.zeros(n, np.int64))
+        # neighbour list: offsets, entries (grown by the engine when needed), positions at its build
+        self.ns = np.zeros(n + 1, np.int64)
+        self.nb = np.zeros(max(16, int(n * neighbour_list_entries(cfg))), np.int32)
+        self.xref = np.zeros((n, d), f8)
+        self.relist = False  # set where the state is replaced (restore): advance rebuilds the list first
+        self.W = self.walls.as_tuple()
+        self.n_fluid = particles.fluid
+        self.counters = np.zeros(L.N_COUNTERS)
+        self.warnings = np.zeros((L.N_STATUS, 3))  # per check: count, first time, first particle
+        self.obs = np.zeros((obs_rows, L.N_OBS))
+        self.step = 0
+        self.initialized = False
+
+    @property
+    def prm(self) -> np.ndarray:
+        """The parameters as one float64 vector, in the order of Params' fields (a copy)."""
+        return np.array(self.params, dtype=np.float64)
+
+    # -- driving ------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self.counters[L.C_TIME])
+
+    @property
+    def dt_next(self) -> float:
+        return float(self.counters[L.C_DT_NEXT])
+
+    def initialize(self) -> StepReport:
+        """Sort, density, EOS, rates and the first dt at t = 0; compiles (or loads) the whole engine."""
+        status, bad, self.nb = self.engine.initialize(self.S, self.B, self.K, self.G, self.X, self.ns, self.nb,
+                                                      self.xref, self.params, self.counters, self.obs)
+        o = self.obs[0]
+        cnt = self.counters
+        cnt[L.C_E0] = o[L.O_EKIN] + o[L.O_ETHERM] + o[L.O_EPOT]
+        cnt[L.C_E_SCALE] = max(abs(cnt[L.C_E0]), o[L.O_EKIN], 1e-300)
+        # a call that takes no step: compiles advance now, not inside the first timed chunk
+        self.engine.advance(self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref,
+                            False, self.params, cnt, float(cnt[L.C_TIME]), 0, self.obs[1:], self.warnings)
+        self.initialized = True
+        return StepReport(0, int(status), int(bad), self.obs[:1].copy())
+
+    def advance(self, t_stop: float, max_steps: int) -> StepReport:
+        """Take steps until ``t_stop`` or ``max_steps`` (at most the obs buffer rows)."""
+        if not self.initialized:
+            self.initialize()
+        max_steps = int(min(max_steps, self.obs.shape[0]))
+        steps, status, bad, self.nb = self.engine.advance(
+            self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref, self.relist,
+            self.params, self.counters, float(t_stop), max_steps, self.obs, self.warnings)
+        self.relist = False
+        self.step += int(steps)
+        return StepReport(int(steps), int(status), int(bad), self.obs[:steps].copy())
+
+    def raise_energy_scale(self, kinetic: float) -> None:
+        """Make the energy check's scale at least ``kinetic`` (a resumed run: the
+        largest kinetic energy of the steps before the checkpoint)."""
+        self.counters[L.C_E_SCALE] = max(self.counters[L.C_E_SCALE], kinetic)
+
+    # -- fields in particle-id order -------------------------------------------------
+    def field(self, name: str) -> np.ndarray:
+        """A per-particle field in the original particle order."""
+        S, K = self.S, self.K
+        src = {
+            "position": S.x, "velocity": S.v, "density": S.rho, "mass": S.m, "acceleration": S.a,
+            "pressure": K.p, "sound_speed": K.c, "neighbours": K.nnb,
+        }
+        if self.spec.energy:
+            src["internal_energy"] = S.E
+        if self.spec.buoyancy:
+            src["temperature"] = S.E / self.cfg.material.cv if self.spec.energy else S.T
+        data = src[name]
+        out = np.empty_like(data)
+        out[S.ids] = data
+        return out
+
+    @property
+    def ids(self) -> np.ndarray:
+        return self.S.ids
+
+    def checkpoint(self) -> tuple[dict[str, np.ndarray], dict]:
+        """The complete engine state (sorted order) and the step/time counters."""
+        arrays = dict(self.S._asdict())
+        if self.spec.transport:
+            arrays["ab"] = self.K.ab
+        arrays["xref"] = self.xref  # the neighbour list is rebuilt from it exactly
+        cnt = self.counters
+        return arrays, {"time": float(cnt[L.C_TIME]), "dt_next": float(cnt[L.C_DT_NEXT]),
+                        "limit_next": float(cnt[L.C_LIMIT_NEXT]), "step": int(self.step)}
+
+    def restore(self, arrays: dict[str, np.ndarray], attrs: dict) -> None:
+        """Continue from a checkpoint taken by :meth:`checkpoint` (after initialize)."""
+        for name, arr in self.S._asdict().items():
+            src = arrays[name]
+            if src.shape != arr.shape or src.dtype != arr.dtype:
+                raise ValueError(f"checkpoint array {name} has shape {src.shape}, expected {arr.shape}")
+            arr[...] = src
+        if self.spec.transport:
+            self.K.ab[...] = arrays["ab"]
+        xref = arrays.get("xref")
+        self.xref[...] = xref if xref is not None and xref.shape == self.xref.shape else self.S.x
+        self.counters[[L.C_TIME, L.C_DT_NEXT, L.C_LIMIT_NEXT]] = (attrs["time"], attrs["dt_next"],
+                                                                   attrs["limit_next"])
+        self.step = int(attrs["step"])
+        self.initialized = True
+        self.relist = True  # the list of the checkpointed run, rebuilt from xref by the next advance
+
+    def frame(self) -> dict[str, np.ndarray]:
+        """The output fields of the current state, in particle-id order."""
+        return {name: self.field(name) for name in self.frame_fields()}
+
+    def nbytes_per_particle(self) -> float:
+        """Bytes of per-particle arrays actually allocated, divided by N."""
+        K = self.K
+        per = [*self.S, *self.B, *(a for name, a in K._asdict().items() if name != "part"), self.G.order,
+               self.ns[:-1], self.xref, self.nb]
+        return sum(a.nbytes for a in per) / self.n
+
+    def frame_fields(self) -> list[str]:
+        names = ["position", "velocity", "density", "pressure"]
+        if self.spec.energy:
+            names.append("internal_energy")
+        if self.spec.buoyancy:
+            names.append("temperature")
+        return names
