@@ -106,6 +106,9 @@ def test_spec_terms_fields_and_bytes_follow_the_registry():
     assert names == ["kernel", "continuity", "eos", "momentum", "artificial_viscosity", "energy", "gravity",
                      "integrator"]
     assert "internal_energy rate" in spec.fields() and "density rate" in spec.fields()
+    assert spec.terms()[2] == ("eos: Tait stiff gas", "eq. 11", "p = p0 ((rho/rho0)^gamma - 1), p0 = rho0 c0^2/gamma, "
+                               "c^2 = c0^2 (rho/rho0)^(gamma-1)")
+    assert all(isinstance(v, str) for t in spec.terms() for v in t)
     # bytes: 2 x state (x, v, a, rho, m, ids, cell, drho, E, dE) + scratch (p, c, vp, rhop, pr, nnb, order, Ep)
     # + list (xref, offsets), in 2D float64
     assert terms.bytes_per_particle(spec) == 2 * (3 * 2 * 8 + 2 * 8 + 2 * 8 + 3 * 8) + (2 * 8 + 2 * 8 + 2 * 8

@@ -92,8 +92,8 @@ class Term:
     """One term of the engine: what it computes, from which switch, with what."""
 
     name: str
-    title: Callable[[Any], str] | str
-    equation: str
+    title: Callable[[Any], str] | str      # each of these three: text, or a function of the spec
+    equation: Callable[[Any], str] | str
     formula: Callable[[Any], str] | str
     reference: str = ""
     switch: Optional[Switch] = None
@@ -109,9 +109,8 @@ class Term:
         return True
 
     def describe(self, spec) -> tuple[str, str, str]:
-        title = self.title(spec) if callable(self.title) else self.title
-        formula = self.formula(spec) if callable(self.formula) else self.formula
-        return title, self.equation, formula
+        """(title, equation, formula) for a spec."""
+        return tuple(v(spec) if callable(v) else v for v in (self.title, self.equation, self.formula))
 
 
 @dataclass(frozen=True)
