@@ -16,8 +16,9 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from . import __version__
-from . import config as C
+from .config import SceneConfig
 from .errors import SphrunError
+from .loading import load_config
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="sphrun: batch SPH experiments (gas / stiff gas) with H5MD output.")
@@ -43,8 +44,8 @@ def _overrides(items: List[str]) -> dict:
     return result
 
 
-def _load(path: Path, sets: List[str]) -> C.SceneConfig:
-    return C.load_config(path, _overrides(sets))
+def _load(path: Path, sets: List[str]) -> SceneConfig:
+    return load_config(path, _overrides(sets))
 
 
 @app.command()

@@ -7,18 +7,22 @@ problem, e.g. ``configs/x.yaml: material.eos.gamma: must be > 1, got 0.5``.
 
 Units are SI throughout (m, s, kg, Pa, J/kg, K).  The vertical axis is the
 last coordinate (x in 1D, y in 2D, z in 3D); gravity is given as a vector.
+
+The module needs nothing but pydantic: the models, their defaults and bounds,
+and the cross-field rules that need no other part of sphrun
+(:func:`check_rules`).  Reading a scene file, the formula and wall-geometry
+checks and the one-line errors are :mod:`sphrun.loading`'s; ``load_config``,
+``parse_config``, ``set_dotted`` and ``dump_config`` are importable from here
+too and forward to it.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
+import typing
 from typing import Annotated, Any, Literal, Optional, Union
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
-
-from .errors import ConfigError
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 Vec = list[float]
 
@@ -396,21 +400,32 @@ def grid_reach(cfg: "SceneConfig") -> int:
     return 2 if size == "half_support" else 1
 
 
-# ----------------------------------------------------------------- semantic checks
-def _check_semantics(cfg: SceneConfig) -> None:
-    """Cross-field rules the field types cannot express; raise (path, message)."""
+# ---------------------------------------------------------------- cross-field rules
+class RuleError(Exception):
+    """A broken cross-field rule: the dotted key path and what is wrong."""
+
+    def __init__(self, path: str, message: str):
+        super().__init__(path, message)
+        self.path = path
+        self.message = message
+
+
+def check_rules(cfg: SceneConfig) -> None:
+    """Cross-field rules the field types cannot express (vector lengths, boxes,
+    blocks inside the domain, terms that need each other); raise RuleError for
+    the first broken one.  Formulas and wall geometry are checked by the loader."""
     d = cfg.dimension
 
     def vec(path: str, v: Optional[Vec], n: int = d) -> None:
         if v is not None and len(v) != n:
-            raise _Semantic(path, f"must have {n} components for dimension {d}, got {len(v)}")
+            raise RuleError(path, f"must have {n} components for dimension {d}, got {len(v)}")
 
     def box(path: str, lo: Vec, hi: Vec) -> None:
         vec(path + ".lo", lo)
         vec(path + ".hi", hi)
         for k in range(d):
             if not hi[k] > lo[k]:
-                raise _Semantic(path + ".hi", f"must exceed lo in every component, got lo={lo} hi={hi}")
+                raise RuleError(path + ".hi", f"must exceed lo in every component, got lo={lo} hi={hi}")
 
     box("domain", cfg.domain.lo, cfg.domain.hi)
     if cfg.domain.periodic:
@@ -420,110 +435,100 @@ def _check_semantics(cfg: SceneConfig) -> None:
         for k, per in enumerate(cfg.domain.periodic):
             length = cfg.domain.hi[k] - cfg.domain.lo[k]
             if per and math.floor(length * reach / support) < 2 * reach + 1:
-                raise _Semantic("domain.periodic", f"axis {k}: a periodic length of {length:g} m needs at least "
+                raise RuleError("domain.periodic", f"axis {k}: a periodic length of {length:g} m needs at least "
                                                    f"{(2 * reach + 1) / reach:g} kernel supports "
                                                    f"(support 2h = {support:g} m)")
     for key, v in (("domain.lo", cfg.domain.lo), ("domain.hi", cfg.domain.hi)):
         if any(abs(c) > 1e9 for c in v):
-            raise _Semantic(key, f"coordinates must lie within +-1e9 m, got {v}")
+            raise RuleError(key, f"coordinates must lie within +-1e9 m, got {v}")
     extent = max(h - l for l, h in zip(cfg.domain.lo, cfg.domain.hi))
     if cfg.particles.spacing > extent:
-        raise _Semantic("particles.spacing", f"must not exceed the domain's size ({extent:g} m), "
+        raise RuleError("particles.spacing", f"must not exceed the domain's size ({extent:g} m), "
                                              f"got {cfg.particles.spacing:g}")
     for i, b in enumerate(cfg.particles.blocks):
         p = f"particles.blocks.{i}"
         vec(p + ".velocity", b.velocity)
         if isinstance(b, LatticeBlock) and b.spacing is not None and b.spacing_factor is not None:
-            raise _Semantic(p + ".spacing_factor", "give either spacing or spacing_factor, not both")
+            raise RuleError(p + ".spacing_factor", "give either spacing or spacing_factor, not both")
         if isinstance(b, LatticeBlock) and b.spacing is not None and b.spacing > extent:
-            raise _Semantic(p + ".spacing", f"must not exceed the domain's size ({extent:g} m), got {b.spacing:g}")
+            raise RuleError(p + ".spacing", f"must not exceed the domain's size ({extent:g} m), got {b.spacing:g}")
         if isinstance(b, (LatticeBlock, RandomBlock)):
             box(p, b.lo, b.hi)
             for k in range(d):
                 if b.lo[k] < cfg.domain.lo[k] or b.hi[k] > cfg.domain.hi[k]:
-                    raise _Semantic(p, f"block [{b.lo}, {b.hi}] reaches outside the domain "
+                    raise RuleError(p, f"block [{b.lo}, {b.hi}] reaches outside the domain "
                                        f"[{cfg.domain.lo}, {cfg.domain.hi}]")
         if isinstance(b, PointsBlock):
             for j, x in enumerate(b.positions):
                 vec(f"{p}.positions.{j}", x)
                 if any(x[k] < cfg.domain.lo[k] or x[k] > cfg.domain.hi[k] for k in range(d)):
-                    raise _Semantic(f"{p}.positions.{j}", f"{x} is outside the domain "
+                    raise RuleError(f"{p}.positions.{j}", f"{x} is outside the domain "
                                                           f"[{cfg.domain.lo}, {cfg.domain.hi}]")
             if b.velocities is not None:
                 if len(b.velocities) != len(b.positions):
-                    raise _Semantic(p + ".velocities", "must have one entry per position")
+                    raise RuleError(p + ".velocities", "must have one entry per position")
                 for j, u in enumerate(b.velocities):
                     vec(f"{p}.velocities.{j}", u)
         if b.pressure is not None and b.energy is not None:
-            raise _Semantic(p + ".pressure", "give either pressure or energy, not both")
-        if b.fields is not None:
-            from .expressions import check as check_formula
-
-            if b.fields.velocity is not None:
-                vec(p + ".fields.velocity", b.fields.velocity)
-            items = [(f"velocity.{k}", t) for k, t in enumerate(b.fields.velocity or [])]
-            items += [(k, getattr(b.fields, k)) for k in ("pressure", "density") if getattr(b.fields, k)]
-            for key, text in items:
-                try:
-                    check_formula(text, d)
-                except ValueError as exc:
-                    raise _Semantic(f"{p}.fields.{key}", str(exc)) from None
+            raise RuleError(p + ".pressure", "give either pressure or energy, not both")
+        if b.fields is not None and b.fields.velocity is not None:
+            vec(p + ".fields.velocity", b.fields.velocity)
         if b.hydrostatic:
             g = cfg.physics.gravity
             if not isinstance(cfg.material.eos, Tait):
-                raise _Semantic(p + ".hydrostatic", "needs a Tait fluid (material.eos.kind: tait)")
+                raise RuleError(p + ".hydrostatic", "needs a Tait fluid (material.eos.kind: tait)")
             if g is None or sum(1 for c in g if c != 0.0) != 1:
-                raise _Semantic(p + ".hydrostatic", "needs physics.gravity along one axis")
+                raise RuleError(p + ".hydrostatic", "needs physics.gravity along one axis")
             if not isinstance(b, (LatticeBlock, RandomBlock)):
-                raise _Semantic(p + ".hydrostatic", "needs a lattice or random block (its top is the surface)")
+                raise RuleError(p + ".hydrostatic", "needs a lattice or random block (its top is the surface)")
             if b.pressure is not None or (b.fields is not None and (b.fields.pressure or b.fields.density)):
-                raise _Semantic(p + ".hydrostatic", "sets the pressure itself: remove pressure/fields")
+                raise RuleError(p + ".hydrostatic", "sets the pressure itself: remove pressure/fields")
         if b.pressure is not None and isinstance(cfg.material.eos, IdealGas) and b.pressure <= 0:
-            raise _Semantic(p + ".pressure", f"must be > 0 for an ideal gas, got {b.pressure}")
+            raise RuleError(p + ".pressure", f"must be > 0 for an ideal gas, got {b.pressure}")
         if b.pressure is not None and isinstance(cfg.material.eos, Tait):
             p0 = cfg.material.rho0 * cfg.material.eos.c0**2 / cfg.material.eos.gamma
             if b.pressure <= -p0:
-                raise _Semantic(p + ".pressure", f"must be > -p0 = {-p0:g} Pa for this Tait EOS, got {b.pressure}")
+                raise RuleError(p + ".pressure", f"must be > -p0 = {-p0:g} Pa for this Tait EOS, got {b.pressure}")
     walls = [i for i, b in enumerate(cfg.particles.blocks) if b.boundary]
     if walls:
         if len(walls) == len(cfg.particles.blocks):
-            raise _Semantic("particles.blocks", "every block is a boundary: at least one must be fluid")
+            raise RuleError("particles.blocks", "every block is a boundary: at least one must be fluid")
         if not isinstance(cfg.material.eos, Tait):
-            raise _Semantic(f"particles.blocks.{walls[0]}.boundary", "boundary particles need a Tait fluid")
+            raise RuleError(f"particles.blocks.{walls[0]}.boundary", "boundary particles need a Tait fluid")
         for i in walls:
             b = cfg.particles.blocks[i]
             if b.velocity is not None or (b.fields is not None and b.fields.velocity) or b.perturb.velocity:
-                raise _Semantic(f"particles.blocks.{i}.velocity", "boundary particles are at rest")
+                raise RuleError(f"particles.blocks.{i}.velocity", "boundary particles are at rest")
     ph = cfg.physics
     vec("physics.gravity", ph.gravity)
     for i, f in enumerate(ph.external_forces):
         box(f"physics.external_forces.{i}", f.lo, f.hi)
         vec(f"physics.external_forces.{i}.acceleration", f.acceleration)
         if not f.t_end > f.t_start:
-            raise _Semantic(f"physics.external_forces.{i}.t_end", "must exceed t_start")
+            raise RuleError(f"physics.external_forces.{i}.t_end", "must exceed t_start")
     if cfg.checks.energy_growth is not None and ph.external_forces:
-        raise _Semantic("checks.energy_growth", "scripted pushes add energy: the check needs a scene without them")
+        raise RuleError("checks.energy_growth", "scripted pushes add energy: the check needs a scene without them")
     if isinstance(cfg.material.eos, IdealGas) and not ph.energy_equation:
-        raise _Semantic("physics.energy_equation", "must be true for material.eos.kind = ideal_gas")
+        raise RuleError("physics.energy_equation", "must be true for material.eos.kind = ideal_gas")
     if cfg.kernel.adaptive and (ph.transport_velocity is not None or walls):
-        raise _Semantic("kernel.adaptive", "adaptive smoothing lengths do not combine with the transport "
+        raise RuleError("kernel.adaptive", "adaptive smoothing lengths do not combine with the transport "
                                            "velocity or boundary particles")
     if ph.transport_velocity is not None and ph.density != "summation":
-        raise _Semantic("physics.transport_velocity", "needs physics.density: summation")
+        raise RuleError("physics.transport_velocity", "needs physics.density: summation")
     if ph.buoyancy is not None and ph.gravity is None:
-        raise _Semantic("physics.buoyancy", "needs physics.gravity (buoyancy acts against gravity)")
+        raise RuleError("physics.buoyancy", "needs physics.gravity (buoyancy acts against gravity)")
     for i, b in enumerate(cfg.boundaries):
         p = f"boundaries.{i}"
         if isinstance(b, PlaneBoundary):
             vec(p + ".point", b.point)
             vec(p + ".normal", b.normal)
             if math.hypot(*b.normal) == 0.0:
-                raise _Semantic(p + ".normal", "must be non-zero")
+                raise RuleError(p + ".normal", "must be non-zero")
         elif isinstance(b, BoxBoundary):
             box(p, b.lo, b.hi)
         elif isinstance(b, PolygonBoundary):
             if d != 2:
-                raise _Semantic(p + ".kind", "polygon boundaries are 2D; use walls in 3D")
+                raise RuleError(p + ".kind", "polygon boundaries are 2D; use walls in 3D")
             for j, v in enumerate(b.vertices):
                 vec(f"{p}.vertices.{j}", v)
         elif isinstance(b, WallBoundary):
@@ -531,156 +536,37 @@ def _check_semantics(cfg: SceneConfig) -> None:
                 vec(f"{p}.vertices.{j}", v)
             vec(p + ".normal", b.normal)
             if d == 1:
-                raise _Semantic(p + ".kind", "walls need dimension 2 or 3; use a plane in 1D")
+                raise RuleError(p + ".kind", "walls need dimension 2 or 3; use a plane in 1D")
             if d == 2 and len(b.vertices) != 2:
-                raise _Semantic(p + ".vertices", "a 2D wall is a segment: give exactly 2 vertices")
+                raise RuleError(p + ".vertices", "a 2D wall is a segment: give exactly 2 vertices")
             if d == 3 and len(b.vertices) < 3:
-                raise _Semantic(p + ".vertices", "a 3D wall is a polygon: give at least 3 vertices")
+                raise RuleError(p + ".vertices", "a 3D wall is a polygon: give at least 3 vertices")
         elif isinstance(b, (FunnelBoundary, PivotBoundary)):
             if d == 1:
-                raise _Semantic(p + ".kind", f"a {b.kind} needs dimension 2 or 3")
+                raise RuleError(p + ".kind", f"a {b.kind} needs dimension 2 or 3")
             vec(p + ".axis", b.axis, d - 1)
         if isinstance(b, FunnelBoundary) and not b.top > b.bottom:
-            raise _Semantic(p + ".top", f"must exceed bottom, got top={b.top} bottom={b.bottom}")
+            raise RuleError(p + ".top", f"must exceed bottom, got top={b.top} bottom={b.bottom}")
         if isinstance(b, PivotBoundary) and not b.apex > b.base:
-            raise _Semantic(p + ".apex", f"must exceed base, got apex={b.apex} base={b.base}")
+            raise RuleError(p + ".apex", f"must exceed base, got apex={b.apex} base={b.base}")
 
 
-class _Semantic(Exception):
-    def __init__(self, path: str, message: str):
-        super().__init__(path, message)
-        self.path = path
-        self.message = message
-
-
-# ----------------------------------------------------------------------- loading
-_TAGS = {
-    "lattice", "random", "points", "ideal_gas", "tait", "plane", "box", "polygon",
-    "wall", "funnel", "pivot", "push",
+# ------------------------------------------------------ tags, the loader's functions
+#: The models of the tagged unions (and the push force) by their ``kind`` tag.
+KINDS: dict[str, type[BaseModel]] = {
+    typing.get_args(m.model_fields["kind"].annotation)[0]: m
+    for m in (LatticeBlock, RandomBlock, PointsBlock, IdealGas, Tait, PlaneBoundary, BoxBoundary, PolygonBoundary,
+              WallBoundary, FunnelBoundary, PivotBoundary, PushForce)
 }
 
-
-def _format_validation_error(err: ValidationError) -> tuple[str, str]:
-    e = err.errors()[0]
-    # keys come from the user's file: show unprintable ones escaped, so the error stays one line
-    loc = [str(x) if str(x).isprintable() and str(x).strip() == str(x) and str(x) else repr(x)
-           for x in e["loc"] if not (isinstance(x, str) and x in _TAGS)]
-    path = ".".join(loc) if loc else "(top level)"
-    msg = e["msg"]
-    kind = e["type"]
-    if kind == "extra_forbidden":
-        return path, "unknown key" + _valid_keys_hint(err, e)
-    msg = msg.replace("Value error, ", "")
-    msg = msg.replace("Input should be greater than or equal to", "must be >=")
-    msg = msg.replace("Input should be less than or equal to", "must be <=")
-    msg = msg.replace("Input should be greater than", "must be >")
-    msg = msg.replace("Input should be less than", "must be <")
-    msg = msg.replace("Input should be", "must be")
-    msg = msg.replace("Field required", "missing required key")
-    if kind != "missing" and "input" in e and not isinstance(e["input"], (dict, list)):
-        got = repr(e["input"])
-        msg += f", got {got if len(got) <= 60 else got[:57] + '...'}"
-    return path, msg
+_LOADING = ("load_config", "parse_config", "set_dotted", "dump_config")
 
 
-def _valid_keys_hint(err: ValidationError, e: dict) -> str:
-    """List the valid keys of the model that rejected an unknown key."""
-    model = SceneConfig
-    for part in e["loc"][:-1]:
-        if isinstance(part, int):
-            continue
-        field = model.model_fields.get(part) if hasattr(model, "model_fields") else None
-        if field is None:
-            # a discriminator tag: pick the union member of that name
-            model = _MEMBERS.get(part, model)
-            continue
-        ann = field.annotation
-        model = _model_of(ann) or model
-    keys = sorted(getattr(model, "model_fields", {}).keys())
-    return f" (valid keys: {', '.join(keys)})" if keys else ""
+def __getattr__(name: str) -> Any:
+    """``load_config``, ``parse_config``, ``set_dotted`` and ``dump_config``
+    are :mod:`sphrun.loading`'s, imported on first use."""
+    if name in _LOADING:
+        import importlib
 
-
-def _model_of(ann: Any) -> Any:
-    import typing
-
-    if isinstance(ann, type) and issubclass(ann, BaseModel):
-        return ann
-    for arg in typing.get_args(ann):
-        m = _model_of(arg)
-        if m is not None:
-            return m
-    return None
-
-
-_MEMBERS = {
-    "lattice": LatticeBlock, "random": RandomBlock, "points": PointsBlock,
-    "ideal_gas": IdealGas, "tait": Tait, "plane": PlaneBoundary, "box": BoxBoundary,
-    "polygon": PolygonBoundary, "wall": WallBoundary, "funnel": FunnelBoundary,
-    "pivot": PivotBoundary, "push": PushForce,
-}
-
-
-def parse_config(data: Any, source: str = "<config>") -> SceneConfig:
-    """Validate a mapping (already parsed YAML) into a SceneConfig or raise ConfigError."""
-    if not isinstance(data, dict):
-        raise ConfigError(source, "(top level)", f"must be a mapping of keys, got {type(data).__name__}")
-    try:
-        cfg = SceneConfig.model_validate(data)
-    except ValidationError as err:
-        path, msg = _format_validation_error(err)
-        raise ConfigError(source, path, msg) from None
-    try:
-        _check_semantics(cfg)
-    except _Semantic as s:
-        raise ConfigError(source, s.path, s.message) from None
-    from .boundaries import build_walls  # geometry checks: degenerate, non-planar, concave walls
-
-    build_walls(cfg, source)
-    return cfg
-
-
-def load_config(path: str | Path, overrides: Optional[dict[str, Any]] = None) -> SceneConfig:
-    """Read and validate a YAML scene file.  ``overrides`` maps dotted keys to values."""
-    path = Path(path)
-    source = str(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError(source, None, "file not found") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
-        raise ConfigError(source, None, f"cannot read: {exc.__class__.__name__}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark is not None else ""
-        problem = getattr(exc, "problem", None) or "syntax error"
-        raise ConfigError(source, None, f"not valid YAML: {where}{problem}") from None
-    if data is None:
-        raise ConfigError(source, None, "file is empty")
-    if isinstance(data, dict) and data.get("name") is None:
-        data["name"] = path.stem
-    for key, value in (overrides or {}).items():
-        set_dotted(data, key, value)
-    return parse_config(data, source)
-
-
-def set_dotted(data: dict, key: str, value: Any) -> None:
-    """Set ``data['a']['b'][0]['c'] = value`` for key ``a.b.0.c``, creating mappings."""
-    parts = key.split(".")
-    node: Any = data
-    for part in parts[:-1]:
-        if isinstance(node, list):
-            node = node[int(part)]
-        else:
-            node = node.setdefault(part, {})
-    last = parts[-1]
-    if isinstance(node, list):
-        node[int(last)] = value
-    else:
-        node[last] = value
-
-
-def dump_config(cfg: SceneConfig) -> str:
-    """The resolved config (all defaults filled in) as YAML text."""
-    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
+        return getattr(importlib.import_module(".loading", __package__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -120,3 +120,43 @@ def test_every_shipped_config_validates():
             continue
         cfg_of_loaded = load_config(p)
         assert cfg_of_loaded.dimension in (1, 2, 3)
+
+
+def test_schema_module_stands_alone(tmp_path):
+    """sphrun/config.py loads as a file of its own (pydantic only) and validates a scene."""
+    import importlib.util
+    from pathlib import Path
+
+    import sphrun.config
+
+    code = (
+        "import importlib.util, sys\n"
+        f"spec = importlib.util.spec_from_file_location('schema', {str(Path(sphrun.config.__file__))!r})\n"
+        "m = importlib.util.module_from_spec(spec); sys.modules['schema'] = m; spec.loader.exec_module(m)\n"
+        f"cfg = m.SceneConfig.model_validate({scene(2)!r}); m.check_rules(cfg)\n"
+        "print(sorted(k for k in sys.modules if k.startswith('sphrun')), cfg.kernel.hdx)\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["[]", "1.3"]
+    assert importlib.util.find_spec("sphrun.loading") is not None
+
+
+def test_bad_formula_names_the_field(tmp_path):
+    fields = {"velocity": ["-cos(2*pi*x)", "sin(x"], "pressure": "1000*y"}
+    msg = _err(scene(2, particles__blocks__0__fields=fields), tmp_path)
+    assert msg == f"{tmp_path / 'x.yaml'}: particles.blocks.0.fields.velocity.1: not a formula ('(' was never closed)"
+    msg = _err(scene(2, particles__blocks__0__fields={"density": "1000 + q"}), tmp_path)
+    assert msg == f"{tmp_path / 'x.yaml'}: particles.blocks.0.fields.density: unknown name 'q'; allowed: e, pi, x, y"
+
+
+def test_loading_functions_are_importable_from_config():
+    import sphrun
+    import sphrun.config as C
+    import sphrun.loading as L
+
+    assert C.load_config is L.load_config and C.parse_config is L.parse_config
+    assert C.set_dotted is L.set_dotted and C.dump_config is L.dump_config
+    assert sphrun.load_config is L.load_config
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        C.nothing
