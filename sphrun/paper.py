@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from . import config as C
+from .shipped import configs_dir
 
 # (config path relative to configs/, what it reproduces)
 PAPER_RUNS = [
@@ -26,14 +27,6 @@ PAPER_RUNS = [
     ("paper/funnel_pivot.yaml", "figure 5 (d): funnel with a pivot at the bottom"),
 ]
 STABILITY_RUNS = ("stability_10", "stability_100", "stability_500", "stability_1000")
-
-
-def configs_dir() -> Path:
-    """configs/ of the working folder if present, else the one beside the package."""
-    here = Path.cwd() / "configs"
-    if (here / "paper").is_dir():
-        return here
-    return Path(__file__).resolve().parents[1] / "configs"
 
 
 def paper_configs(end_scale: float = 1.0, root: Optional[Path] = None) -> list[tuple[Path, C.SceneConfig, str]]:

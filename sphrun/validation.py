@@ -40,7 +40,7 @@ from .io import Trajectory, load, read_status
 from .plotting import pyplot
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIG_DIR = ROOT / "configs" / "validation"
+from .shipped import VALIDATION_DIR as CONFIG_DIR  # noqa: E402  (the package's configs/validation)
 
 # Koshizuka & Oka (1996), "Moving-particle semi-implicit method for fragmentation
 # of incompressible fluid", Nucl. Sci. Eng. 123, 421-434: experimental surge

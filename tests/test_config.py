@@ -160,3 +160,55 @@ def test_loading_functions_are_importable_from_config():
     assert sphrun.load_config is L.load_config
     with pytest.raises(AttributeError, match="no attribute 'nothing'"):
         C.nothing
+
+
+def test_shipped_configs_are_found_by_name_outside_the_source_tree(tmp_path):
+    """A copy of the package alone (no repository, no configs/ in the working
+    folder) lists its validation and paper configs and loads each of them."""
+    import shutil
+    from pathlib import Path
+
+    import sphrun
+
+    site = tmp_path / "site"
+    shutil.copytree(Path(sphrun.__file__).parent, site / "sphrun", ignore=shutil.ignore_patterns("__pycache__"))
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    code = (
+        "import sphrun, sphrun.paper as P, sphrun.validation as V\n"
+        "from sphrun.loading import load_config\n"
+        "from sphrun.shipped import package_configs, shipped_configs\n"
+        "print(sphrun.__file__)\n"
+        "print(P.configs_dir() == package_configs())\n"
+        "print(' '.join(shipped_configs('validation')))\n"
+        "print(' '.join(shipped_configs('paper')))\n"
+        "print(' '.join(sorted(V.CASES)))\n"
+        "print(all(V.case(n).config.is_file() for n in V.CASES))\n"
+        "print(' '.join(c.name for _, c, _ in P.paper_configs()))\n"
+        "print(all(load_config(p).dimension in (1, 2, 3) for d in ('', 'paper', 'validation')\n"
+        "          for p in shipped_configs(d).values()))\n"
+    )
+    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=work,
+                       env={**env, "PYTHONPATH": str(site)})
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0] == str(site / "sphrun" / "__init__.py")
+    assert lines[1:] == [
+        "True",
+        "ballistic dam_break hydrostatic_tank sod taylor_green",
+        "funnel_pivot funnel_steady funnel_upward gravity_drop stability_10 stability_100 stability_1000 "
+        "stability_500",
+        "ballistic dam_break hydrostatic_tank sod taylor_green",
+        "True",
+        "stability_10 stability_100 gravity_drop funnel_steady funnel stability_500 stability_1000 "
+        "funnel_upward funnel_pivot",
+        "True",
+    ]
+
+
+def test_configs_link_points_into_the_package():
+    from conftest import ROOT
+
+    link = ROOT / "configs"
+    assert link.is_symlink() and link.resolve() == (ROOT / "sphrun" / "configs").resolve()
