@@ -212,3 +212,48 @@ def test_configs_link_points_into_the_package():
 
     link = ROOT / "configs"
     assert link.is_symlink() and link.resolve() == (ROOT / "sphrun" / "configs").resolve()
+
+
+@pytest.mark.parametrize("text, words", [
+    ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nzz: 1\n",
+     "zz: unknown key (valid: name, description, base, grid, points, set, metric, repeat, max_steps)"),
+    ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nrepeat: 0\n", "repeat: must be greater than or equal to 1, got 0"),
+    ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nfixed: 3\n", "set: must be a valid dictionary, got 3"),
+    ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nrepeat: " + "x" * 90 + "\n",
+     "repeat: must be a valid integer, unable to parse string as an integer, got '" + "x" * 73),
+    ("base: b.yaml\ngrid: {a: 3}\n", "grid.a: must be a valid list, got 3"),
+    ("grid: {time.cfl: [0.1]}\n", "base: missing required key"),
+    ("base: [1\n  grid: {", "not valid YAML: line 2: expected ',' or ']', but got ':'"),
+])
+def test_sweep_files_keep_their_wording(tmp_path, text, words):
+    """Sweep files go through the same YAML and schema error wording as scenes, in their own words."""
+    from sphrun.sweep import load_sweep
+
+    path = tmp_path / "sw.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as exc:
+        load_sweep(path)
+    assert str(exc.value) == f"{path}: {words}"
+
+
+def test_unreadable_file_is_one_line(tmp_path):
+    bad = tmp_path / "bin.yaml"
+    bad.write_bytes(b"\xff\xfe\x00bad")
+    with pytest.raises(ConfigError) as exc:
+        load_config(bad)
+    assert str(exc.value) == f"{bad}: cannot read: UnicodeDecodeError"
+    with pytest.raises(ConfigError) as exc:
+        load_config(tmp_path)
+    assert str(exc.value) == f"{tmp_path}: cannot read: IsADirectoryError"
+
+
+@pytest.mark.parametrize("override, words", [
+    ({"material__eos__stiffness": 3}, "material.eos.stiffness: unknown key (valid keys: c0, gamma, kind)"),
+    ({"particles__blocks__0__colour": 1}, "particles.blocks.0.colour: unknown key (valid keys: boundary, density, "
+     "energy, fields, hi, hydrostatic, kind, lo, perturb, pressure, spacing, spacing_factor, temperature, velocity)"),
+    ({"time__end": "y" * 80}, "time.end: must be a valid number, unable to parse string as a number, got '"
+     + "y" * 56 + "..."),
+    ({"material__eos__gamma": 0.5}, "material.eos.gamma: must be >= 1, got 0.5"),
+])
+def test_scene_schema_wording(tmp_path, override, words):
+    assert _err(scene(2, **override), tmp_path) == f"{tmp_path / 'x.yaml'}: {words}"
