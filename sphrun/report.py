@@ -13,11 +13,7 @@ For each run folder (one holding ``trajectory.h5``) :func:`report_run` writes
 
 :func:`write_index` writes ``index.md`` and ``index.html`` with one row per run.
 
-Stability verdict (:data:`VERDICT_RULES`): a run is *stable* when it completed,
-every frame is finite, the CFL number never exceeded its bound, total energy
-did not grow by more than 1 % of its scale (dissipation is allowed, spurious
-growth is not), density stayed within 20 % of rho0 (for a stiff gas) and no
-particle escaped the container.
+The stability verdict and its rules are those of :mod:`sphrun.verdict`.
 """
 
 from __future__ import annotations
@@ -38,18 +34,8 @@ from . import config as C  # noqa: E402
 from . import layout as L  # noqa: E402
 from .boundaries import Walls, build_walls  # noqa: E402
 from .io import Trajectory, load  # noqa: E402
-from .runner import energy_drift  # noqa: E402
-
-VERDICT_RULES = {
-    "completed": "run status is completed",
-    "finite": "every frame is free of NaN/inf",
-    "cfl": "max CFL number <= its bound",
-    "energy": "energy growth (E_end - E_0)/scale <= 0.01",
-    "density": "max |rho - rho0|/rho0 <= 0.20 (stiff gas only: an ideal gas may compress freely)",
-    "escaped": "no particle outside the container at the end",
-}
-ENERGY_GROWTH_MAX = 0.01
-DENSITY_DEV_MAX = 0.20
+from .verdict import DENSITY_DEV_MAX, ENERGY_GROWTH_MAX, VERDICT_RULES, energy_drift  # noqa: E402, F401
+from .verdict import checks as verdict_checks, is_stable, verdict  # noqa: E402
 
 
 @dataclass
@@ -74,13 +60,11 @@ class RunMetrics:
 
     @property
     def stable(self) -> bool:
-        return all(self.checks.values())
+        return is_stable(self.checks)
 
     @property
     def verdict(self) -> str:
-        if self.stable:
-            return "stable"
-        return "NOT stable: " + ", ".join(k for k, ok in self.checks.items() if not ok)
+        return verdict(self.checks)
 
 
 # ------------------------------------------------------------------ helpers
@@ -108,14 +92,8 @@ def metrics(tr: Trajectory, cfg: Optional[C.SceneConfig] = None) -> RunMetrics:
     drift = energy_drift(ob["kinetic_energy"], ob["thermal_energy"], ob["potential_energy"])[0]
     rdev = float(np.max(ob["max_density_deviation"]))
     escaped = int(tr.n - inside[-1])
-    checks = {
-        "completed": tr.status == "completed",
-        "finite": finite,
-        "cfl": max_cfl <= cfg.checks.cfl_max,
-        "energy": drift <= ENERGY_GROWTH_MAX,
-        "density": rdev <= DENSITY_DEV_MAX or not isinstance(cfg.material.eos, C.Tait),
-        "escaped": escaped == 0,
-    }
+    checks = verdict_checks(cfg, status=tr.status, max_cfl=max_cfl, energy_drift=drift,
+                            max_density_deviation=rdev, finite=finite, escaped=escaped)
     return RunMetrics(
         name=cfg.name or tr.path.parent.name, path=tr.path.parent, description=cfg.description,
         dimension=cfg.dimension, particles=tr.n, steps=int(ob["step"][-1]), end_time=float(ob["time"][-1]),

@@ -33,6 +33,7 @@ from .engine import EngineSpec, Simulation, bytes_per_particle, neighbour_list_e
 from .errors import OutputError, SphrunError
 from .io import TrajectoryWriter
 from .scenes import build_particles, check_memory, count_particles
+from .verdict import energy_drift
 
 EXIT_CODES = {"completed": 0, "unstable": 3, "interrupted": 130, "failed": 1}
 OUTPUT_FILES = ("trajectory.h5", "trajectory.xmf", "config.yaml", "summary.json")
@@ -64,7 +65,7 @@ class RunResult:
     particle_steps_per_second: float
     max_cfl: float
     cfl_bound: float
-    energy_drift: float         # (E_end - E_0) / scale, see summary_metrics
+    energy_drift: float         # (E_end - E_0) / scale, see sphrun.verdict.energy_drift
     energy_change: float        # E_end - E_0 [J]
     momentum_drift: float       # |P_end - P_0| [kg m/s]
     max_density_deviation: float
@@ -173,17 +174,6 @@ class _StopFlag:
         for s, h in self._old.items():
             signal.signal(s, h)
         return False
-
-
-def energy_drift(ekin: np.ndarray, etherm: np.ndarray, epot: np.ndarray) -> tuple[float, float]:
-    """(relative drift, change [J]) of the total energy between the first and last entries.
-
-    The drift is relative to the larger of |E_0| and the largest kinetic energy
-    seen, so a scene starting at rest with E_0 ~ 0 still gets a meaningful scale
-    (the engine's energy-growth check uses the same scale)."""
-    e = ekin + etherm + epot
-    scale = max(abs(float(e[0])), float(np.max(ekin)), 1e-300)
-    return float(e[-1] - e[0]) / scale, float(e[-1] - e[0])
 
 
 def _energy_metrics(obs: np.ndarray) -> tuple[float, float, float, float]:

@@ -2,8 +2,9 @@
 
 ``stability_map`` runs a scene at every point of a grid over dotted config
 keys (``time.cfl``, ``particles.spacing``, ``material.eos.gamma``, ...), one
-run folder per point, and records for each: the verdict (stable / unstable),
-the reason and time of failure, the max CFL number and the energy drift.  It
+run folder per point, and records for each: the verdict (stable / unstable,
+by the rules of :mod:`sphrun.verdict`, judged from the run summary), the
+reason and time of failure, the max CFL number and the energy drift.  It
 writes ``stability.csv`` and ``stability.png`` (the map) into the output folder.
 A run that fails is a data point, never an error.
 """
@@ -19,11 +20,11 @@ from typing import Any, Callable, Optional
 
 import yaml
 
-from .config import Tait, load_config
+from .config import load_config
 from .errors import SphrunError
 from .plotting import pyplot
-from .report import ENERGY_GROWTH_MAX, DENSITY_DEV_MAX
 from .runner import run
+from .verdict import checks, failures, is_stable
 
 
 @dataclass
@@ -76,15 +77,11 @@ def stability_map(config: Path, vary: dict[str, list[Any]], out: Path, *, max_st
         cfg = load_config(config, {**(overrides or {}), **values})  # a bad value is a bad input: raise
         res = run(cfg, out / _folder(values), overwrite=True, max_steps=max_steps, source=str(config),
                   config_path=config)
-        dense = isinstance(cfg.material.eos, Tait) and res.max_density_deviation > DENSITY_DEV_MAX
-        stable = (res.status == "completed" and res.max_cfl <= res.cfl_bound
-                  and res.energy_drift <= ENERGY_GROWTH_MAX and not dense)
+        judged = checks(cfg, status=res.status, max_cfl=res.max_cfl, energy_drift=res.energy_drift,
+                        max_density_deviation=res.max_density_deviation)
+        stable = is_stable(judged)
         reason = res.reason if res.status != "completed" else (
-            "" if stable else "completed, but " + ", ".join(
-                w for w, bad in (("CFL above its bound", res.max_cfl > res.cfl_bound),
-                                 ("energy grew", res.energy_drift > ENERGY_GROWTH_MAX),
-                                 ("density deviation > 20 %", dense))
-                if bad))
+            "" if stable else "completed, but " + ", ".join(failures(judged)))
         p = Point(values=values, status=res.status, stable=stable, reason=reason, failed_time=res.failed_time,
                   steps=res.steps, max_cfl=res.max_cfl, energy_drift=res.energy_drift,
                   max_density_deviation=res.max_density_deviation, wall_time=res.wall_time)

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import sphrun
+from sphrun import verdict as V
 from sphrun.stability import first_unstable, parse_vary, stability_map
 
 from conftest import ROOT, cfg_of, scene
@@ -18,6 +19,29 @@ def _run(tmp_path, data, name="r", **kw):
     if res.status == "unstable":
         assert res.reason and res.failed_step is not None
     return res
+
+
+# -------------------------------------------------------------- the verdict
+def test_one_verdict_for_reports_and_maps():
+    """The rules in words, the checks in order, and a stiff gas held to the density bound (an ideal gas not)."""
+    tait = cfg_of(scene(2))
+    ideal = cfg_of(scene(2, material__eos={"kind": "ideal_gas", "gamma": 1.4}, physics={"energy_equation": True}))
+    assert list(V.VERDICT_RULES) == ["completed", "finite", "cfl", "energy", "density", "escaped"]
+    assert V.VERDICT_RULES["energy"] == "energy growth (E_end - E_0)/scale <= 0.01"
+    assert V.VERDICT_RULES["density"].startswith("max |rho - rho0|/rho0 <= 0.20 (stiff gas only")
+    bad = dict(status="completed", max_cfl=tait.checks.cfl_max * 2, energy_drift=0.02, max_density_deviation=0.3)
+    summary_only = V.checks(tait, **bad)  # what a stability map knows of a point
+    assert list(summary_only) == ["completed", "cfl", "energy", "density"]
+    assert V.verdict(summary_only) == "NOT stable: cfl, energy, density"
+    assert V.failures(summary_only) == ["CFL above its bound", "energy grew", "density deviation > 20 %"]
+    assert V.checks(ideal, **bad)["density"] is True
+    full = V.checks(tait, **{**bad, "max_cfl": 0.0, "energy_drift": -0.5}, finite=True, escaped=2)
+    assert V.verdict(full) == "NOT stable: density, escaped" and not V.is_stable(full)
+    good = V.checks(tait, status="completed", max_cfl=0.0, energy_drift=0.01, max_density_deviation=0.2,
+                    finite=True, escaped=0)
+    assert V.is_stable(good) and V.verdict(good) == "stable"
+    assert V.verdict(V.checks(tait, **{**bad, "status": "unstable"})).startswith("NOT stable: completed, cfl")
+    assert V.energy_drift(np.array([1.0, 4.0]), np.array([2.0, 2.0]), np.array([-1.0, -1.0])) == (0.75, 3.0)
 
 
 # -------------------------------------------------------------- particle count
