@@ -31,6 +31,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .errors import SphrunError
+from .fits import convergence_order
 from .plotting import pyplot
 from .sweep import label, read_csv
 
@@ -72,6 +73,7 @@ class ConvergenceFit:
     order: float                # error ~ x^order for spacing; for particles: order in dx = -D * slope
     slope: float                # d log(error) / d log(x)
     points: int
+    intercept: float = math.nan  # log(error) at x = 1 on the fitted line
 
 
 @dataclass
@@ -101,17 +103,6 @@ def pareto_front(cost, error) -> np.ndarray:
         dominated = good & (c <= c[i]) & (e <= e[i]) & ((c < c[i]) | (e < e[i]))
         mask[i] = not dominated.any()
     return mask
-
-
-def convergence_order(resolution, error) -> tuple[float, float]:
-    """(slope, intercept) of the least-squares line log(error) = slope log(resolution) + intercept."""
-    x = np.asarray(resolution, float)
-    y = np.asarray(error, float)
-    good = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
-    if len(np.unique(x[good])) < 2:
-        raise ValueError("need errors at two or more resolutions")
-    slope, intercept = np.polyfit(np.log(x[good]), np.log(y[good]), 1)
-    return float(slope), float(intercept)
 
 
 def cheapest_within(points: list[SweepPoint], tolerance: float) -> Optional[SweepPoint]:
@@ -188,12 +179,12 @@ def convergence_fits(keys: list[str], points: list[SweepPoint]) -> tuple[str, li
     fits = []
     for g, ps in _groups(keys, x_key, points).items():
         try:
-            slope, _ = convergence_order([x_of(p) for p in ps], [p.error for p in ps])
+            slope, intercept = convergence_order([x_of(p) for p in ps], [p.error for p in ps])
         except (ValueError, TypeError, np.linalg.LinAlgError):
             continue
         dims = {p.dimension for p in ps}
         order = slope if x_key == SPACING else (-slope * dims.pop() if len(dims) == 1 else math.nan)
-        fits.append(ConvergenceFit(g, x_key, order, slope, len(ps)))
+        fits.append(ConvergenceFit(g, x_key, order, slope, len(ps), intercept))
     return x_key, fits
 
 
@@ -240,8 +231,7 @@ def plot_convergence(points: list[SweepPoint], keys: list[str], x_key: str, fits
         line = ax.plot(x, y, "o", label=name)[0]
         if f is not None:
             xs = np.array([min(x), max(x)], float)
-            c = math.exp(np.mean(np.log(y)) - f.slope * np.mean(np.log(np.asarray(x, float))))
-            ax.plot(xs, c * xs ** f.slope, "--", color=line.get_color(), lw=1)
+            ax.plot(xs, math.exp(f.intercept) * xs ** f.slope, "--", color=line.get_color(), lw=1)
     _finish(plt, fig, ax, path, title, f"{SPACING} [m]" if x_key == SPACING else "particles", "error",
             legend_size=7)
 

@@ -36,6 +36,7 @@ import numpy as np
 
 from . import config as C
 from .errors import SphrunError
+from .fits import convergence_order
 from .io import Trajectory, load, read_status
 from .plotting import pyplot
 
@@ -487,10 +488,8 @@ class Convergence:
 
 
 def fit_order(spacings, errors) -> float:
-    """Observed order p of error ~ C dx^p (least squares in log-log)."""
-    s = np.log(np.asarray(spacings, float))
-    e = np.log(np.asarray(errors, float))
-    return float(np.polyfit(s, e, 1)[0])
+    """Observed order p of error ~ C dx^p (least squares in log-log, :func:`sphrun.fits.convergence_order`)."""
+    return convergence_order(spacings, errors)[0]
 
 
 def convergence(name: str, out: Path, spacings=None, overrides: Optional[dict] = None, rerun: bool = False,
@@ -505,7 +504,9 @@ def convergence(name: str, out: Path, spacings=None, overrides: Optional[dict] =
         ms.append(run_case(name, Path(out) / f"dx={dx:g}", {**(overrides or {}), "particles.spacing": dx},
                            rerun=rerun, on_progress=on_progress))
     errors = [m.error for m in ms]
-    order = fit_order(spacings, errors) if all(np.isfinite(errors)) and min(errors) > 0 else float("nan")
+    order = float("nan")
+    if all(np.isfinite(errors)) and min(errors) > 0 and len(set(spacings)) > 1:
+        order = fit_order(spacings, errors)
     conv = Convergence(name, spacings, errors, order, ms)
     convergence_figure(conv, Path(out) / f"{name}_convergence.png")
     return conv
