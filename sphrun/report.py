@@ -18,7 +18,6 @@ The stability verdict and its rules are those of :mod:`sphrun.verdict`.
 
 from __future__ import annotations
 
-import base64
 import html
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +33,7 @@ from . import config as C  # noqa: E402
 from . import layout as L  # noqa: E402
 from .boundaries import Walls, build_walls  # noqa: E402
 from .io import Trajectory, load  # noqa: E402
+from .pages import data_uri, html_page, html_table, link, md_table  # noqa: E402
 from .verdict import DENSITY_DEV_MAX, ENERGY_GROWTH_MAX, VERDICT_RULES, energy_drift  # noqa: E402, F401
 from .verdict import checks as verdict_checks, is_stable, verdict  # noqa: E402
 
@@ -292,9 +292,7 @@ def animation(tr: Trajectory, cfg: C.SceneConfig, path: Path, fps: int = 10) -> 
 
 
 # ------------------------------------------------------------------ documents
-_CSS = ("body{font-family:sans-serif;max-width:1250px;margin:2em auto;padding:0 1em}"
-        "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"
-        "th{background:#eee}.ok{color:#070}.bad{color:#b00;font-weight:bold}img{max-width:100%}")
+_CSS = ".ok{color:#070}.bad{color:#b00;font-weight:bold}"  # the verdict column
 
 METRIC_COLUMNS = ("run", "D", "particles", "steps", "t_end [s]", "status", "max CFL", "bound",
                   "energy drift", "max |drho|/rho0", "escaped", "NaN-free", "wall [s]", "particle-steps/s",
@@ -309,28 +307,19 @@ def metric_row(m: RunMetrics) -> list[str]:
 
 
 def _md_table(rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(METRIC_COLUMNS) + " |", "|" + "---|" * len(METRIC_COLUMNS)]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
+    return "\n".join(md_table(METRIC_COLUMNS, rows))
 
 
 def _html_table(rows: list[list[str]], links: Optional[list[str]] = None) -> str:
-    out = ["<table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in METRIC_COLUMNS) + "</tr>"]
-    for i, r in enumerate(rows):
-        cells = []
-        for j, c in enumerate(r):
-            text = html.escape(c)
-            if j == 0 and links:
-                text = f'<a href="{html.escape(links[i])}">{text}</a>'
-            if j == len(r) - 1:
-                text = f'<span class="{"ok" if c == "stable" else "bad"}">{text}</span>'
-            cells.append(f"<td>{text}</td>")
-        out.append("<tr>" + "".join(cells) + "</tr>")
-    return "\n".join(out + ["</table>"])
+    """The metrics table: the run's name links to its report, the verdict is coloured."""
+    def markup(i: int, j: int, text: str) -> str:
+        if j == 0 and links:
+            text = f'<a href="{html.escape(links[i])}">{text}</a>'
+        if j == len(rows[i]) - 1:
+            text = f'<span class="{"ok" if rows[i][j] == "stable" else "bad"}">{text}</span>'
+        return text
 
-
-def _img_b64(path: Path) -> str:
-    return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode()
+    return html_table(METRIC_COLUMNS, rows, markup)
 
 
 @dataclass
@@ -365,17 +354,12 @@ def report_run(run_dir: str | Path, animate: bool = False) -> RunReport:
             _html_table([metric_row(m)]), f"<p>Verdict: <b>{html.escape(m.verdict)}</b></p><ul>"]
     body += [f"<li>{'PASS' if m.checks[k] else '<b>FAIL</b>'}: {html.escape(v)}</li>" for k, v in VERDICT_RULES.items()]
     body += ["</ul>", f"<p>Active terms: {html.escape('; '.join(tr.terms))}</p>",
-             f'<img alt="snapshots" src="{_img_b64(snap)}">', f'<img alt="time series" src="{_img_b64(ts)}">']
+             f'<img alt="snapshots" src="{data_uri(snap)}">', f'<img alt="time series" src="{data_uri(ts)}">']
     if gif:
-        body.append(f'<img alt="animation" src="data:image/gif;base64,{base64.b64encode(gif.read_bytes()).decode()}">')
-    (run_dir / "report.html").write_text(_html_page(m.name, body))
+        body.append(f'<img alt="animation" src="{data_uri(gif)}">')
+    (run_dir / "report.html").write_text(html_page(m.name, body, _CSS))
     files += [run_dir / "report.md", run_dir / "report.html"]
     return RunReport(m, files)
-
-
-def _html_page(title: str, body: list[str]) -> str:
-    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-            f"<style>{_CSS}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
 
 
 def write_index(reports: list[RunReport], out_dir: Path, title: str = "sphrun runs",
@@ -384,33 +368,22 @@ def write_index(reports: list[RunReport], out_dir: Path, title: str = "sphrun ru
     out_dir = Path(out_dir)
     maps = [Path(m) for m in (maps or [])]
     rows = [metric_row(r.metrics) for r in reports]
-    rel = [str(Path(r.metrics.path).resolve().relative_to(out_dir.resolve()) / "report.html")
-           if _is_under(r.metrics.path, out_dir) else str(Path(r.metrics.path).resolve() / "report.html")
-           for r in reports]
+    rel = [str(link(Path(r.metrics.path).resolve(), out_dir) / "report.html") for r in reports]
     md = [f"# {title}", "", extra_md, "", _md_table(rows), "", "Verdict rules:", ""]
     md += [f"- {v}" for v in VERDICT_RULES.values()]
     md += [""] + [f"- [{r.metrics.name}]({Path(x).with_suffix('.md')})" for r, x in zip(reports, rel)]
     if maps:
         md += ["", "## Stability maps", ""]
-        md += [f"![{m.parent.name}]({m.resolve().relative_to(out_dir.resolve()) if _is_under(m, out_dir) else m})"
-               for m in maps]
+        md += [f"![{m.parent.name}]({link(m, out_dir)})" for m in maps]
     (out_dir / "index.md").write_text("\n".join(md) + "\n")
     body = [f"<h1>{html.escape(title)}</h1>", f"<p>{html.escape(extra_md)}</p>", _html_table(rows, rel),
             "<p>Verdict rules:</p><ul>" + "".join(f"<li>{html.escape(v)}</li>" for v in VERDICT_RULES.values())
             + "</ul>"]
     if maps:
         body.append("<h2>Stability maps</h2>")
-        body += [f'<h3>{html.escape(m.parent.name)}</h3><img alt="stability map" src="{_img_b64(m)}">' for m in maps]
-    (out_dir / "index.html").write_text(_html_page(title, body))
+        body += [f'<h3>{html.escape(m.parent.name)}</h3><img alt="stability map" src="{data_uri(m)}">' for m in maps]
+    (out_dir / "index.html").write_text(html_page(title, body, _CSS))
     return [out_dir / "index.md", out_dir / "index.html"]
-
-
-def _is_under(p: Path, root: Path) -> bool:
-    try:
-        Path(p).resolve().relative_to(Path(root).resolve())
-        return True
-    except ValueError:
-        return False
 
 
 def find_maps(paths: list[Path]) -> list[Path]:

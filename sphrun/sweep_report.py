@@ -20,7 +20,6 @@ Repeats of a point are averaged: wall time is the mean over its completed runs.
 
 from __future__ import annotations
 
-import base64
 import html
 import json
 import math
@@ -32,6 +31,7 @@ import numpy as np
 
 from .errors import SphrunError
 from .fits import convergence_order
+from .pages import data_uri, html_page, html_table, md_table
 from .plotting import pyplot
 from .sweep import label, read_csv
 
@@ -271,20 +271,7 @@ def _pareto_row(p: SweepPoint) -> list[str]:
     return [p.label, _g(p.wall_time, ".3g"), _g(p.error), f"{p.particles:,}", _g(p.steps, ".0f")]
 
 
-def _md_table(cols, rows) -> list[str]:
-    out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    return out + ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
-
-
-def _html_table(cols, rows) -> str:
-    head = "<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols) + "</tr>"
-    body = ["<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows]
-    return "<table>" + head + "".join(body) + "</table>"
-
-
-_CSS = ("body{font-family:sans-serif;max-width:1250px;margin:2em auto;padding:0 1em}"
-        "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"
-        "td:first-child{text-align:left}th{background:#eee}img{max-width:100%}.note{color:#666}")
+_CSS = "table{margin:1em 0}td:first-child{text-align:left}.note{color:#666}"  # after sphrun.pages.CSS
 
 
 def tolerance_line(rep: SweepReport) -> Optional[str]:
@@ -362,12 +349,12 @@ def report_sweep(folder: str | Path, tolerance: Optional[float] = None) -> Sweep
         md += [f"**{tol}**", ""]
     if front:
         md += ["## Pareto set (no other point is both faster and more accurate)", ""]
-        md += _md_table(PARETO_COLUMNS, [_pareto_row(p) for p in front]) + [""]
+        md += md_table(PARETO_COLUMNS, [_pareto_row(p) for p in front]) + [""]
     if rep.fits:
-        md += ["## Convergence order", ""] + _md_table(fit_cols, fit_rows) + [""]
+        md += ["## Convergence order", ""] + md_table(fit_cols, fit_rows) + [""]
     md += ["## Figures", ""]
     md += [f"![{t}]({p.name})" for t, p in figures] + [""] + [f"*{n}*" for n in notes] + [""]
-    md += ["## All points", ""] + _md_table(POINT_COLUMNS, [_point_row(p) for p in points]) + [""]
+    md += ["## All points", ""] + md_table(POINT_COLUMNS, [_point_row(p) for p in points]) + [""]
     (folder / "sweep.md").write_text("\n".join(md))
 
     body = [f"<h1>Sweep {html.escape(name)}</h1>"]
@@ -377,18 +364,15 @@ def report_sweep(folder: str | Path, tolerance: Optional[float] = None) -> Sweep
     if tol:
         body.append(f"<p><b>{html.escape(tol)}</b></p>")
     if front:
-        body += ["<h2>Pareto set</h2>", _html_table(PARETO_COLUMNS, [_pareto_row(p) for p in front])]
+        body += ["<h2>Pareto set</h2>", html_table(PARETO_COLUMNS, [_pareto_row(p) for p in front])]
     if rep.fits:
-        body += ["<h2>Convergence order</h2>", _html_table(fit_cols, fit_rows)]
+        body += ["<h2>Convergence order</h2>", html_table(fit_cols, fit_rows)]
     body.append("<h2>Figures</h2>")
     for t, p in figures:
-        b64 = base64.b64encode(p.read_bytes()).decode()
-        body.append(f'<h3>{html.escape(t)}</h3><img alt="{html.escape(t)}" src="data:image/png;base64,{b64}">')
+        body.append(f'<h3>{html.escape(t)}</h3><img alt="{html.escape(t)}" src="{data_uri(p)}">')
     body += [f'<p class="note">{html.escape(n)}</p>' for n in notes]
-    body += ["<h2>All points</h2>", _html_table(POINT_COLUMNS, [_point_row(p) for p in points])]
-    (folder / "sweep.html").write_text(
-        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(name)}</title>"
-        f"<style>{_CSS}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
+    body += ["<h2>All points</h2>", html_table(POINT_COLUMNS, [_point_row(p) for p in points])]
+    (folder / "sweep.html").write_text(html_page(name, body, _CSS))
     rep.files = [p for _, p in figures] + [folder / "sweep.md", folder / "sweep.html"]
     return rep
 

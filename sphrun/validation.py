@@ -38,6 +38,7 @@ from . import config as C
 from .errors import SphrunError
 from .fits import convergence_order
 from .io import Trajectory, load, read_status
+from .pages import link, md_table
 from .plotting import pyplot
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -545,8 +546,7 @@ def write_report(ms: list[Measurement], convs: list[Convergence], out: Path) -> 
     slopes and the figures."""
     out = Path(out)
     rows = table_rows(ms)
-    md = ["# sphrun validation", "", "| " + " | ".join(rows[0]) + " |", "|" + "---|" * len(rows[0])]
-    md += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows[1:]]
+    md = ["# sphrun validation", ""] + md_table(rows[0], rows[1:])
     md += ["", "## Tolerances", ""]
     for m in ms:
         c = case(m.case)
@@ -560,7 +560,7 @@ def write_report(ms: list[Measurement], convs: list[Convergence], out: Path) -> 
     for m in ms:
         fig = Path(m.run_dir) / f"{m.case}.png"
         if fig.exists():
-            md.append(f"![{m.case}]({fig.resolve().relative_to(out.resolve()) if _under(fig, out) else fig})")
+            md.append(f"![{m.case}]({link(fig, out)})")
     for cv in convs:
         md.append(f"![{cv.case} convergence]({cv.case}/{cv.case}_convergence.png)")
     path = out / "validation.md"
@@ -570,11 +570,3 @@ def write_report(ms: list[Measurement], convs: list[Convergence], out: Path) -> 
          "convergence": [{"case": cv.case, "spacings": cv.spacings, "errors": cv.errors, "order": cv.order}
                          for cv in convs]}, indent=1, default=float))
     return path
-
-
-def _under(p: Path, root: Path) -> bool:
-    try:
-        p.resolve().relative_to(root.resolve())
-        return True
-    except ValueError:
-        return False

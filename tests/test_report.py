@@ -1,10 +1,12 @@
 """Paper reproduction and reports: every figure and metric exists, stability runs are stable."""
 
+from pathlib import Path
 
 import pytest
 
 import sphrun
 from sphrun.paper import PAPER_RUNS, STABILITY_RUNS, reproduce
+from sphrun.pages import html_page, html_table, link, md_table
 from sphrun.report import report_run, write_index
 
 from conftest import cfg_of, scene
@@ -75,3 +77,17 @@ def test_animation_on_request(tmp_path):
     assert gif.exists() and gif.read_bytes()[:3] == b"GIF"
     files = write_index([rep], tmp_path)
     assert all(f.exists() for f in files)
+
+
+def test_tables_and_pages_of_every_report(tmp_path):
+    assert md_table(("a", "b"), [["1", "x|y"]]) == ["| a | b |", "|---|---|", "| 1 | x\\|y |"]
+    html = html_table(("a", "b"), [["<1>", "2"], ["3", "4"]],
+                      markup=lambda i, j, t: f"<i>{t}</i>" if (i, j) == (1, 0) else t)
+    assert html == ("<table><tr><th>a</th><th>b</th></tr>\n<tr><td>&lt;1&gt;</td><td>2</td></tr>\n"
+                    "<tr><td><i>3</i></td><td>4</td></tr>\n</table>")
+    page = html_page("t<", ["<p>x</p>"], css=".ok{color:#070}")
+    assert page.startswith("<!DOCTYPE html><html><head><meta charset='utf-8'><title>t&lt;</title><style>body{")
+    assert ".ok{color:#070}</style></head><body>\n<p>x</p>\n</body></html>\n" in page
+    (tmp_path / "a").mkdir()
+    assert link(tmp_path / "a" / "f.png", tmp_path) == Path("a/f.png")
+    assert link(tmp_path / "f.png", tmp_path / "a") == tmp_path / "f.png"
