@@ -5,7 +5,10 @@ import numpy as np
 import pytest
 
 import sphrun
+from sphrun import checkpoint
+from sphrun import h5layout as H
 from sphrun.config import parse_config
+from sphrun.xdmf import xdmf_text
 
 from conftest import cfg_of, scene
 
@@ -151,3 +154,58 @@ def test_a_crash_marks_the_file_failed(tmp_path):
     tr = sphrun.load(tmp_path / "c")
     assert tr.status == "failed" and "disk on fire" in tr.status_reason
     assert len(tr.time) >= 1
+
+
+def test_every_path_of_the_file_is_one_the_layout_names(run2d):
+    """Groups and datasets of a written file, against the names in sphrun.h5layout."""
+    cfg, res, out = run2d
+    named = {H.H5MD, H.AUTHOR, H.CREATOR, "particles", H.FLUID, H.BOX, H.EDGES, H.MASS, H.OBSERVABLES,
+             H.PARAMETERS, H.CONFIG, H.TERMS, H.SUMMARY, H.CHECKPOINT, H.checkpoint_slot(0), H.checkpoint_slot(1)}
+    series = {H.STEP, H.TIME, H.VALUE}
+    with h5py.File(out / "trajectory.h5", "r") as f:
+        fields = [n for n in f[H.FLUID] if n not in H.NOT_FIELDS]
+        named |= {H.field(n) for n in fields} | {H.observable(n) for n in f[H.OBSERVABLES]}
+        names = []
+        f.visit(names.append)
+        for name in names:
+            parent, _, leaf = name.rpartition("/")
+            assert (name in named or (parent in named and leaf in series)
+                    or parent.startswith(H.CHECKPOINT + "/")), name
+        assert sorted(fields) == ["density", "position", "pressure", "velocity"]
+        assert f[H.field(H.POSITION)][H.VALUE].attrs[H.UNIT] == H.UNITS["position"]
+        assert f[H.observable(H.MOMENTUM)][H.VALUE].shape[1] == 2
+        assert int(f[H.CHECKPOINT].attrs[H.CHECKPOINT_CURRENT]) in (0, 1)
+        assert f[H.PARAMETERS].attrs[H.STATUS] == "completed"
+
+
+def test_checkpoint_slots_alternate_and_only_a_committed_one_counts(tmp_path):
+    with h5py.File(tmp_path / "c.h5", "w") as f:
+        assert not checkpoint.exists(f)
+        a = checkpoint.write(f, {"x": np.arange(3.0)}, {"step": 1}, frames=1, observed_steps=5)
+        with pytest.raises(KeyError, match="no complete checkpoint"):
+            checkpoint.read(f)
+        checkpoint.commit(f, a)
+        b = checkpoint.write(f, {"x": np.arange(4.0)}, {"step": 2}, frames=2, observed_steps=9)
+        assert {a, b} == {0, 1}
+        arrays, attrs = checkpoint.read(f)  # b is written but not committed: a is still the checkpoint
+        assert arrays["x"].tolist() == [0.0, 1.0, 2.0] and attrs["step"] == 1
+        assert checkpoint.extent(f) == (1, 5)
+        checkpoint.commit(f, b)
+        assert checkpoint.extent(f) == (2, 9) and checkpoint.read(f)[0]["x"].tolist() == [0.0, 1.0, 2.0, 3.0]
+        assert checkpoint.write(f, {"x": np.ones(4)}, {"step": 3}, frames=3, observed_steps=12) == a
+        assert checkpoint.read(f)[1]["step"] == 2
+
+
+def test_xdmf_names_hyperslabs_of_the_h5md_datasets():
+    text = xdmf_text("t&1.h5", 2, 3, np.array([0.0, 0.5]), ["position", "velocity", "density"])
+    lines = text.splitlines()
+    assert lines[:4] == ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', "<Domain>",
+                         '<Grid Name="sphrun" GridType="Collection" CollectionType="Temporal">']
+    assert lines.count('<Time Value="0.5"/>') == 1 and text.count('<Grid Name="frame_') == 2
+    assert ('<Geometry GeometryType="XY"><DataItem ItemType="HyperSlab" Dimensions="3 2" Type="HyperSlab">'
+            '<DataItem Dimensions="3 3" Format="XML">1 0 0 1 1 1 1 3 2</DataItem>'
+            '<DataItem Dimensions="2 3 2" NumberType="Float" Precision="8" Format="HDF">'
+            't&amp;1.h5:/particles/fluid/position/value</DataItem></DataItem></Geometry>') in lines
+    assert text.count('Name="velocity_x"') == 2 and "velocity_z" not in text
+    assert text.count("t&amp;1.h5:/particles/fluid/density/value") == 2
+    assert text.endswith("</Grid>\n</Domain>\n</Xdmf>\n")

@@ -1,0 +1,94 @@
+"""The layout of ``trajectory.h5``: every HDF5 path and attribute name, written down once.
+
+The writer (:class:`sphrun.io.TrajectoryWriter`, also when it reopens a file
+to resume it), the reader (:func:`sphrun.io.load`), the checkpoint slots
+(:mod:`sphrun.checkpoint`) and the XDMF sidecar (:mod:`sphrun.xdmf`) all
+name the file's parts through this module.  The layout is H5MD 1.1
+(https://www.nongnu.org/h5md/h5md.html)::
+
+    /h5md                      version = [1, 1]; author/ (name), creator/ (name, version)
+    /particles/fluid
+        box                    dimension, boundary = ["none", ...], sphrun_origin (lower corner)
+            edges/{step,time,value}   domain lengths; step and time hard-linked to position's
+        position/{step,time,value}    value: [frames][N][D]  (m)
+        velocity/ density/ pressure/ [internal_energy/] [temperature/]  (same step/time links)
+        mass                   [N], time independent (kg)
+    /observables/<name>/{step,time,value}   one entry per time step, step and time shared
+                               by all; momentum/value is [steps][D]; dt_limit/value holds
+                               integer codes, named by its attribute names
+    /parameters                config (resolved YAML text), terms, provenance attributes,
+                               status attributes: status, status_reason, status_step,
+                               status_time, status_particles
+        summary                the run summary as attributes (warnings: a string array)
+    /checkpoint                current = the committed slot; 0/, 1/: the engine state
+                               (datasets) and its scalars (attributes), plus frames and
+                               observed_steps, the extent of the file at that checkpoint
+
+Every field and observable has a ``unit`` attribute on its value (:data:`UNITS`).
+"""
+
+from __future__ import annotations
+
+# ------------------------------------------------------------------ groups and datasets
+H5MD = "h5md"
+AUTHOR = "h5md/author"
+CREATOR = "h5md/creator"
+FLUID = "particles/fluid"
+BOX = "particles/fluid/box"
+EDGES = "particles/fluid/box/edges"
+MASS = "particles/fluid/mass"
+OBSERVABLES = "observables"
+PARAMETERS = "parameters"
+CONFIG = "parameters/config"
+TERMS = "parameters/terms"
+SUMMARY = "parameters/summary"
+CHECKPOINT = "checkpoint"
+
+#: members of every time series (a field, the box edges, an observable)
+STEP, TIME, VALUE = "step", "time", "value"
+#: the members of particles/fluid that are not per-frame fields
+NOT_FIELDS = ("box", "mass")
+#: the field whose step and time every other field links to
+POSITION = "position"
+#: the observable of the total momentum ([steps][D]) and the integer one of the dt criterion
+MOMENTUM = "momentum"
+DT_LIMIT = "dt_limit"
+
+# ------------------------------------------------------------------ attributes
+VERSION = "version"
+NAME = "name"
+UNIT = "unit"
+BOX_DIMENSION = "dimension"
+BOX_BOUNDARY = "boundary"
+BOX_ORIGIN = "sphrun_origin"  # H5MD boxes have no origin: kept beside it
+LIMIT_NAMES = "names"         # on dt_limit/value: the name of each code
+STATUS = "status"
+STATUS_REASON = "status_reason"
+STATUS_STEP = "status_step"
+STATUS_TIME = "status_time"
+STATUS_PARTICLES = "status_particles"
+FLUID_PARTICLES = "fluid_particles"  # provenance attribute: ids [fluid_particles, N) are boundary particles
+WARNINGS = "warnings"                # summary attribute
+CHECKPOINT_CURRENT = "current"
+CHECKPOINT_FRAMES = "frames"
+CHECKPOINT_OBSERVED = "observed_steps"
+
+UNITS = {
+    "position": "m", "velocity": "m s-1", "density": "kg m-3", "pressure": "Pa",
+    "internal_energy": "J kg-1", "temperature": "K", "mass": "kg",
+}
+
+
+def field(name: str) -> str:
+    """The group of a per-frame field (``particles/fluid/<name>``)."""
+    return f"{FLUID}/{name}"
+
+
+def observable(name: str) -> str:
+    """The group of a per-step observable (``observables/<name>``)."""
+    return f"{OBSERVABLES}/{name}"
+
+
+def checkpoint_slot(slot: int) -> str:
+    """The group of one checkpoint slot (``checkpoint/0`` or ``checkpoint/1``)."""
+    return f"{CHECKPOINT}/{slot}"
