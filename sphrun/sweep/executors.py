@@ -1,0 +1,276 @@
+"""Running a sweep: serially in this process, or on dask.distributed.
+
+:func:`run_sweep` reuses the rows of runs that are done, runs the rest (in
+this process, on an existing dask scheduler, or on a new ``LocalCluster``),
+keeps ``sweep.csv`` up to date as rows arrive and turns Ctrl-C or SIGTERM
+into rows marked ``interrupted``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Optional
+
+from ..errors import SphrunError
+from .metrics import check_metric
+from .points import digest
+from .schema import Sweep
+from .table import Table, json_safe, read_row_json, write_row_json
+from .worker import exc_line, make_task, run_one
+
+#: Statuses whose rows a restarted sweep reuses.
+DONE = ("completed", "unstable")
+DEFAULT_RESULTS = Path("results/sweeps")
+
+
+@dataclass
+class SweepOutcome:
+    sweep: Sweep
+    folder: Path
+    rows: list[dict]
+    reused: int = 0
+    interrupted: bool = False
+    signum: int = 0
+    workers: str = ""
+    wall_time: float = 0.0
+
+    @property
+    def csv(self) -> Path:
+        return self.folder / "sweep.csv"
+
+    def count(self, *statuses: str) -> int:
+        return sum(r["status"] in statuses for r in self.rows)
+
+    @property
+    def exit_code(self) -> int:
+        """130/143 interrupted, 1 if a run failed, else 0 (unstable points are data, not errors)."""
+        if self.interrupted:
+            return 128 + (self.signum or signal.SIGINT)
+        return 1 if self.count("failed") else 0
+
+
+def _connect(scheduler: Optional[str], scheduler_file: Optional[Path]):
+    from distributed import Client
+
+    if scheduler_file is not None and not Path(scheduler_file).is_file():
+        raise SphrunError(f"--scheduler-file {scheduler_file}: no such file (start the scheduler with "
+                          f"`dask scheduler --scheduler-file {scheduler_file}`)")
+    try:
+        if scheduler_file is not None:
+            return Client(scheduler_file=str(scheduler_file), timeout="20s")
+        return Client(scheduler, timeout="20s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        what = f"--scheduler-file {scheduler_file}" if scheduler_file is not None else f"scheduler {scheduler}"
+        raise SphrunError(f"cannot connect to the dask {what} ({exc_line(exc)})") from None
+
+
+def default_workers(threads: int = 1) -> int:
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cores = os.cpu_count() or 1
+    return max(1, cores // max(1, threads))
+
+
+def run_sweep(sweep: Sweep, results: str | Path = DEFAULT_RESULTS, *, serial: bool = False,
+              workers: Optional[int] = None, threads: int = 1, scheduler: Optional[str] = None,
+              scheduler_file: Optional[Path] = None, rerun: bool = False,
+              on_update: Optional[Callable[[Table], None]] = None,
+              on_start: Optional[Callable[[str], None]] = None) -> SweepOutcome:
+    """Run every run of the sweep that has no reusable row; return all rows.
+
+    Where: ``serial`` in this process; else the dask scheduler at ``scheduler``
+    (or ``scheduler_file``, or ``$DASK_SCHEDULER_ADDRESS``); else a
+    ``LocalCluster`` of ``workers`` one-thread processes (default: cores //
+    threads).  ``threads``: numba threads per run.  Ctrl-C (or SIGTERM) cancels
+    what has not finished, marks it ``interrupted`` and returns."""
+    check_metric(sweep)
+    t0 = _time.perf_counter()
+    folder = Path(results) / sweep.name
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SphrunError(f"{folder}: cannot create the sweep folder ({exc.strerror or exc})") from None
+    table = Table(sweep, folder)
+    reused = 0
+    todo: list[int] = []
+    for r in sweep.runs:
+        old = None if rerun else read_row_json(folder / r.folder / "row.json")
+        if old is not None and old.get("status") in DONE and old.get("key") == r.key:
+            table.rows[r.index] = old
+            reused += 1
+        else:
+            todo.append(r.index)
+    cluster = client = None
+    if todo and not serial:  # connect first: a cluster that cannot be reached leaves the table as it was
+        client, cluster = _open_dask(scheduler, scheduler_file, workers, threads, len(todo))
+    try:
+        _write_meta(sweep, folder)
+        table.write()
+        outcome = SweepOutcome(sweep, folder, table.rows, reused=reused)
+        update = on_update or (lambda t: None)
+        update(table)
+        if not todo:
+            outcome.workers = "nothing to run: every row reused"
+            return outcome
+        tasks = {i: make_task(sweep, sweep.runs[i], folder, threads) for i in todo}
+        try:
+            with _Interrupt():
+                if serial:
+                    outcome.workers = "serial (this process)"
+                    if on_start:
+                        on_start(outcome.workers)
+                    _run_serial(tasks, table, update)
+                else:
+                    _run_dask(sweep, tasks, table, update, outcome, client, cluster, threads, on_start)
+        except _Stopped as s:
+            outcome.interrupted = True
+            outcome.signum = s.signum
+    finally:
+        for closer in (client, cluster):
+            if closer is not None:
+                try:
+                    closer.close()
+                except BaseException:  # noqa: BLE001 - closing after Ctrl-C may be interrupted too
+                    pass
+    if outcome.interrupted:
+        for i in todo:
+            if table.rows[i]["status"] in ("pending", "running"):
+                table.rows[i] = {**table.rows[i], "status": "interrupted",
+                                 "reason": "sweep interrupted before this run finished"}
+        table.write()
+        update(table)
+    outcome.rows = table.rows
+    outcome.wall_time = _time.perf_counter() - t0
+    return outcome
+
+
+class _Stopped(Exception):
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _Interrupt:
+    """While a sweep waits on its runs: Ctrl-C and SIGTERM become :class:`_Stopped`."""
+
+    def __enter__(self):
+        self._old = None
+        try:
+            self._old = signal.signal(signal.SIGTERM, self._term)
+        except ValueError:  # not the main thread
+            pass
+        return self
+
+    def _term(self, signum, frame):
+        raise _Stopped(signal.SIGTERM)
+
+    def __exit__(self, kind, exc, tb):
+        if self._old is not None:
+            signal.signal(signal.SIGTERM, self._old)
+        if kind is KeyboardInterrupt:
+            raise _Stopped(signal.SIGINT) from None
+        return False
+
+
+def _run_serial(tasks: dict[int, dict], table: Table, update) -> None:
+    for i, task in tasks.items():
+        table.rows[i] = {**table.rows[i], "status": "running"}
+        table.running = 1
+        update(table)
+        row = run_one(task)  # the runner turns a first Ctrl-C into status interrupted
+        table.running = 0
+        table.set(i, row)
+        update(table)
+        if row["status"] == "interrupted":
+            raise _Stopped(signal.SIGINT)
+
+
+def _open_dask(scheduler, scheduler_file, workers, threads, runs):
+    """(client, cluster): an existing scheduler's client, or a new LocalCluster's (cluster None otherwise)."""
+    import logging
+
+    address = scheduler or (None if scheduler_file else os.environ.get("DASK_SCHEDULER_ADDRESS"))
+    if address or scheduler_file:
+        return _connect(address, scheduler_file), None
+    from distributed import Client, LocalCluster
+
+    n = min(workers or default_workers(threads), runs)
+    # worker processes start with SIGINT ignored: Ctrl-C reaches this process only, which
+    # cancels the runs and closes the cluster (instead of every worker printing a traceback)
+    try:
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        old = None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               scheduler_kwargs={"dashboard_address": ":0"},  # no dashboard, any free port
+                               silence_logs=logging.ERROR)
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    try:
+        return Client(cluster), cluster
+    except BaseException:
+        cluster.close()
+        raise
+
+
+def _run_dask(sweep, tasks, table, update, outcome, client, cluster, threads, on_start):
+    from distributed import as_completed
+
+    outcome.workers = (f"LocalCluster, {len(cluster.workers)} worker processes x 1 thread, "
+                       f"{threads} numba thread(s) per run" if cluster is not None else
+                       f"dask scheduler {client.scheduler.address}, {len(client.nthreads())} worker(s), "
+                       f"{threads} numba thread(s) per run")
+    if on_start:
+        on_start(outcome.workers)
+    token = digest([sweep.name, _time.time(), os.getpid()])[:8]
+    futures = {}
+    for i, task in tasks.items():
+        r = sweep.runs[i]
+        fut = client.submit(run_one, task, key=f"sphrun-{sweep.name}-{r.slug}-rep{r.rep}-{token}", pure=False,
+                            priority=r.particles)  # the largest first: better packing
+        futures[fut] = i
+
+    def slots() -> int:
+        try:
+            return sum(client.nthreads().values())
+        except Exception:  # noqa: BLE001 - only for the progress display
+            return 1
+
+    table.running = min(slots(), len(futures))
+    update(table)
+    remaining = len(futures)
+    try:
+        for fut in as_completed(futures):
+            i = futures[fut]
+            try:
+                row = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a worker died (KilledWorker), a pickling error...
+                row = {**table.rows[i], "status": "failed", "reason": exc_line(exc)}
+                write_row_json(Path(tasks[i]["outdir"]), row)
+            remaining -= 1
+            table.running = min(slots(), remaining)
+            table.set(i, row)
+            update(table)
+    except BaseException:
+        try:
+            client.cancel([f for f in futures if not f.done()], force=True)
+        except Exception:  # noqa: BLE001 - the cluster may be going down already
+            pass
+        raise
+
+
+def _write_meta(sweep: Sweep, folder: Path) -> None:
+    meta = {"name": sweep.name, "sweep_file": str(sweep.path.resolve()), "description": sweep.spec.description,
+            "keys": sweep.keys, "metric": sweep.metric, "repeat": sweep.spec.repeat,
+            "max_steps": sweep.spec.max_steps, "runs": len(sweep.runs),
+            "base": str((sweep.path.resolve().parent / sweep.spec.base).resolve()),
+            "fixed": sweep.spec.fixed}
+    (folder / "sweep.json").write_text(json.dumps(json_safe(meta), indent=1, default=str) + "\n")

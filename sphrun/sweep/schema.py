@@ -1,0 +1,164 @@
+"""The sweep file: its schema, and loading it into the runs of a sweep.
+
+:func:`load_sweep` reads the file, checks it against :class:`SweepFile`,
+expands its points (:mod:`sphrun.sweep.points`) and resolves and validates
+every run's config before anything runs; a bad file is a one-line
+:class:`ConfigError` naming the sweep key.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Optional
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from ..errors import ConfigError
+from .points import digest, expand, point_slugs, resolve_config
+
+
+class SweepFile(BaseModel):
+    """The sweep file's schema; unknown keys are errors."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+    name: Optional[str] = Field(None, description="sweep folder name; default: the file name")
+    description: str = ""
+    base: str = Field(..., description="the scene file every run starts from, relative to the sweep file")
+    grid: Optional[dict[str, list[Any]]] = Field(None, description="dotted key -> values; cartesian product")
+    points: Optional[list[dict[str, Any]]] = Field(None, description="explicit points: dotted key -> value")
+    fixed: dict[str, Any] = Field(default_factory=dict, alias="set", description="overrides for every run")
+    metric: Optional[str] = Field(None, description='a case of sphrun.validation, or "package.module:function"')
+    repeat: int = Field(1, ge=1, le=1000, description="runs of each point")
+    max_steps: Optional[int] = Field(None, ge=1, description="cap on steps per run")
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v):
+        if v is not None and not re.fullmatch(r"[A-Za-z0-9_.\-]+", v):
+            raise ValueError(f"must be a folder name (letters, digits, _ . -), got {v!r}")
+        return v
+
+    @field_validator("grid")
+    @classmethod
+    def _grid(cls, v):
+        if v is not None and not v:
+            raise ValueError("must name at least one key")
+        return v
+
+    @field_validator("points")
+    @classmethod
+    def _points(cls, v):
+        if v is not None and not v:
+            raise ValueError("must hold at least one point")
+        return v
+
+
+_TOP_KEYS = ("name", "description", "base", "grid", "points", "set", "metric", "repeat", "max_steps")
+
+
+def _schema_error(source: str, err: ValidationError) -> ConfigError:
+    e = err.errors()[0]
+    loc = [("set" if x == "fixed" else str(x)) for x in e["loc"]]
+    path = ".".join(loc) or "(top level)"
+    if e["type"] == "extra_forbidden":
+        return ConfigError(source, path, "unknown key (valid: " + ", ".join(_TOP_KEYS) + ")")
+    msg = e["msg"].replace("Value error, ", "").replace("Input should be", "must be")
+    msg = msg.replace("Field required", "missing required key")
+    if e["type"] != "missing" and "input" in e and not isinstance(e["input"], (dict, list)):
+        msg += f", got {e['input']!r}"[:80]
+    return ConfigError(source, path, msg)
+
+
+@dataclass
+class SweepRun:
+    """One run of a sweep: a point (its varied values) and a repeat index."""
+
+    index: int                  # position in the sweep (CSV row order)
+    point: int                  # point index
+    rep: int
+    values: dict[str, Any]      # the varied settings of the point (may include "base")
+    slug: str                   # the point's folder name, stable and filesystem-safe
+    base: Path
+    overrides: dict[str, Any]   # set + values, without "base"
+    config: dict[str, Any]      # the resolved config (every default filled in)
+    key: str                    # hash of what determines the run's result: config, metric, max_steps
+    particles: int
+    dimension: int
+
+    @property
+    def folder(self) -> str:
+        return f"{self.slug}/rep{self.rep}"
+
+
+@dataclass
+class Sweep:
+    """A loaded sweep: its file, its varied keys and every run, in CSV row order."""
+
+    path: Path
+    name: str
+    spec: SweepFile
+    keys: list[str]             # varied keys, in order (CSV columns)
+    runs: list[SweepRun]
+
+    @property
+    def metric(self) -> Optional[str]:
+        return self.spec.metric
+
+    @property
+    def search_path(self) -> list[str]:
+        """Folders where a "module:function" metric is looked for if it is not importable as it is."""
+        return [str(self.path.resolve().parent), os.getcwd()]
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read a sweep file, expand it into runs and validate every run's config.
+
+    Any problem is a :class:`ConfigError` naming the sweep file, the sweep key
+    (``grid.time.cfl``, ``points.2.kernel.hdx``, ``set.output.frames``) and the point."""
+    path = Path(path)
+    source = str(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(source, None, "file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(source, None, f"cannot read: {exc.__class__.__name__}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark is not None else ""
+        raise ConfigError(source, None, f"not valid YAML: {where}{getattr(exc, 'problem', None) or 'syntax error'}") \
+            from None
+    if not isinstance(data, dict):
+        raise ConfigError(source, "(top level)", "must be a mapping of keys")
+    try:
+        spec = SweepFile.model_validate(data)
+    except ValidationError as exc:
+        raise _schema_error(source, exc) from None
+    if (spec.grid is None) == (spec.points is None):
+        raise ConfigError(source, "grid", "give exactly one of grid (a cartesian product) or points (a list)")
+
+    keys, points, where = expand(source, spec)
+    slugs = point_slugs(points)
+    here = path.resolve().parent
+    runs: list[SweepRun] = []
+    for i, (values, origin) in enumerate(zip(points, where)):
+        base_name = values.get("base", spec.base)
+        if not isinstance(base_name, str):
+            raise ConfigError(source, origin.get("base", "base"), f"must be a file name, got {base_name!r}")
+        base = (here / base_name).resolve() if not Path(base_name).is_absolute() else Path(base_name)
+        overrides = {**spec.fixed, **{k: v for k, v in values.items() if k != "base"}}
+        cfg = resolve_config(source, base, overrides, values, origin, spec, slugs[i])
+        cfg_dict = cfg.model_dump(mode="json")
+        from ..scenes import count_particles
+
+        key = digest({"config": cfg_dict, "metric": spec.metric, "max_steps": spec.max_steps})[:16]
+        for rep in range(spec.repeat):
+            runs.append(SweepRun(index=len(runs), point=i, rep=rep, values=values, slug=slugs[i], base=base,
+                                 overrides=overrides, config=cfg_dict, key=key,
+                                 particles=count_particles(cfg), dimension=cfg.dimension))
+    return Sweep(path=path, name=spec.name or path.stem, spec=spec, keys=keys, runs=runs)
