@@ -14,10 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from ..errors import ConfigError
+from ..errors import SWEEP_WORDING, ConfigError, read_yaml, schema_error
 from .points import digest, expand, point_slugs, resolve_config
 
 
@@ -56,22 +55,6 @@ class SweepFile(BaseModel):
         if v is not None and not v:
             raise ValueError("must hold at least one point")
         return v
-
-
-_TOP_KEYS = ("name", "description", "base", "grid", "points", "set", "metric", "repeat", "max_steps")
-
-
-def _schema_error(source: str, err: ValidationError) -> ConfigError:
-    e = err.errors()[0]
-    loc = [("set" if x == "fixed" else str(x)) for x in e["loc"]]
-    path = ".".join(loc) or "(top level)"
-    if e["type"] == "extra_forbidden":
-        return ConfigError(source, path, "unknown key (valid: " + ", ".join(_TOP_KEYS) + ")")
-    msg = e["msg"].replace("Value error, ", "").replace("Input should be", "must be")
-    msg = msg.replace("Field required", "missing required key")
-    if e["type"] != "missing" and "input" in e and not isinstance(e["input"], (dict, list)):
-        msg += f", got {e['input']!r}"[:80]
-    return ConfigError(source, path, msg)
 
 
 @dataclass
@@ -122,23 +105,13 @@ def load_sweep(path: str | Path) -> Sweep:
     (``grid.time.cfl``, ``points.2.kernel.hdx``, ``set.output.frames``) and the point."""
     path = Path(path)
     source = str(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(source, None, "file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(source, None, f"cannot read: {exc.__class__.__name__}") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark is not None else ""
-        raise ConfigError(source, None, f"not valid YAML: {where}{getattr(exc, 'problem', None) or 'syntax error'}") \
-            from None
+    data = read_yaml(path)
     if not isinstance(data, dict):
         raise ConfigError(source, "(top level)", "must be a mapping of keys")
     try:
         spec = SweepFile.model_validate(data)
     except ValidationError as exc:
-        raise _schema_error(source, exc) from None
+        raise schema_error(source, exc, SweepFile, wording=SWEEP_WORDING) from None
     if (spec.grid is None) == (spec.points is None):
         raise ConfigError(source, "grid", "give exactly one of grid (a cartesian product) or points (a list)")
 
