@@ -36,11 +36,13 @@ import numpy as np
 
 from . import config as C
 from .errors import SphrunError
+from .fits import convergence_order
 from .io import Trajectory, load, read_status
+from .pages import link, md_table
 from .plotting import pyplot
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIG_DIR = ROOT / "configs" / "validation"
+from .shipped import VALIDATION_DIR as CONFIG_DIR  # noqa: E402  (the package's configs/validation)
 
 # Koshizuka & Oka (1996), "Moving-particle semi-implicit method for fragmentation
 # of incompressible fluid", Nucl. Sci. Eng. 123, 421-434: experimental surge
@@ -487,10 +489,8 @@ class Convergence:
 
 
 def fit_order(spacings, errors) -> float:
-    """Observed order p of error ~ C dx^p (least squares in log-log)."""
-    s = np.log(np.asarray(spacings, float))
-    e = np.log(np.asarray(errors, float))
-    return float(np.polyfit(s, e, 1)[0])
+    """Observed order p of error ~ C dx^p (least squares in log-log, :func:`sphrun.fits.convergence_order`)."""
+    return convergence_order(spacings, errors)[0]
 
 
 def convergence(name: str, out: Path, spacings=None, overrides: Optional[dict] = None, rerun: bool = False,
@@ -505,7 +505,9 @@ def convergence(name: str, out: Path, spacings=None, overrides: Optional[dict] =
         ms.append(run_case(name, Path(out) / f"dx={dx:g}", {**(overrides or {}), "particles.spacing": dx},
                            rerun=rerun, on_progress=on_progress))
     errors = [m.error for m in ms]
-    order = fit_order(spacings, errors) if all(np.isfinite(errors)) and min(errors) > 0 else float("nan")
+    order = float("nan")
+    if all(np.isfinite(errors)) and min(errors) > 0 and len(set(spacings)) > 1:
+        order = fit_order(spacings, errors)
     conv = Convergence(name, spacings, errors, order, ms)
     convergence_figure(conv, Path(out) / f"{name}_convergence.png")
     return conv
@@ -544,8 +546,7 @@ def write_report(ms: list[Measurement], convs: list[Convergence], out: Path) -> 
     slopes and the figures."""
     out = Path(out)
     rows = table_rows(ms)
-    md = ["# sphrun validation", "", "| " + " | ".join(rows[0]) + " |", "|" + "---|" * len(rows[0])]
-    md += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows[1:]]
+    md = ["# sphrun validation", ""] + md_table(rows[0], rows[1:])
     md += ["", "## Tolerances", ""]
     for m in ms:
         c = case(m.case)
@@ -559,7 +560,7 @@ def write_report(ms: list[Measurement], convs: list[Convergence], out: Path) -> 
     for m in ms:
         fig = Path(m.run_dir) / f"{m.case}.png"
         if fig.exists():
-            md.append(f"![{m.case}]({fig.resolve().relative_to(out.resolve()) if _under(fig, out) else fig})")
+            md.append(f"![{m.case}]({link(fig, out)})")
     for cv in convs:
         md.append(f"![{cv.case} convergence]({cv.case}/{cv.case}_convergence.png)")
     path = out / "validation.md"
@@ -569,11 +570,3 @@ def write_report(ms: list[Measurement], convs: list[Convergence], out: Path) -> 
          "convergence": [{"case": cv.case, "spacings": cv.spacings, "errors": cv.errors, "order": cv.order}
                          for cv in convs]}, indent=1, default=float))
     return path
-
-
-def _under(p: Path, root: Path) -> bool:
-    try:
-        p.resolve().relative_to(root.resolve())
-        return True
-    except ValueError:
-        return False

@@ -120,3 +120,140 @@ def test_every_shipped_config_validates():
             continue
         cfg_of_loaded = load_config(p)
         assert cfg_of_loaded.dimension in (1, 2, 3)
+
+
+def test_schema_module_stands_alone(tmp_path):
+    """sphrun/config.py loads as a file of its own (pydantic only) and validates a scene."""
+    import importlib.util
+    from pathlib import Path
+
+    import sphrun.config
+
+    code = (
+        "import importlib.util, sys\n"
+        f"spec = importlib.util.spec_from_file_location('schema', {str(Path(sphrun.config.__file__))!r})\n"
+        "m = importlib.util.module_from_spec(spec); sys.modules['schema'] = m; spec.loader.exec_module(m)\n"
+        f"cfg = m.SceneConfig.model_validate({scene(2)!r}); m.check_rules(cfg)\n"
+        "print(sorted(k for k in sys.modules if k.startswith('sphrun')), cfg.kernel.hdx)\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["[]", "1.3"]
+    assert importlib.util.find_spec("sphrun.loading") is not None
+
+
+def test_bad_formula_names_the_field(tmp_path):
+    fields = {"velocity": ["-cos(2*pi*x)", "sin(x"], "pressure": "1000*y"}
+    msg = _err(scene(2, particles__blocks__0__fields=fields), tmp_path)
+    assert msg == f"{tmp_path / 'x.yaml'}: particles.blocks.0.fields.velocity.1: not a formula ('(' was never closed)"
+    msg = _err(scene(2, particles__blocks__0__fields={"density": "1000 + q"}), tmp_path)
+    assert msg == f"{tmp_path / 'x.yaml'}: particles.blocks.0.fields.density: unknown name 'q'; allowed: e, pi, x, y"
+
+
+def test_loading_functions_are_importable_from_config():
+    import sphrun
+    import sphrun.config as C
+    import sphrun.loading as L
+
+    assert C.load_config is L.load_config and C.parse_config is L.parse_config
+    assert C.set_dotted is L.set_dotted and C.dump_config is L.dump_config
+    assert sphrun.load_config is L.load_config
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        C.nothing
+
+
+def test_shipped_configs_are_found_by_name_outside_the_source_tree(tmp_path):
+    """A copy of the package alone (no repository, no configs/ in the working
+    folder) lists its validation and paper configs and loads each of them."""
+    import shutil
+    from pathlib import Path
+
+    import sphrun
+
+    site = tmp_path / "site"
+    shutil.copytree(Path(sphrun.__file__).parent, site / "sphrun", ignore=shutil.ignore_patterns("__pycache__"))
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    code = (
+        "import sphrun, sphrun.paper as P, sphrun.validation as V\n"
+        "from sphrun.loading import load_config\n"
+        "from sphrun.shipped import package_configs, shipped_configs\n"
+        "print(sphrun.__file__)\n"
+        "print(P.configs_dir() == package_configs())\n"
+        "print(' '.join(shipped_configs('validation')))\n"
+        "print(' '.join(shipped_configs('paper')))\n"
+        "print(' '.join(sorted(V.CASES)))\n"
+        "print(all(V.case(n).config.is_file() for n in V.CASES))\n"
+        "print(' '.join(c.name for _, c, _ in P.paper_configs()))\n"
+        "print(all(load_config(p).dimension in (1, 2, 3) for d in ('', 'paper', 'validation')\n"
+        "          for p in shipped_configs(d).values()))\n"
+    )
+    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=work,
+                       env={**env, "PYTHONPATH": str(site)})
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0] == str(site / "sphrun" / "__init__.py")
+    assert lines[1:] == [
+        "True",
+        "ballistic dam_break hydrostatic_tank sod taylor_green",
+        "funnel_pivot funnel_steady funnel_upward gravity_drop stability_10 stability_100 stability_1000 "
+        "stability_500",
+        "ballistic dam_break hydrostatic_tank sod taylor_green",
+        "True",
+        "stability_10 stability_100 gravity_drop funnel_steady funnel stability_500 stability_1000 "
+        "funnel_upward funnel_pivot",
+        "True",
+    ]
+
+
+def test_configs_link_points_into_the_package():
+    from conftest import ROOT
+
+    link = ROOT / "configs"
+    assert link.is_symlink() and link.resolve() == (ROOT / "sphrun" / "configs").resolve()
+
+
+@pytest.mark.parametrize("text, words", [
+    ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nzz: 1\n",
+     "zz: unknown key (valid: name, description, base, grid, points, set, metric, repeat, max_steps)"),
+    ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nrepeat: 0\n", "repeat: must be greater than or equal to 1, got 0"),
+    ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nfixed: 3\n", "set: must be a valid dictionary, got 3"),
+    ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nrepeat: " + "x" * 90 + "\n",
+     "repeat: must be a valid integer, unable to parse string as an integer, got '" + "x" * 73),
+    ("base: b.yaml\ngrid: {a: 3}\n", "grid.a: must be a valid list, got 3"),
+    ("grid: {time.cfl: [0.1]}\n", "base: missing required key"),
+    ("base: [1\n  grid: {", "not valid YAML: line 2: expected ',' or ']', but got ':'"),
+])
+def test_sweep_files_keep_their_wording(tmp_path, text, words):
+    """Sweep files go through the same YAML and schema error wording as scenes, in their own words."""
+    from sphrun.sweep import load_sweep
+
+    path = tmp_path / "sw.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as exc:
+        load_sweep(path)
+    assert str(exc.value) == f"{path}: {words}"
+
+
+def test_unreadable_file_is_one_line(tmp_path):
+    bad = tmp_path / "bin.yaml"
+    bad.write_bytes(b"\xff\xfe\x00bad")
+    with pytest.raises(ConfigError) as exc:
+        load_config(bad)
+    assert str(exc.value) == f"{bad}: cannot read: UnicodeDecodeError"
+    with pytest.raises(ConfigError) as exc:
+        load_config(tmp_path)
+    assert str(exc.value) == f"{tmp_path}: cannot read: IsADirectoryError"
+
+
+@pytest.mark.parametrize("override, words", [
+    ({"material__eos__stiffness": 3}, "material.eos.stiffness: unknown key (valid keys: c0, gamma, kind)"),
+    ({"particles__blocks__0__colour": 1}, "particles.blocks.0.colour: unknown key (valid keys: boundary, density, "
+     "energy, fields, hi, hydrostatic, kind, lo, perturb, pressure, spacing, spacing_factor, temperature, velocity)"),
+    ({"time__end": "y" * 80}, "time.end: must be a valid number, unable to parse string as a number, got '"
+     + "y" * 56 + "..."),
+    ({"material__eos__gamma": 0.5}, "material.eos.gamma: must be >= 1, got 0.5"),
+])
+def test_scene_schema_wording(tmp_path, override, words):
+    assert _err(scene(2, **override), tmp_path) == f"{tmp_path / 'x.yaml'}: {words}"
