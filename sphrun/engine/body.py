@@ -151,7 +151,7 @@ def _hand_back(S, B):
 @njit(cache=True, parallel=True)
 def _candidates(x, cell, cell_start, ncell, ns, nb, prm, fill):
     """The particles within support + skin of each particle (itself excluded),
-    walking the cell rows (sphrun.neighbors.row_span).  Counting (fill False):
+    walking the cell rows (sphrun.engine.grid.row_span).  Counting (fill False):
     ns[i + 1] <- that number plus one spare slot.  Filling: nb[ns[i]:ns[i+1]-1]
     <- them, in the order of the cell rows, so each list runs through memory in
     order.  Without branches: every candidate is written and the slot advanced
@@ -385,7 +385,7 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, ns, nb, prm):
 def _transport(x, rhop, m, ns, nb, ab, prm):
     """Transport-velocity acceleration (Adami, Hu & Adams 2013, J. Comput. Phys. 241, eq. 13):
         ab_i = -(p_b/m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij,  V = m/rho.
-    The particles are advected with u + dt/2 ab (see _drift): a constant
+    The particles are advected with u + dt/2 ab (see _kick_drift): a constant
     background pressure p_b pushes them from crowded to sparse places."""
     hinv = 1.0 / prm.h
     sup2 = prm.support2
