@@ -42,18 +42,12 @@ class SweepFile(BaseModel):
             raise ValueError(f"must be a folder name (letters, digits, _ . -), got {v!r}")
         return v
 
-    @field_validator("grid")
+    @field_validator("grid", "points")
     @classmethod
-    def _grid(cls, v):
+    def _not_empty(cls, v, info):
         if v is not None and not v:
-            raise ValueError("must name at least one key")
-        return v
-
-    @field_validator("points")
-    @classmethod
-    def _points(cls, v):
-        if v is not None and not v:
-            raise ValueError("must hold at least one point")
+            raise ValueError("must name at least one key" if info.field_name == "grid" else
+                             "must hold at least one point")
         return v
 
 
