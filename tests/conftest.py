@@ -62,3 +62,15 @@ def wait_for_frames(h5: Path, frames: int, timeout: float = 120.0) -> None:
             pass
         time.sleep(0.01)
     raise TimeoutError(f"{h5}: fewer than {frames} frames after {timeout} s")
+
+
+#: tests marked slow from here, so that their files stay as they are (the resume tests
+#: are the reference for bit-for-bit resumes): they kill and restart sphrun processes
+SLOW_ELSEWHERE = ("test_resume.py::test_sigkill_then_resume_is_bit_for_bit",
+                  "test_resume.py::test_sigterm_then_cli_resume")
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if item.nodeid.split("/")[-1] in SLOW_ELSEWHERE:
+            item.add_marker(pytest.mark.slow)

@@ -78,6 +78,7 @@ def test_info_and_check(tmp_path, tiny):
     assert p.returncode == 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_signal_stops_cleanly_and_marks_the_file(tmp_path, sig, code):
     cfg = write_yaml(tmp_path / "long.yaml", scene(2, particles__blocks__0__perturb={"pressure": 0.02},
@@ -95,6 +96,7 @@ def test_signal_stops_cleanly_and_marks_the_file(tmp_path, sig, code):
     assert tr.time[-1] > 0
 
 
+@pytest.mark.slow
 def test_every_shipped_config_runs_two_steps(tmp_path):
     """Smoke test: each config in configs/ validates and takes two steps cleanly."""
     paths = sorted(p for p in (ROOT / "configs").rglob("*.yaml") if "sweeps" not in p.parts)

@@ -200,3 +200,21 @@ def test_density_diffusion_needs_continuity_and_a_tait_fluid():
         cfg_of(scene(2, physics__density="summation", physics__density_diffusion={"delta": 0.1}))
     with pytest.raises(ConfigError, match=r"physics.density_diffusion.delta: must be <= 1"):
         cfg_of(scene(2, physics__density_diffusion={"delta": 2.0}))
+
+
+def test_the_engine_package_imports_only_itself():
+    """sphrun.engine depends on nothing else of sphrun (its __init__ forwards the driver's
+    names lazily, inside a function), so what numba compiles is all under one key."""
+    import ast
+
+    root = Path(importlib.import_module("sphrun.engine").__file__).parent
+    for path in sorted(root.glob("*.py")):
+        tree = ast.parse(path.read_text())
+        for node in tree.body:  # module level only
+            if isinstance(node, ast.ImportFrom):
+                mod = node.module or ""
+                ok = node.level == 1 or mod.startswith("sphrun.engine") or not mod.startswith("sphrun")
+                assert ok and node.level <= 1, f"{path.name}: from {'.' * node.level}{mod} import ..."
+            elif isinstance(node, ast.Import):
+                assert not any(a.name.startswith("sphrun") and not a.name.startswith("sphrun.engine")
+                               for a in node.names), path.name

@@ -24,6 +24,7 @@ def paper(tmp_path_factory):
     return out, reports, wall
 
 
+@pytest.mark.slow
 def test_every_paper_run_has_its_figures_and_report(paper):
     out, reports, wall = paper
     assert len(reports) == len(PAPER_RUNS)
@@ -42,6 +43,7 @@ def test_every_paper_run_has_its_figures_and_report(paper):
     assert (out / "index.html").exists()
 
 
+@pytest.mark.slow
 def test_stability_runs_are_stable_within_bounds(paper):
     out, reports, wall = paper
     by_name = {r.metrics.name: r.metrics for r in reports}
@@ -54,6 +56,7 @@ def test_stability_runs_are_stable_within_bounds(paper):
         assert m.escaped == 0 and m.finite
 
 
+@pytest.mark.slow
 def test_every_paper_run_is_stable(paper):
     out, reports, wall = paper
     for r in reports:

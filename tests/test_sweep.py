@@ -204,6 +204,7 @@ def test_ctrl_c_keeps_the_table_and_marks_the_rest_interrupted(tmp_path):
     assert not (tmp_path / "res" / "sw" / rows[1]["run_dir"] / "row.json").exists()  # reruns next time
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_serial_table(tmp_path):
     path = make_sweep(tmp_path, grid={"particles.spacing": [0.2, 0.1], "kernel.hdx": [1.3, 2.0]},
                       metric="test_sweep:final_kinetic_energy")

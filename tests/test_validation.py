@@ -172,6 +172,7 @@ def test_ballistic_case_within_tolerance(tmp_path):
     assert (tmp_path / "b" / "ballistic.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_hydrostatic_tank_with_boundary_particles(tmp_path):
     """Pressure within 2 % of the exact Tait profile after 0.3 s, the fluid at rest
     (three layers of boundary particles: the config's wall blocks are 3 dx thick)."""
@@ -180,6 +181,7 @@ def test_hydrostatic_tank_with_boundary_particles(tmp_path):
     assert m.details["max_speed_end"] < 0.05
 
 
+@pytest.mark.slow
 def test_sod_converges_at_first_order_with_the_exact_star_state(tmp_path):
     """L1 density error at 50 and 100 particles per half metre: it halves with dx (the
     full ladder to 800 gives order 1.0), and the star state is within 1 %."""
@@ -193,6 +195,7 @@ def test_sod_converges_at_first_order_with_the_exact_star_state(tmp_path):
     assert d["p_star"] == pytest.approx(d["p_star_exact"], rel=0.05)
 
 
+@pytest.mark.slow
 def test_taylor_green_error_decreases_with_resolution(tmp_path):
     """20^2 and 40^2 particles to t = 0.3: the decay-rate error (0.19, 0.13 here; the
     start-up transient weighs heavily over so short a run) and the L1 velocity error
