@@ -19,7 +19,7 @@ Serial orchestrators (initialize, advance, observe) take named containers
 (sphrun.engine.state): S and B (State: the particle state sorted by cell, and
 a second buffer the reorder gathers into), K (Scratch), G (GridArrays), W
 (WallArrays), X (Pushes); prm is the immutable Params tuple
-(sphrun.engine.terms.PARAMS) and cnt the counters array (sphrun.engine.codes
+(sphrun.engine.terms.PARAMS) and counters the counters array (sphrun.engine.codes
 C_*).  The neighbour list is ns, nb, xref: particle i's candidates are
 nb[ns[i]:ns[i+1]-1], every particle within support + skin of it when the list
 was built from positions xref.  Boundary particles (BOUNDARY_PARTICLES) are the
@@ -406,7 +406,7 @@ def _transport(x, rhop, m, ns, nb, ab, prm):
             if r2 >= sup2 or r2 == 0.0:
                 continue
             r = math.sqrt(r2)
-            kb = transport_push(Vi2, (m[j] / rhop[j]) ** 2, _kernel_f(r * hinv, r, gn, hinv))
+            kb = transport_push(Vi2, m[j], rhop[j], _kernel_f(r * hinv, r, gn, hinv))
             b0 -= kb * d0
             b1 -= kb * d1
             b2 -= kb * d2
@@ -544,7 +544,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
             if TRANSPORT:
                 abi_r = ab[i, 0] * d0 + (ab[i, 1] * d1 if DIM >= 2 else 0.0) + (ab[i, 2] * d2 if DIM >= 3 else 0.0)
                 abj_r = ab[j, 0] * d0 + (ab[j, 1] * d1 if DIM >= 2 else 0.0) + (ab[j, 2] * d2 if DIM >= 3 else 0.0)
-                kb, abi_g, abj_g = transport_stress(Vi2, (m[j] / rhoj) ** 2, m[i], dt, abi_r, abj_r, f, rhoi, rhoj)
+                kb, abi_g, abj_g = transport_stress(Vi2, m[j], rhoj, m[i], dt, abi_r, abj_r, f, rhoi)
                 b0 += kb * (vi0 * abi_g + vp[j, 0] * abj_g)
                 if DIM >= 2:
                     b1 += kb * (vi1 * abi_g + vp[j, 1] * abj_g)
@@ -596,7 +596,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
 
 
 @njit(cache=True)
-def _evaluate(S, K, G, X, ns, nb, prm, cnt, t, dt):
+def _evaluate(S, K, G, X, ns, nb, prm, counters, t, dt):
     """Predict, then density, EOS and rates at time t on the sorted state.
 
     dt is the step that led to t (0 at the start: the predictor is the identity).
@@ -604,7 +604,7 @@ def _evaluate(S, K, G, X, ns, nb, prm, cnt, t, dt):
     _predict(S.v, S.rho, S.E, S.a, S.drho, S.dE, K.vp, K.rhop, K.Ep, K.p, K.c, K.pr, prm, dt)
     if ADAPTIVE_H:
         _smoothing_lengths(S.m, S.rho, K.hk, prm)
-        cnt[C_HMIN] = np.min(K.hk[:, 3])
+        counters[C_HMIN] = np.min(K.hk[:, 3])
     if SUMMATION:
         _summation_density(S.x, S.m, K.rhop, K.hk, ns, nb, prm)
         S.rho[:] = K.rhop
@@ -756,13 +756,13 @@ def observe(S, K, G, prm, obs, row):
 
 
 @njit(cache=True)
-def next_dt(prm, cnt, umax, cmax, amax):
+def next_dt(prm, counters, umax, cmax, amax):
     """Time step from the named limits (Monaghan 1992; Morris et al. 1997):
     convective C h/(c + |u|)max, force C_f sqrt(h/|a|max), viscous C_v h^2/nu,
     capped at dt_max (adaptive h: the smallest h).  Returns (dt, limit code)."""
     if prm.dt_fixed > 0.0:
         return prm.dt_fixed, LIMIT_FIXED
-    h = cnt[C_HMIN] if ADAPTIVE_H else prm.h
+    h = counters[C_HMIN] if ADAPTIVE_H else prm.h
     dt = np.inf
     lim = LIMIT_CONVECTIVE
     if cmax + umax > 0.0:
@@ -785,19 +785,19 @@ def next_dt(prm, cnt, umax, cmax, amax):
 
 # ------------------------------------------------------------ time stepping
 @njit(cache=True)
-def initialize(S, B, K, G, X, ns, nb, xref, prm, cnt, obs):
-    """Sort, neighbour list, density, EOS and rates at t = cnt[C_TIME] and the
+def initialize(S, B, K, G, X, ns, nb, xref, prm, counters, obs):
+    """Sort, neighbour list, density, EOS and rates at t = counters[C_TIME] and the
     first dt; obs[0] describes the initial state.  Returns (status, particle at
     fault, the neighbour list array nb)."""
     _sort(S, B, G)
     nb = build_list(B.x, B.cell, G, ns, nb, xref, prm)
-    _evaluate(B, K, G, X, ns, nb, prm, cnt, cnt[C_TIME], 0.0)
+    _evaluate(B, K, G, X, ns, nb, prm, counters, counters[C_TIME], 0.0)
     _hand_back(B, S)
     status, bad, amax = observe(S, K, G, prm, obs, 0)
-    dt, lim = next_dt(prm, cnt, obs[0, O_UMAX], obs[0, O_CMAX], amax)
-    cnt[C_DT_NEXT] = dt
-    cnt[C_LIMIT_NEXT] = lim
-    obs[0, O_TIME] = cnt[C_TIME]
+    dt, lim = next_dt(prm, counters, obs[0, O_UMAX], obs[0, O_CMAX], amax)
+    counters[C_DT_NEXT] = dt
+    counters[C_LIMIT_NEXT] = lim
+    obs[0, O_TIME] = counters[C_TIME]
     obs[0, O_DT] = 0.0
     obs[0, O_LIMIT] = lim
     obs[0, O_CFL] = 0.0
@@ -887,7 +887,7 @@ def _fastest(v, umax):
 
 
 @njit(cache=True)
-def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, cnt, t_stop, max_steps, obs, wrn):
+def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_steps, obs, wrn):
     """Kick-drift-kick leap-frog steps until time t_stop or max_steps.
 
     Per step (paper eqs. 21-22):
@@ -920,10 +920,10 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, cnt, t_stop, max_steps,
     if relist:  # the state was restored (or changed) since the list was built
         nb = _relist(cur, G, ns, nb, xref, prm)
     warn = int(prm.warn)
-    while steps < max_steps and cnt[C_TIME] < t_stop * (1.0 - 1e-12) and status == S_OK:
-        t = cnt[C_TIME]
-        dt = cnt[C_DT_NEXT]
-        lim = cnt[C_LIMIT_NEXT]
+    while steps < max_steps and counters[C_TIME] < t_stop * (1.0 - 1e-12) and status == S_OK:
+        t = counters[C_TIME]
+        dt = counters[C_DT_NEXT]
+        lim = counters[C_LIMIT_NEXT]
         if t + dt >= t_end * (1.0 - 1e-12):
             dt = t_end - t
             lim = LIMIT_END
@@ -934,10 +934,10 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, cnt, t_stop, max_steps,
             cur, buf = buf, cur
             flipped = not flipped
             nb = build_list(cur.x, cur.cell, G, ns, nb, xref, prm)
-        _evaluate(cur, K, G, X, ns, nb, prm, cnt, t + dt, dt)  # 4
+        _evaluate(cur, K, G, X, ns, nb, prm, counters, t + dt, dt)  # 4
         _kick_only(cur, prm, dt)                    # 5
         t = t + dt if lim != LIMIT_END else t_end
-        cnt[C_TIME] = t
+        counters[C_TIME] = t
         status, bad, amax = observe(cur, K, G, prm, obs, steps)  # 6
         umax = obs[steps, O_UMAX]
         cfl = umax * dt / prm.dx
@@ -946,28 +946,29 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, cnt, t_stop, max_steps,
         obs[steps, O_LIMIT] = lim
         obs[steps, O_REBUILT] = 1.0 if rebuilt else 0.0
         obs[steps, O_CFL] = cfl
-        obs[steps, O_COURANT] = (obs[steps, O_CMAX] + umax) * dt / (cnt[C_HMIN] if ADAPTIVE_H else prm.h)
+        h_now = counters[C_HMIN] if ADAPTIVE_H else prm.h
+        obs[steps, O_COURANT] = (obs[steps, O_CMAX] + umax) * dt / h_now
         if status == S_OK and not cfl <= prm.cfl_max:
             status = S_CFL
             bad = _fastest(cur.v, umax)
         if status == S_OK and prm.e_growth > 0.0:
             ek = obs[steps, O_EKIN]
-            if ek > cnt[C_E_SCALE]:
-                cnt[C_E_SCALE] = ek
-            growth = (ek + obs[steps, O_ETHERM] + obs[steps, O_EPOT] - cnt[C_E0]) / cnt[C_E_SCALE]
+            if ek > counters[C_E_SCALE]:
+                counters[C_E_SCALE] = ek
+            growth = (ek + obs[steps, O_ETHERM] + obs[steps, O_EPOT] - counters[C_E0]) / counters[C_E_SCALE]
             if not growth <= prm.e_growth:
                 status = S_ENERGY
                 bad = -1
         if status != S_OK and status != S_NONFINITE and (warn >> status) & 1:
             if wrn[status, 0] == 0:
-                wrn[status, 1] = cnt[C_TIME]
+                wrn[status, 1] = counters[C_TIME]
                 wrn[status, 2] = bad
             wrn[status, 0] += 1
             status = S_OK
             bad = -1
-        dtn, limn = next_dt(prm, cnt, umax, obs[steps, O_CMAX], amax)
-        cnt[C_DT_NEXT] = dtn
-        cnt[C_LIMIT_NEXT] = limn
+        dtn, limn = next_dt(prm, counters, umax, obs[steps, O_CMAX], amax)
+        counters[C_DT_NEXT] = dtn
+        counters[C_LIMIT_NEXT] = limn
         steps += 1
     if flipped:
         _hand_back(cur, buf)

@@ -64,20 +64,20 @@ def molteni_diffusion(coef, rhoi, rhoj, mj, f, r2, eta2):
 
 
 @njit(cache=True, inline="always")
-def transport_push(Vi2, Vj2, f):
+def transport_push(Vi2, mj, rhoj, f):
     """Transport-velocity acceleration (Adami, Hu & Adams 2013, J. Comput. Phys.
     241, eq. 13), per unit -p_b/m_i r_ij:
 
         a_b,i = -(p_b/m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij,  V = m/rho."""
-    return (Vi2 + Vj2) * f
+    return (Vi2 + (mj / rhoj) ** 2) * f
 
 
 @njit(cache=True, inline="always")
-def transport_stress(Vi2, Vj2, mi, dt, abi_r, abj_r, f, rhoi, rhoj):
+def transport_stress(Vi2, mj, rhoj, mi, dt, abi_r, abj_r, f, rhoi):
     """Artificial stress of advecting with u~ = u + dt/2 a_b (Adami, Hu & Adams
     2013, eq. 10): a_i += 1/m_i sum_j (V_i^2 + V_j^2) (A_i + A_j)/2 . grad_i W_ij,
     A = rho u (u~ - u).  Given abi_r = a_b,i . r_ij and abj_r = a_b,j . r_ij, it
     returns (k, gi, gj): the term is k (u_i gi + u_j gj)."""
     gi = abi_r * f * rhoi
     gj = abj_r * f * rhoj
-    return 0.25 * dt * (Vi2 + Vj2) / mi, gi, gj
+    return 0.25 * dt * (Vi2 + (mj / rhoj) ** 2) / mi, gi, gj
