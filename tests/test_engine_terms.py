@@ -154,9 +154,10 @@ def test_cache_key_hashes_every_engine_file_and_nothing_else(tmp_path, monkeypat
 def _diffusion_scene(delta, amplitude=5.0, waves=2):
     """A periodic 2D lattice at rest whose density varies as rho0 + A sin(k x)."""
     k = 2 * math.pi * waves / 1.0
+    block = {"kind": "lattice", "lo": [0.0, 0.0], "hi": [1.0, 0.2],
+             "fields": {"density": f"1000 + {amplitude} * sin({k} * x)"}}
     return scene(2, domain={"lo": [0.0, 0.0], "hi": [1.0, 0.2], "periodic": [True, True]},
-                 particles={"spacing": 0.01, "blocks": [{"kind": "lattice", "lo": [0.0, 0.0], "hi": [1.0, 0.2],
-                                                          "fields": {"density": f"1000 + {amplitude} * sin({k} * x)"}}]},
+                 particles={"spacing": 0.01, "blocks": [block]},
                  physics={"artificial_viscosity": None, "density_diffusion": {"delta": delta}}), k
 
 
