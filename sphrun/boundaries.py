@@ -27,18 +27,20 @@ MAX_VERTS = 64
 
 @dataclass
 class Walls:
-    """Struct-of-arrays wall set, as the compiled collision code reads it."""
+    """Struct-of-arrays wall set: the arrays of :class:`sphrun.engine.state.WallArrays`
+    (shapes and meanings documented there), as the compiled collision code reads
+    them, and ``owner``, the index of the config boundary each wall came from."""
 
-    point: np.ndarray     # (W, D)
-    normal: np.ndarray    # (W, D) unit, toward the fluid
-    nvert: np.ndarray     # (W,) int64, 0 = infinite plane
-    verts: np.ndarray     # (W, MAXV, D)
-    restitution: np.ndarray  # (W,)
-    friction: np.ndarray  # (W,)
-    two_sided: np.ndarray  # (W,) int8
-    solid: np.ndarray     # (W,) int64: id of the closed convex obstacle the wall bounds, -1 if none
-    exit_face: np.ndarray  # (W,) int8: a solid's face particles may be pushed out through
-    owner: np.ndarray     # (W,) index of the config boundary each wall came from
+    point: np.ndarray
+    normal: np.ndarray
+    nvert: np.ndarray
+    verts: np.ndarray
+    restitution: np.ndarray
+    friction: np.ndarray
+    two_sided: np.ndarray
+    solid: np.ndarray
+    exit_face: np.ndarray
+    owner: np.ndarray
 
     @property
     def count(self) -> int:
@@ -46,8 +48,7 @@ class Walls:
 
     def as_tuple(self) -> WallArrays:
         """The arrays the compiled collision code reads."""
-        return WallArrays(self.point, self.normal, self.nvert, self.verts, self.restitution,
-                          self.friction, self.two_sided, self.solid, self.exit_face)
+        return WallArrays(*(getattr(self, name) for name in WallArrays._fields))
 
 
 class _WallList:

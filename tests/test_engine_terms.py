@@ -16,7 +16,7 @@ from pydantic import BaseModel
 
 from sphrun import config as C
 from sphrun.engine import build, switches, terms
-from sphrun.engine.terms import PARAMS, SWITCHES, TERMS, EngineSpec, Params, general_spec, pack_params, variant
+from sphrun.engine.terms import PARAMS, SWITCHES, TERMS, Params, general_spec, pack_params, variant
 from sphrun.scenes import build_particles
 from sphrun.simulation import Simulation, engine_inputs, engine_spec
 

@@ -53,3 +53,20 @@ def test_grid_is_coarsened_for_sparse_domains_but_stays_exact():
     grid = make_grid([0, 0, 0], [1, 1, 1], 0.01, max_cells=1000)
     assert grid.total <= 1000 and np.all(1.0 / grid.inv_cell >= 0.01)
     assert neighbour_lists(x, [0] * 3, [1] * 3, 0.3, max_cells=1000) == brute_force_lists(x, 0.3)
+
+
+@pytest.mark.parametrize("dim,reach", [(1, 1), (2, 1), (2, 2), (3, 1)])
+def test_periodic_neighbours_match_nearest_image_brute_force(dim, reach):
+    rng = np.random.default_rng(dim * 10 + reach)
+    lo = np.zeros(dim)
+    hi = np.array([1.0, 0.8, 0.9][:dim])
+    x = lo + (hi - lo) * rng.random((300, dim))
+    x[:5] = hi - 1e-12  # particles on the seam
+    radius = 0.15
+    per = [True] * dim
+    if dim == 3:
+        per[2] = False  # mixed: periodic in x and y only
+    got = neighbour_lists(x, lo, hi, radius, reach=reach, periodic=per)
+    want = brute_force_lists(x, radius, period=[(h - l) if p else 0 for l, h, p in zip(lo, hi, per)])
+    assert got == want
+    assert sum(map(len, got)) > sum(map(len, brute_force_lists(x, radius)))  # pairs across the seam exist

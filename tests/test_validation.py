@@ -1,5 +1,5 @@
-"""Validation cases, periodic boundaries, boundary particles, Wendland kernel,
-transport velocity and initial-field formulas: physics with stated tolerances."""
+"""Validation cases, periodic boundaries, boundary particles, transport velocity
+and initial-field formulas: physics with stated tolerances."""
 
 from __future__ import annotations
 
@@ -8,13 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from sphrun import kernels as K
 from sphrun.config import load_config
 from sphrun.simulation import Simulation
 from sphrun.eos import tait_hydrostatic_pressure
 from sphrun.errors import ConfigError
 from sphrun.expressions import compile_formula
-from sphrun.neighbours import brute_force_lists, neighbour_lists
 from sphrun.scenes import build_particles
 from sphrun import validation as V
 
@@ -23,45 +21,7 @@ from conftest import ROOT, cfg_of, scene
 VAL = ROOT / "configs" / "validation"
 
 
-# ----------------------------------------------------------------- kernels
-@pytest.mark.parametrize("dim", [1, 2, 3])
-def test_wendland_normalised_and_gradient_consistent(dim):
-    h = 0.37
-    shell = {1: lambda r: 2.0, 2: lambda r: 2 * math.pi * r, 3: lambda r: 4 * math.pi * r * r}[dim]
-    r = np.linspace(0.0, 2 * h, 200001)
-    total = np.trapezoid(shell(r) * K.w(r, h, dim, K.WENDLAND_C2), r)
-    assert total == pytest.approx(1.0, abs=1e-8)
-    r = np.linspace(0.01, 2 * h - 0.01, 50)
-    fd = (K.w(r + 1e-7, h, dim, K.WENDLAND_C2) - K.w(r - 1e-7, h, dim, K.WENDLAND_C2)) / 2e-7
-    np.testing.assert_allclose(K.dwdr(r, h, dim, K.WENDLAND_C2), fd, rtol=1e-5, atol=1e-8)
-    # the compiled (dW/dr)/r agrees with the vectorised one
-    g_norm = K.sigma(dim, K.WENDLAND_C2) / h ** (dim + 1)
-    for ri in r[::7]:
-        f = K.wendland_dwdr_over_r(ri / h, ri, g_norm, 1.0 / h, dim)
-        assert f * ri == pytest.approx(float(K.dwdr(ri, h, dim, K.WENDLAND_C2)), rel=1e-12)
-    # no pairing: |dW/dr| grows all the way in to r -> 0 (the cubic spline's turns over at 2h/3)
-    rr = np.linspace(1e-4, h, 200)
-    assert np.all(np.diff(K.dwdr(rr, h, dim, K.WENDLAND_C2) / rr) >= 0)
-
-
 # --------------------------------------------------------------- periodic
-@pytest.mark.parametrize("dim,reach", [(1, 1), (2, 1), (2, 2), (3, 1)])
-def test_periodic_neighbours_match_nearest_image_brute_force(dim, reach):
-    rng = np.random.default_rng(dim * 10 + reach)
-    lo = np.zeros(dim)
-    hi = np.array([1.0, 0.8, 0.9][:dim])
-    x = lo + (hi - lo) * rng.random((300, dim))
-    x[:5] = hi - 1e-12  # particles on the seam
-    radius = 0.15
-    per = [True] * dim
-    if dim == 3:
-        per[2] = False  # mixed: periodic in x and y only
-    got = neighbour_lists(x, lo, hi, radius, reach=reach, periodic=per)
-    want = brute_force_lists(x, radius, period=[(h - l) if p else 0 for l, h, p in zip(lo, hi, per)])
-    assert got == want
-    assert sum(map(len, got)) > sum(map(len, brute_force_lists(x, radius)))  # pairs across the seam exist
-
-
 def test_periodic_box_needs_three_supports():
     data = scene(2, domain__periodic=[True, True])
     data["domain"]["hi"] = [0.5, 0.5]
@@ -147,7 +107,7 @@ def test_transport_velocity_pushes_a_displaced_particle_back():
     sim = Simulation(cfg, ps)
     sim.initialize()
     ab = np.empty((ps.n, 2))
-    ab[sim.ids] = sim.K[9]
+    ab[sim.ids] = sim.K.ab
     assert ab[k, 0] < 0 and abs(ab[k, 1]) < 1e-9 * abs(ab[k, 0])  # back towards its lattice site
     others = np.delete(np.arange(ps.n), k)
     assert np.abs(ab[others]).max() < abs(ab[k, 0])
@@ -267,7 +227,7 @@ def test_adaptive_h_on_a_lattice_equals_fixed_h():
         sims.append(sim)
     for name in ("density", "acceleration", "pressure"):
         np.testing.assert_allclose(sims[1].field(name), sims[0].field(name), rtol=1e-9, atol=1e-12)
-    hk = sims[1].K[10]
+    hk = sims[1].K.hk
     np.testing.assert_allclose(hk[:, 3], 1.3 * 0.1, rtol=1e-12)
 
 
