@@ -65,9 +65,12 @@ def test_inviscid_energy_is_conserved_to_second_order_in_dt():
 
 def test_viscous_dissipation_heats_the_fluid():
     """Morris viscosity with the energy equation: kinetic energy goes into thermal
-    energy, total energy kept to 1 % of the kinetic energy lost."""
+    energy, total energy kept to 1 % of the kinetic energy lost.  AV at alpha = beta = 0
+    adds nothing (bit for bit, tests/test_specialisation.py) and shares the momentum
+    test's engine variant."""
     data = scene(2, particles__blocks__0__perturb={"velocity": 0.3},
-                 physics={"artificial_viscosity": None, "viscosity": {"nu": 0.05}, "energy_equation": True},
+                 physics={"artificial_viscosity": {"alpha": 0.0, "beta": 0.0}, "viscosity": {"nu": 0.05},
+                          "energy_equation": True},
                  time={"end": 0.05, "dt": 2.5e-4}, material__energy=0.0)
     sim, obs = simulate(data)
     ek, et = obs[:, L.O_EKIN], obs[:, L.O_ETHERM]
