@@ -51,8 +51,8 @@ def _present(value) -> bool:
 class Switch:
     """One field of :class:`EngineSpec`: where its value comes from and what it compiles to.
 
-    ``of`` turns the value at config key ``key`` into the switch value (a
-    ``"@name"`` key is an input the front end computes).
+    ``of`` turns the value at config key ``key`` into the switch value (where
+    the key is absent or None, ``default``; an optional model's switch is off).
     """
 
     name: str
@@ -99,7 +99,7 @@ class Term:
     switch: Optional[Switch] = None
     active: Optional[Callable[[Any], bool]] = None
     params: tuple[Param, ...] = ()
-    arrays: tuple[str, ...] = ()
+    arrays: tuple[str, ...] | Callable[[Any], tuple[str, ...]] = ()  # names in ARRAYS (or a function of the spec)
 
     def is_active(self, spec) -> bool:
         if self.active is not None:
@@ -107,6 +107,10 @@ class Term:
         if self.switch is not None:
             return bool(getattr(spec, self.switch.name))
         return True
+
+    def needs(self, spec) -> tuple[str, ...]:
+        """The names of the per-particle arrays this term needs in a spec."""
+        return self.arrays(spec) if callable(self.arrays) else self.arrays
 
     def describe(self, spec) -> tuple[str, str, str]:
         """(title, equation, formula) for a spec."""
@@ -280,7 +284,7 @@ TERMS = (
     Term("buoyancy", "buoyancy: Foster and Metaxas 1997", "eq. 20",
          lambda s: "du_i/dt += -beta (T_i - T0) g, T = " + ("E / cv" if s.energy else "per-particle T"),
          "Foster & Metaxas 1997, Graph. Models Image Process. 58", switch=BUOYANCY,
-         arrays=("T",), params=(
+         arrays=lambda s: () if s.energy else ("T",), params=(  # with the energy equation T = E / cv
              Param("buoy_beta", "thermal expansion coefficient", "physics.buoyancy.beta", lo=0.0, unit="1/K"),
              Param("T0", "reference temperature", "physics.buoyancy.T0", lo=0.0, open=True, unit="K"),
          )),
@@ -378,11 +382,7 @@ class _SpecMethods:
 
     def arrays(self) -> list[Array]:
         """The per-particle arrays this variant allocates (others have length 0)."""
-        named = {a for t in self.active() for a in t.arrays}
-        if self.temp_field:
-            named.add("T")
-        elif "T" in named:
-            named.discard("T")  # buoyancy with the energy equation: T = E / cv
+        named = {a for t in self.active() for a in t.needs(self)}
         return [a for a in ARRAYS if a.always or a.name in named]
 
     def carries(self, name: str) -> bool:
@@ -453,12 +453,11 @@ def _lookup(cfg, key: str):
     return node
 
 
-def switches_of(cfg, inputs: Optional[dict] = None) -> dict[str, Any]:
+def switches_of(cfg) -> dict[str, Any]:
     """Every switch's value for a scene (``cfg`` is read through the switches' config keys)."""
-    inputs = inputs or {}
     out = {}
     for s in SWITCHES:
-        value = inputs[s.key[1:]] if s.key.startswith("@") else _lookup(cfg, s.key)
+        value = _lookup(cfg, s.key)
         out[s.name] = s.of(value) if value is not None or s.of is _present else s.default
     return out
 
