@@ -109,6 +109,8 @@ def test_spec_terms_fields_and_bytes_follow_the_registry():
     assert spec.terms()[2] == ("eos: Tait stiff gas", "eq. 11", "p = p0 ((rho/rho0)^gamma - 1), p0 = rho0 c0^2/gamma, "
                                "c^2 = c0^2 (rho/rho0)^(gamma-1)")
     assert all(isinstance(v, str) for t in spec.terms() for v in t)
+    wendland = engine_spec(cfg_of(scene(2, kernel={"kind": "wendland_c2", "hdx": 2.0})))
+    assert wendland.terms()[0][:2] == ("kernel: Wendland C2", "Dehnen & Aly 2012")
     # bytes: 2 x state (x, v, a, rho, m, ids, cell, drho, E, dE) + scratch (p, c, vp, rhop, pr, nnb, order, Ep)
     # + list (xref, offsets), in 2D float64
     assert terms.bytes_per_particle(spec) == 2 * (3 * 2 * 8 + 2 * 8 + 2 * 8 + 3 * 8) + (2 * 8 + 2 * 8 + 2 * 8

@@ -217,7 +217,8 @@ def _skin(v: dict) -> float:
 #: every term, in the order ``explain`` and output files list them
 TERMS = (
     Term("dimension", "dimension", "-", "", switch=DIM, active=lambda s: False),
-    Term("kernel", _kernel_title, "eqs. 3-4", _kernel_formula,
+    Term("kernel", _kernel_title, lambda s: "eqs. 3-4" if s.kernel == CUBIC_SPLINE else "Dehnen & Aly 2012",
+         _kernel_formula,
          "Monaghan & Lattanzio 1985 (cubic spline); Wendland 1995, Dehnen & Aly 2012 (Wendland C2)",
          switch=KERNEL, active=lambda s: True, params=(
              Param("hdx", "h in units of the spacing", "kernel.hdx", lo=0.5, hi=4.0, open=True),
