@@ -173,8 +173,9 @@ def explain(
     config: Path = typer.Argument(..., help="scene YAML file"),
     sets: List[str] = typer.Option([], "--set", help="override a config key: KEY=VALUE"),
 ):
-    """Print the model a scene runs: terms and their equations, fields, dt limits, memory."""
+    """Print the model a scene runs: terms and their equations, parameters, fields, dt limits, memory."""
     from .runner import plan
+    from .simulation import scene_parameters
 
     try:
         cfg = _load(config, sets)
@@ -187,6 +188,10 @@ def explain(
     out.print("terms (paper equation: formula):")
     for name, eq, formula in spec.terms():
         out.print(f"  {name:38s} {eq:13s} {formula}")
+    out.print("parameters (config key = value):")
+    for term, key, value, unit in scene_parameters(cfg, spec):
+        shown = f"{value:g}" if isinstance(value, float) else str(value)
+        out.print(f"  {term:24s} {key} = {shown}" + (f" {unit}" if unit else ""))
     out.print("fields carried: " + ", ".join(spec.fields()))
     tm = cfg.time
     if tm.dt is not None:

@@ -23,7 +23,7 @@ from .engine import codes as L
 from .engine.build import engine_module
 from .engine.kernels import SUPPORT
 from .engine.state import GridArrays, Pushes, Scratch, State
-from .engine.terms import ARRAY, EngineSpec, Params, pack_params, switches_of
+from .engine.terms import ARRAY, EngineSpec, Params, _lookup, pack_params, switches_of
 from .neighbours import make_grid
 from .scenes import ParticleSet
 
@@ -61,6 +61,21 @@ def engine_inputs(cfg: C.SceneConfig, particles: ParticleSet) -> tuple[EngineSpe
         np.array([f.acceleration for f in pushes], np.float64).reshape(-1, d),
     )
     return spec, prm, X
+
+
+def scene_parameters(cfg: C.SceneConfig, spec: EngineSpec) -> list[tuple[str, str, object, str]]:
+    """(term, config key, value, unit) of every config value an active term reads (the
+    time-step factors excepted: explain lists them with the limits), from the registry."""
+    out = []
+    for term in spec.active():
+        if term.name == "integrator":
+            continue
+        keys = dict.fromkeys(p.key for p in term.params if p.key is not None and not p.key.startswith("@"))
+        for key in keys:
+            value = _lookup(cfg, key)
+            if value is not None:
+                out.append((term.name, key, value, next(p.unit for p in term.params if p.key == key)))
+    return out
 
 
 def neighbour_list_entries(cfg: C.SceneConfig) -> float:

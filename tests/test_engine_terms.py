@@ -18,7 +18,7 @@ from sphrun import config as C
 from sphrun.engine import build, switches, terms
 from sphrun.engine.terms import PARAMS, SWITCHES, TERMS, Params, general_spec, pack_params, variant
 from sphrun.scenes import build_particles
-from sphrun.simulation import Simulation, engine_inputs, engine_spec
+from sphrun.simulation import Simulation, engine_inputs, engine_spec, scene_parameters
 
 from conftest import cfg_of, scene
 
@@ -221,3 +221,23 @@ def test_the_engine_package_imports_only_itself():
             elif isinstance(node, ast.Import):
                 assert not any(a.name.startswith("sphrun") and not a.name.startswith("sphrun.engine")
                                for a in node.names), path.name
+
+
+def test_explain_lists_each_active_terms_parameters_from_the_registry(tmp_path):
+    import subprocess
+    import sys
+
+    from conftest import write_yaml
+
+    data = scene(2, physics__viscosity={"nu": 1e-3}, physics__gravity=[0.0, -9.81])
+    rows = scene_parameters(cfg_of(data), engine_spec(cfg_of(data)))
+    assert ("viscosity", "physics.viscosity.nu", 1e-3, "m^2/s") in rows
+    assert ("gravity", "physics.gravity", [0.0, -9.81], "m/s^2") in rows
+    assert not any(term == "buoyancy" for term, *_ in rows)  # inactive terms list nothing
+    gas = scene(1, material={"eos": {"kind": "ideal_gas", "gamma": 1.4}, "energy": 1.0},
+                physics__energy_equation=True)
+    assert not any(key == "material.eos.c0" for _, key, *_ in scene_parameters(cfg_of(gas), engine_spec(cfg_of(gas))))
+    path = write_yaml(tmp_path / "s.yaml", data)
+    out = subprocess.run([sys.executable, "-m", "sphrun.cli", "explain", str(path)], capture_output=True, text=True)
+    assert out.returncode == 0
+    assert "  viscosity                physics.viscosity.nu = 0.001 m^2/s" in out.stdout

@@ -248,7 +248,8 @@ TERMS = (
              Param("p0", "Tait reference pressure rho0 c0^2 / gamma",
                    derive=lambda v: v["rho0"] * v["c0"] ** 2 / v["gamma"] if v["eos"] == TAIT else 0.0,
                    unit="Pa"),
-             Param("cv", "specific heat at constant volume (T = E / cv)", "material.cv", lo=0.0, open=True),
+             Param("cv", "specific heat at constant volume (T = E / cv)", "material.cv", lo=0.0, open=True,
+                   unit="J/(kg K)"),
          )),
     Term("momentum", "momentum: pressure gradient", "eqs. 13-14",
          lambda s: "du_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2" + (" + Pi_ij" if s.av else "")
