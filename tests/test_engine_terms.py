@@ -180,7 +180,9 @@ def test_density_diffusion_is_the_laplacian_of_the_density_and_conserves_volume(
     sum_i V_i drho_i/dt at round-off."""
     coarse, sim = _diffusion_rate_error(4)  # 25 spacings per wavelength
     fine, _ = _diffusion_rate_error(2)
-    assert fine < 0.01
+    # bound: the eta^2 = (0.1 h)^2 regulariser alone changes the nearest pairs' weight by
+    # eta^2 / dx^2 = (0.1 hdx)^2 = 1.7 %; the operator's own error is second order in k h
+    assert fine < (0.1 * 1.3) ** 2
     assert 3.0 < coarse / fine < 5.0  # halving k h divides the error by 4
     assert sim.spec.density_diffusion == terms.DIFFUSION_MOLTENI
     vol = sim.S.m / sim.S.rho
