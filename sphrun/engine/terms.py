@@ -193,11 +193,6 @@ FLOAT32 = Switch("float32", "run.precision", of=lambda v: v == "float32", runtim
                  doc="float32 particle arrays (no constant: numba specialises every function on the arrays' type)")
 
 
-def _needs_velocity(s) -> bool:
-    """Do the pair terms use the predicted velocity?"""
-    return s.av or s.visc or not s.summation or s.energy or s.transport
-
-
 def _kernel_title(s) -> str:
     return "kernel: cubic B-spline" if s.kernel == CUBIC_SPLINE else "kernel: Wendland C2"
 
@@ -359,17 +354,6 @@ Params.__doc__ = "The scene's real parameters, as the compiled engine reads them
 
 class _SpecMethods:
     """Everything an engine variant is derived from its switches."""
-
-    @property
-    def temp_field(self) -> bool:
-        """A per-particle temperature array: buoyancy without an energy equation."""
-        return self.buoyancy and not self.energy
-
-    @property
-    def needs_velocity(self) -> bool:
-        """Do the pair terms use the predicted velocity (AV, viscosity, continuity, energy,
-        transport velocity)?"""
-        return _needs_velocity(self)
 
     def active(self) -> list[Term]:
         return [t for t in TERMS if t.is_active(self)]
