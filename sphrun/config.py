@@ -220,11 +220,40 @@ class TransportVelocity(_Strict):
 
 class DensityDiffusion(_Strict):
     """Density diffusion (delta-SPH) in the continuity equation, against the pressure
-    noise of weakly compressible flows: Molteni & Colagrossi 2009 (Comput. Phys.
-    Commun. 180), drho_i/dt += 2 delta h c0 sum_j (rho_i - rho_j) (-r_ij . grad_i W_ij)/r^2 V_j."""
+    noise of weakly compressible flows, between fluid particles:
+    drho_i/dt += 2 delta h c0 sum_j [(rho_i - rho_j) - correction_ij] (-r_ij . grad_i W_ij)/r^2 V_j.
 
-    kind: Literal["molteni"] = Field("molteni", description="molteni: Molteni & Colagrossi 2009")
+    molteni: no correction (Molteni & Colagrossi 2009, Comput. Phys. Commun. 180);
+    antuono: the renormalised density gradient, (grad rho_i + grad rho_j)/2 . r_ij
+    (Antuono et al. 2010, Comput. Phys. Commun. 181; Marrone et al. 2011), which
+    vanishes for any linear density field; fourtakas: the hydrostatic density
+    difference (Fourtakas et al. 2019, Comput. Fluids 190; DualSPHysics' default),
+    so a tank at rest stays at rest."""
+
+    kind: Literal["molteni", "antuono", "fourtakas"] = Field(
+        "molteni", description="molteni (Molteni & Colagrossi 2009), antuono (Antuono et al. 2010, renormalised "
+                               "gradient) or fourtakas (Fourtakas et al. 2019, hydrostatic part subtracted)")
     delta: float = Field(0.1, ge=0.0, le=1.0, description="delta; 0.1 is the usual choice")
+
+
+class Shifting(_Strict):
+    """Particle shifting (Lind et al. 2012, J. Comput. Phys. 231, in the form of
+    Skillen et al. 2013 with the tensile term of Monaghan 2000), so particles
+    spread evenly instead of lining up into strings: each drift moves a fluid
+    particle by dr_i = -A h |u_i| dt grad C_i, with the concentration gradient
+    grad C_i = sum_j [1 + R (W_ij / W(dx))^n] grad_i W_ij V_j.  Near a free
+    surface (the divergence of the position, -sum_j r_ij . grad_i W_ij V_j,
+    below ``surface``; D inside the fluid) only the part along the surface is
+    kept (Lind et al. 2012).  Positions only: density and velocity are carried
+    unchanged (no Taylor correction)."""
+
+    kind: Literal["lind"] = Field("lind", description="lind: Lind et al. 2012 / Skillen et al. 2013")
+    coefficient: float = Field(2.0, gt=0.0, le=100.0, description="A, the shifting coefficient (DualSPHysics: 2)")
+    tensile: float = Field(0.2, ge=0.0, le=1.0, description="R, the tensile-term coefficient")
+    exponent: int = Field(4, ge=1, le=8, description="n, the tensile-term exponent")
+    surface: Optional[float] = Field(
+        None, gt=0.0, description="free-surface threshold on the divergence of the position; default 1.5 in 2D, "
+                                  "2.75 in 3D (0.75 D in 1D); set it above D to treat every particle as surface")
 
 
 class Physics(_Strict):
@@ -242,6 +271,10 @@ class Physics(_Strict):
     density_diffusion: Optional[DensityDiffusion] = Field(
         None, description="density diffusion (delta-SPH) in the continuity equation; needs a Tait fluid and "
                           "physics.density: continuity")
+    shifting: Optional[Shifting] = Field(None, description="particle shifting (Lind et al. 2012)")
+    wall_slip: Literal["no_slip", "free_slip"] = Field(
+        "no_slip", description="boundary particles: no_slip (artificial and physical viscosity act between fluid "
+                               "and wall, the wall at rest) or free_slip (no viscous term between fluid and wall)")
 
 
 # ----------------------------------------------------------------------- boundaries
@@ -385,6 +418,24 @@ class Run(_Strict):
                     "skin h; 0 rebuilds it every step")
 
 
+class Probe(_Strict):
+    """A probe: a fluid quantity read at a point (or averaged over a sensor) every
+    ``every`` seconds, by a Shepard-normalised SPH interpolation of the fluid
+    particles within the kernel support (boundary particles excluded):
+    q(x) = sum_f q_f W(x - x_f, h) V_f / sum_f W(x - x_f, h) V_f, V_f = m_f / rho_f.
+    With ``span`` the value is the mean over ``points`` points evenly spread on the
+    segment from at - span/2 to at + span/2 (a pressure sensor of finite size).
+    A point with no fluid within the support reads NaN (a dry probe)."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_\-]+$", description="the probe's name (unique in a scene)")
+    quantity: Literal["pressure", "density", "velocity"] = Field("pressure", description="what it reads")
+    at: Vec = Field(description="the point [m]")
+    span: Optional[Vec] = Field(None, description="a sensor's extent [m]: the segment at +- span/2")
+    points: int = Field(1, ge=1, le=1000, description="points averaged over the span")
+    every: Optional[float] = Field(None, gt=0.0, description="sampling interval [s]; default time.end / 1000 "
+                                                             "(sampled at the first step at or after each time)")
+
+
 class SceneConfig(_Strict):
     """A complete sphrun scene."""
 
@@ -402,6 +453,7 @@ class SceneConfig(_Strict):
     output: Output = Output()
     checks: Checks = Checks()
     run: Run = Run()
+    probes: list[Probe] = Field([], description="probes sampled during the run")
 
 
 def grid_reach(cfg: "SceneConfig") -> int:
@@ -532,6 +584,22 @@ def check_rules(cfg: SceneConfig) -> None:
             raise RuleError("physics.density_diffusion", "needs physics.density: continuity")
         if not isinstance(cfg.material.eos, Tait):
             raise RuleError("physics.density_diffusion", "needs a Tait fluid (its coefficient is delta h c0)")
+    if ph.density_diffusion is not None and ph.density_diffusion.kind == "fourtakas" and ph.gravity is None:
+        raise RuleError("physics.density_diffusion.kind", "fourtakas subtracts the hydrostatic part: it needs "
+                                                          "physics.gravity")
+    if ph.wall_slip != "no_slip" and not walls:
+        raise RuleError("physics.wall_slip", "applies to boundary particles: the scene has none")
+    if ph.shifting is not None and cfg.kernel.adaptive:
+        raise RuleError("physics.shifting", "does not combine with adaptive smoothing lengths")
+    names = set()
+    for i, pr in enumerate(cfg.probes):
+        vec(f"probes.{i}.at", pr.at)
+        vec(f"probes.{i}.span", pr.span)
+        if pr.name in names:
+            raise RuleError(f"probes.{i}.name", f"{pr.name!r} names another probe too")
+        names.add(pr.name)
+        if any(pr.at[k] < cfg.domain.lo[k] or pr.at[k] > cfg.domain.hi[k] for k in range(d)):
+            raise RuleError(f"probes.{i}.at", f"{pr.at} is outside the domain [{cfg.domain.lo}, {cfg.domain.hi}]")
     if ph.buoyancy is not None and ph.gravity is None:
         raise RuleError("physics.buoyancy", "needs physics.gravity (buoyancy acts against gravity)")
     for i, b in enumerate(cfg.boundaries):
