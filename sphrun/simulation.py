@@ -233,12 +233,17 @@ class Simulation:
     def checkpoint(self) -> tuple[dict[str, np.ndarray], dict]:
         """The complete engine state (sorted order) and the step/time counters."""
         arrays = dict(self.S._asdict())
-        if self.spec.transport:
-            arrays["ab"] = self.K.ab
+        for name in self._carried():  # scratch the next step reads (transport, shifting)
+            arrays[name] = getattr(self.K, name)
         arrays["xref"] = self.xref  # the neighbour list is rebuilt from it exactly
         cnt = self.counters
         return arrays, {"time": float(cnt[L.C_TIME]), "dt_next": float(cnt[L.C_DT_NEXT]),
                         "limit_next": float(cnt[L.C_LIMIT_NEXT]), "step": int(self.step)}
+
+    def _carried(self) -> list[str]:
+        """The scratch arrays computed at the end of a step and read by the next
+        (terms.Array.carried): checkpointed with the state."""
+        return [a.name for a in self.spec.arrays() if a.carried]
 
     def restore(self, arrays: dict[str, np.ndarray], attrs: dict) -> None:
         """Continue from a checkpoint taken by :meth:`checkpoint` (after initialize)."""
@@ -247,8 +252,8 @@ class Simulation:
             if src.shape != arr.shape or src.dtype != arr.dtype:
                 raise ValueError(f"checkpoint array {name} has shape {src.shape}, expected {arr.shape}")
             arr[...] = src
-        if self.spec.transport:
-            self.K.ab[...] = arrays["ab"]
+        for name in self._carried():
+            getattr(self.K, name)[...] = arrays[name]
         xref = arrays.get("xref")
         self.xref[...] = xref if xref is not None and xref.shape == self.xref.shape else self.S.x
         self.counters[[L.C_TIME, L.C_DT_NEXT, L.C_LIMIT_NEXT]] = (attrs["time"], attrs["dt_next"],

@@ -43,10 +43,10 @@ from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_so
 from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
 from sphrun.engine.kernels import (WENDLAND_C2, cubic_dwdr_over_r, cubic_dwdr_over_r_select, cubic_w,
                                    wendland_dwdr_over_r, wendland_dwdr_over_r_in_support, wendland_w)
-from sphrun.engine.pairs import (continuity, molteni_diffusion, monaghan_pi, morris_viscosity, transport_push,
-                                 transport_stress)
+from sphrun.engine.pairs import (antuono_correction, continuity, density_diffusion, hydrostatic_difference,
+                                 monaghan_pi, morris_viscosity, shifting_weight, transport_push, transport_stress)
 from sphrun.engine.switches import *  # noqa: F401,F403  sphrun: variant switches
-from sphrun.engine.terms import DIFFUSION_MOLTENI
+from sphrun.engine.terms import DIFFUSION_ANTUONO, DIFFUSION_FOURTAKAS, DIFFUSION_NONE
 
 # The pair loops may reassociate sums, fuse multiply-adds and ignore the sign of
 # zero (LLVM fast-math flags reassoc, contract, nsz), but keep IEEE NaN and
@@ -58,7 +58,7 @@ PAIR_MATH = {"reassoc", "contract", "nsz"}
 # the pair terms need the (predicted) velocity only for these terms
 CONTINUITY = not SUMMATION
 TEMP_FIELD = BUOYANCY and not ENERGY
-NEED_VP = AV or VISC or CONTINUITY or ENERGY or TRANSPORT
+NEED_VP = AV or VISC or CONTINUITY or ENERGY or TRANSPORT or SHIFTING
 PERIODIC = PERIODIC_X or PERIODIC_Y or PERIODIC_Z
 # the predicted density is final (no summation, no smoothing lengths from it):
 # the equation of state runs in the predictor's loop
@@ -419,7 +419,88 @@ def _transport(x, rhop, m, ns, nb, ab, prm):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
+def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
+    """Renormalised density gradient of each fluid particle (Antuono et al. 2010;
+    Randles & Libersky 1996), for density diffusion of kind antuono:
+        <grad rho>_i = L_i sum_j (rho_j - rho_i) grad_i W_ij V_j,
+        L_i = [sum_j r_ji (x) grad_i W_ij V_j]^-1,  V_j = m_j / rho_j,
+    over every neighbour (boundary particles carry the extrapolated density).
+    L_i makes the gradient exact for a linear field.  Where the matrix is close to
+    singular (det below 1e-3 of the full-support value 1: a particle with a few
+    neighbours on one side) the plain gradient is kept."""
+    hinv = 1.0 / prm.h
+    sup2 = prm.support2
+    gn = prm.gnorm
+    nf = prm.n_fluid
+    L0 = prm.period_x
+    L1 = prm.period_y
+    L2 = prm.period_z
+    for i in prange(x.shape[0]):
+        if BOUNDARY_PARTICLES and ids[i] >= nf:
+            for d in range(DIM):
+                gr[i, d] = 0.0
+            continue
+        xi0, xi1, xi2 = _position(x, i)
+        rhoi = rhop[i]
+        g0 = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        m00 = 0.0
+        m01 = 0.0
+        m02 = 0.0
+        m11 = 0.0
+        m12 = 0.0
+        m22 = 0.0
+        for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
+            j = nb[k]
+            d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
+            if r2 >= sup2 or r2 == 0.0:
+                continue
+            r = math.sqrt(r2)
+            fv = _kernel_f(r * hinv, r, gn, hinv) * m[j] / rhop[j]  # grad_i W_ij V_j = fv r_ij
+            dr = (rhop[j] - rhoi) * fv
+            g0 += dr * d0
+            g1 += dr * d1
+            g2 += dr * d2
+            m00 -= fv * d0 * d0  # r_ji (x) grad_i W_ij V_j = -fv r_ij (x) r_ij (symmetric)
+            m01 -= fv * d0 * d1
+            m02 -= fv * d0 * d2
+            m11 -= fv * d1 * d1
+            m12 -= fv * d1 * d2
+            m22 -= fv * d2 * d2
+        if DIM == 1:
+            det = m00
+            if abs(det) > 1e-3:
+                g0 = g0 / m00
+        elif DIM == 2:
+            det = m00 * m11 - m01 * m01
+            if abs(det) > 1e-3:
+                a0 = (m11 * g0 - m01 * g1) / det
+                g1 = (m00 * g1 - m01 * g0) / det
+                g0 = a0
+        else:
+            c00 = m11 * m22 - m12 * m12
+            c01 = m02 * m12 - m01 * m22
+            c02 = m01 * m12 - m02 * m11
+            det = m00 * c00 + m01 * c01 + m02 * c02
+            if abs(det) > 1e-3:
+                c11 = m00 * m22 - m02 * m02
+                c12 = m01 * m02 - m00 * m12
+                c22 = m00 * m11 - m01 * m01
+                a0 = (c00 * g0 + c01 * g1 + c02 * g2) / det
+                a1 = (c01 * g0 + c11 * g1 + c12 * g2) / det
+                g2 = (c02 * g0 + c12 * g1 + c22 * g2) / det
+                g0 = a0
+                g1 = a1
+        gr[i, 0] = g0
+        if DIM >= 2:
+            gr[i, 1] = g1
+        if DIM >= 3:
+            gr[i, 2] = g2
+
+
+@njit(cache=True, parallel=True, fastmath=PAIR_MATH)
+def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds,
            flo, fhi, ft0, ft1, facc, prm, t, dt):
     """Rates of change by gathering over each particle's neighbours.
 
@@ -427,12 +508,20 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
     artificial viscosity (17, pairs.monaghan_pi):
         a_i = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) grad_i W_ij
     Continuity, eq. (15) (pairs.continuity):  drho_i/dt = sum_j m_j u_ij . grad_i W_ij,
-        plus density diffusion (delta-SPH, pairs.molteni_diffusion) where switched on
+        plus density diffusion (delta-SPH, pairs.density_diffusion) between fluid particles
     Energy, eq. (16):      dE_i/dt = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) u_ij . grad_i W_ij
     Viscosity, eq. (19) in the form of Morris, Fox & Zhu 1997 (pairs.morris_viscosity),
         with its dissipation added to dE_i/dt so total energy is kept.
     Transport velocity (Adami, Hu & Adams 2013, pairs.transport_stress): the
         artificial stress of advecting with u~ = u + dt/2 ab (ab from _transport).
+    Free slip (FREE_SLIP): no artificial or physical viscosity between fluid and
+        boundary particles.
+    Shifting (Lind et al. 2012; Skillen et al. 2013): the shifting velocity
+        ds_i = -A h |u_i| grad C_i, grad C_i = sum_j [1 + R (W_ij/W(dx))^n] grad_i W_ij V_j,
+        only its part along the surface where the divergence of the position
+        -sum_j r_ij . grad_i W_ij V_j is below the threshold (normal n along
+        -sum_j grad_i W_ij V_j, the plain concentration gradient; Lind et al. 2012);
+        the next drift adds dt ds_i.
     Body forces: gravity g (a runtime value: 0 where a scene has none); buoyancy
         eq. (20) (Foster & Metaxas 1997) a_i += -beta_T (T_i - T0) g, T = E / cv;
         scripted pushes in a box and time window (a loop over none where a scene has none).
@@ -452,6 +541,15 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
     eta_f2 = prm.eta2 / (h * h)  # (eta / h)^2, for per-pair smoothing lengths
     nu = prm.nu
     diffusion = prm.diffusion
+    rho0 = prm.rho0
+    hydro_k = prm.hydro_k
+    inv_gamma = 1.0 / prm.gamma
+    wn = prm.wnorm
+    sh_a = prm.shift_a * h
+    sh_r = prm.shift_r
+    sh_n = prm.shift_n
+    sh_surf = prm.shift_surface
+    w_dx_inv = prm.w_dx_inv
     g0 = prm.g_x
     g1 = prm.g_y
     g2 = prm.g_z
@@ -474,6 +572,9 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
                 drho[i] = 0.0
             if ENERGY:
                 dE[i] = 0.0
+            if SHIFTING:
+                for d in range(DIM):
+                    ds[i, d] = 0.0
             nnb[i] = 0
             continue
         rhoi = rhop[i]
@@ -488,6 +589,13 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
         b1 = 0.0
         b2 = 0.0
         Vi2 = (m[i] / rhoi) ** 2 if TRANSPORT else 0.0
+        s0 = 0.0  # shifting: grad C_i, its plain sum (the surface normal) and the divergence of the position
+        s1 = 0.0
+        s2 = 0.0
+        q0 = 0.0
+        q1 = 0.0
+        q2 = 0.0
+        divr = 0.0
         cnt = 0
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
@@ -527,15 +635,25 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
                     f = cubic_dwdr_over_r_select(r * hinv, 1.0 / r, gn, hinv)
                 f = f if inside else 0.0
             if AV:
-                pij += monaghan_pi(r2, eta2, rhoi, rhoj, hij, udotr, ci, c[j], alpha, beta)
+                pi_ij = monaghan_pi(r2, eta2, rhoi, rhoj, hij, udotr, ci, c[j], alpha, beta)
+                if FREE_SLIP:  # no viscous term against the wall
+                    pi_ij = pi_ij if ids[j] < nf else 0.0
+                pij += pi_ij
             fac = m[j] * pij * f
             a0 -= fac * d0
             a1 -= fac * d1
             a2 -= fac * d2
             if CONTINUITY:
                 dr += continuity(m[j], f, udotr)
-                if DENSITY_DIFFUSION == DIFFUSION_MOLTENI:
-                    ddr = molteni_diffusion(diffusion, rhoi, rhoj, m[j], f, r2, eta2)
+                if DENSITY_DIFFUSION != DIFFUSION_NONE:
+                    rij = rhoi - rhoj
+                    if DENSITY_DIFFUSION == DIFFUSION_ANTUONO:
+                        gi_r = gr[i, 0] * d0 + (gr[i, 1] * d1 if DIM >= 2 else 0.0) + (gr[i, 2] * d2 if DIM >= 3 else 0.0)
+                        gj_r = gr[j, 0] * d0 + (gr[j, 1] * d1 if DIM >= 2 else 0.0) + (gr[j, 2] * d2 if DIM >= 3 else 0.0)
+                        rij -= antuono_correction(gi_r, gj_r)
+                    elif DENSITY_DIFFUSION == DIFFUSION_FOURTAKAS:
+                        rij -= hydrostatic_difference(rho0, hydro_k, g0 * d0 + g1 * d1 + g2 * d2, inv_gamma)
+                    ddr = density_diffusion(diffusion, rij, m[j], rhoj, f, r2, eta2)
                     if BOUNDARY_PARTICLES:  # between fluid particles only
                         ddr = ddr if ids[j] < nf else 0.0
                     dr += ddr
@@ -550,8 +668,20 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
                     b1 += kb * (vi1 * abi_g + vp[j, 1] * abj_g)
                 if DIM >= 3:
                     b2 += kb * (vi2 * abi_g + vp[j, 2] * abj_g)
+            if SHIFTING:
+                fv = f * m[j] / rhoj  # grad_i W_ij V_j = fv r_ij
+                sw = shifting_weight(_kernel_w(r * hinv, wn) if inside else 0.0, w_dx_inv, sh_r, sh_n) * fv
+                s0 += sw * d0
+                s1 += sw * d1
+                s2 += sw * d2
+                q0 += fv * d0
+                q1 += fv * d1
+                q2 += fv * d2
+                divr -= fv * r2
             if VISC:
                 kv = morris_viscosity(m[j], nu, rhoi, rhoj, f, r2, eta2)
+                if FREE_SLIP:
+                    kv = kv if ids[j] < nf else 0.0
                 a0 += kv * u0
                 a1 += kv * u1
                 a2 += kv * u2
@@ -561,6 +691,27 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab,
             a0 += b0
             a1 += b1
             a2 += b2
+        if SHIFTING:
+            k_s = -sh_a * math.sqrt(vi0 * vi0 + vi1 * vi1 + vi2 * vi2)
+            s0 *= k_s
+            s1 *= k_s
+            s2 *= k_s
+            if divr < sh_surf:  # near the free surface: only the part along it
+                qq = q0 * q0 + q1 * q1 + q2 * q2
+                if qq > 0.0:  # the normal n = -sum_j grad_i W_ij V_j / |.|: remove (s . n) n
+                    qn = 1.0 / math.sqrt(qq)
+                    n0 = q0 * qn
+                    n1 = q1 * qn
+                    n2 = q2 * qn
+                    sn = s0 * n0 + s1 * n1 + s2 * n2
+                    s0 -= sn * n0
+                    s1 -= sn * n1
+                    s2 -= sn * n2
+            ds[i, 0] = s0
+            if DIM >= 2:
+                ds[i, 1] = s1
+            if DIM >= 3:
+                ds[i, 2] = s2
         a0 += g0  # gravity: a runtime value, 0 where a scene has none
         a1 += g1
         a2 += g2
@@ -614,7 +765,10 @@ def _evaluate(S, K, G, X, ns, nb, prm, counters, t, dt):
         _transport(S.x, K.rhop, S.m, ns, nb, K.ab, prm)
     if BOUNDARY_PARTICLES:
         _boundary_pressure(S.x, K.vp, K.rhop, S.m, S.ids, K.p, K.c, K.pr, ns, nb, prm)
+    if DENSITY_DIFFUSION == DIFFUSION_ANTUONO:
+        _density_gradient(S.x, K.rhop, S.m, S.ids, ns, nb, K.gr, prm)
     _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb, K.ab,
+           K.gr, K.ds,
            X.lo, X.hi, X.t_start, X.t_end, X.acceleration, prm, t, dt)
 
 
@@ -828,11 +982,11 @@ def _kick(v, rho, E, a, drho, dE, ids, nf, dt):
 
 
 @njit(cache=True, parallel=True)
-def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ids, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, dt, gap, lo,
+def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ds, ids, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, dt, gap, lo,
                 prm):
     """The first half kick, then positions advanced a whole step with the
     half-step velocity (plus dt/2 ab with the transport velocity, Adami et al.
-    2013), then walls; along a periodic axis a particle leaving [lo, lo + L)
+    2013, and the shifting velocity ds of the last evaluation), then walls; along a periodic axis a particle leaving [lo, lo + L)
     re-enters at the other side.  Boundary particles do not move.  One loop for
     both: each parallel loop costs microseconds to start, which small scenes feel."""
     nf = prm.n_fluid
@@ -844,8 +998,12 @@ def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ids, wp, wnrm, wnv, wv, wr, w
         for d in range(DIM):
             if WALLS:
                 xo[i, d] = x[i, d]
-            if TRANSPORT:
+            if TRANSPORT and SHIFTING:
+                x[i, d] += dt * (v[i, d] + 0.5 * dt * ab[i, d] + ds[i, d])
+            elif TRANSPORT:
                 x[i, d] += dt * (v[i, d] + 0.5 * dt * ab[i, d])
+            elif SHIFTING:
+                x[i, d] += dt * (v[i, d] + ds[i, d])
             else:
                 x[i, d] += dt * v[i, d]
         if WALLS and not touches_no_wall(i, x, xo, wp, wnrm, wnv, ws):
@@ -864,7 +1022,7 @@ def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ids, wp, wnrm, wnv, wv, wr, w
 @njit(cache=True)
 def _step(S, K, G, W, prm, dt, gap):
     """Steps 1 and 2 of advance: the first half kick, the drift and the walls."""
-    _kick_drift(S.x, S.v, S.rho, S.E, S.a, S.drho, S.dE, K.xo, K.ab, S.ids, W.point, W.normal, W.nvert,
+    _kick_drift(S.x, S.v, S.rho, S.E, S.a, S.drho, S.dE, K.xo, K.ab, K.ds, S.ids, W.point, W.normal, W.nvert,
                 W.verts, W.restitution, W.friction, W.two_sided, W.solid, W.exit_face, dt, gap, G.lo, prm)
 
 

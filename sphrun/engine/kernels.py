@@ -63,6 +63,11 @@ def sigma(dim: int, kind: int = CUBIC_SPLINE) -> float:
         raise ValueError(f"dimension must be 1, 2 or 3 and kind a known kernel, got {dim}, {kind}") from None
 
 
+def kernel_shape(q: float, dim: int, kind: int) -> float:
+    """W h^D / sigma at q = r/h (the kernel's shape, plain Python, for parameters)."""
+    return float(cubic_w(q, 1.0) if kind == CUBIC_SPLINE else wendland_w(q, 1.0, dim))
+
+
 @njit(cache=True, inline="always")
 def cubic_w(q, w_norm):
     """W at q = r/h; ``w_norm = sigma / h^D``."""

@@ -51,16 +51,46 @@ def morris_viscosity(mj, nu, rhoi, rhoj, f, r2, eta2):
 
 
 @njit(cache=True, inline="always")
-def molteni_diffusion(coef, rhoi, rhoj, mj, f, r2, eta2):
-    """Density diffusion, delta-SPH of Molteni & Colagrossi 2009 (Comput. Phys.
-    Commun. 180, their eq. 9):
+def density_diffusion(coef, drho_ij, mj, rhoj, f, r2, eta2):
+    """Density diffusion (delta-SPH) of one pair; Molteni & Colagrossi 2009
+    (Comput. Phys. Commun. 180, their eq. 9) and its corrected forms:
 
         drho_i/dt += delta h c0 sum_j psi_ij . grad_i W_ij V_j,
-        psi_ij = 2 (rho_j - rho_i) r_ji / |r_ij|^2,  V_j = m_j / rho_j,
+        psi_ij = 2 (rho_j - rho_i + correction_ij) r_ji / |r_ij|^2,  V_j = m_j / rho_j,
 
-    which with grad_i W_ij = f r_ij is 2 delta h c0 (rho_i - rho_j) f r^2/(r^2 + eta^2) V_j
-    (``coef`` = delta h c0).  Antisymmetric in i, j, so sum_i V_i drho_i/dt is unchanged."""
-    return 2.0 * coef * (rhoi - rhoj) * f * r2 / (r2 + eta2) * mj / rhoj
+    which with grad_i W_ij = f r_ij is 2 delta h c0 drho_ij f r^2/(r^2 + eta^2) V_j,
+    drho_ij = rho_i - rho_j - correction_ij (``coef`` = delta h c0).  Molteni:
+    no correction; Antuono et al. 2010 (Comput. Phys. Commun. 181): the
+    renormalised gradient, :func:`antuono_correction`; Fourtakas et al. 2019
+    (Comput. Fluids 190): the hydrostatic part, :func:`hydrostatic_difference`.
+    Antisymmetric in i, j, so sum_i V_i drho_i/dt is unchanged."""
+    return 2.0 * coef * drho_ij * f * r2 / (r2 + eta2) * mj / rhoj
+
+
+@njit(cache=True, inline="always")
+def antuono_correction(gi_r, gj_r):
+    """Antuono et al. 2010 (eq. 5; Marrone et al. 2011, Comput. Methods Appl.
+    Mech. Engrg. 200, eq. 4): the part of rho_i - rho_j a linear density field
+    explains, (<grad rho>_i + <grad rho>_j)/2 . r_ij, given <grad rho>_i . r_ij
+    and <grad rho>_j . r_ij (the renormalised gradients, body._density_gradient)."""
+    return 0.5 * (gi_r + gj_r)
+
+
+@njit(cache=True, inline="always")
+def hydrostatic_difference(rho0, k, g_r, inv_gamma):
+    """Fourtakas et al. 2019 (eq. 14): the hydrostatic density difference of a
+    pair, rho^H_ij = rho0 ((1 + rho0 g . r_ij / p0)^(1/gamma) - 1), from the
+    inverse Tait law and p_i - p_j = rho0 g . r_ij at rest (``k`` = rho0 / p0,
+    ``g_r`` = g . r_ij)."""
+    return rho0 * ((1.0 + k * g_r) ** inv_gamma - 1.0)
+
+
+@njit(cache=True, inline="always")
+def shifting_weight(wij, w_dx_inv, tensile, n):
+    """The tensile factor of the concentration gradient (Monaghan 2000, J. Comput.
+    Phys. 159; as in Skillen et al. 2013): 1 + R (W_ij / W(dx))^n, so particles
+    closer than dx push apart harder."""
+    return 1.0 + tensile * (wij * w_dx_inv) ** n
 
 
 @njit(cache=True, inline="always")

@@ -42,7 +42,9 @@ class Scratch(NamedTuple):
     pr: np.ndarray     # (N,) p / rho^2
     nnb: np.ndarray    # (N,) int32 neighbours within the support
     part: np.ndarray   # (blocks, N_PART) partial observables per reduction block
-    ab: np.ndarray     # (N, D) transport-velocity acceleration
+    ab: np.ndarray     # (N, D) transport-velocity acceleration (read by the next drift)
+    gr: np.ndarray     # (N, D) renormalised density gradient (density diffusion of kind antuono)
+    ds: np.ndarray     # (N, D) shifting velocity (read by the next drift)
     hk: np.ndarray     # (N, 4) adaptive h: 1/h, sigma/h^D, sigma/h^(D+1), h
 
 

@@ -34,12 +34,14 @@ from typing import Any, Callable, Optional
 
 from .codes import CHECK_KEYS
 from .eos import IDEAL_GAS, TAIT
-from .kernels import CUBIC_SPLINE, KERNELS, SUPPORT, WENDLAND_C2, sigma
+from .kernels import CUBIC_SPLINE, KERNELS, SUPPORT, WENDLAND_C2, kernel_shape, sigma
 
 # density diffusion (delta-SPH) kinds, the values of the density_diffusion switch
 DIFFUSION_NONE = 0
 DIFFUSION_MOLTENI = 1
-DIFFUSION_KINDS = {"molteni": DIFFUSION_MOLTENI}
+DIFFUSION_ANTUONO = 2
+DIFFUSION_FOURTAKAS = 3
+DIFFUSION_KINDS = {"molteni": DIFFUSION_MOLTENI, "antuono": DIFFUSION_ANTUONO, "fourtakas": DIFFUSION_FOURTAKAS}
 
 
 def _present(value) -> bool:
@@ -129,6 +131,7 @@ class Array:
     dtype: str = "real"   # "real" (float64 or float32), "int64", "int32"
     label: Optional[str] = None
     always: bool = False  # carried by every variant (otherwise only where an active term names it)
+    carried: bool = False  # scratch computed at the end of a step and read by the next one: checkpointed
 
     def nbytes(self, spec) -> int:
         size = {"real": 4 if spec.float32 else 8, "int64": 8, "int32": 4}[self.dtype]
@@ -152,7 +155,9 @@ ARRAYS = (
     Array("T", "state", label="temperature"),
     Array("xo", "scratch", "D", label="position before the drift (walls)"),
     Array("vp", "scratch", "D", label="predicted velocity"),
-    Array("ab", "scratch", "D", label="transport-velocity acceleration"),
+    Array("ab", "scratch", "D", label="transport-velocity acceleration", carried=True),
+    Array("gr", "scratch", "D", label="renormalised density gradient (delta-SPH)"),
+    Array("ds", "scratch", "D", label="shifting velocity", carried=True),
     Array("ids", "state", dtype="int64", always=True),
     Array("cell", "state", dtype="int64", always=True),
     Array("rhop", "scratch", always=True),
@@ -185,6 +190,9 @@ WALLS = Switch("walls", "boundaries", of=_present, doc="wall collisions")
 ADAPTIVE_H = Switch("adaptive_h", "kernel.adaptive", doc="adaptive smoothing lengths")
 BOUNDARY_PARTICLES = Switch("boundary_particles", "particles.blocks", of=lambda blocks: any(b.boundary for b in blocks),
                             doc="fixed boundary particles")
+SHIFTING = Switch("shifting", "physics.shifting", of=_present, doc="particle shifting")
+FREE_SLIP = Switch("free_slip", "physics.wall_slip", of=lambda v: v == "free_slip",
+                   doc="free-slip boundary particles (no viscous term between fluid and wall)")
 TRANSPORT = Switch("transport", "physics.transport_velocity", of=_present, doc="transport velocity")
 PERIODIC = Switch("periodic", "domain.periodic", (False, False, False),
                   lambda v: tuple(bool(f) for f in (list(v or []) + [False] * 3)[:3]), doc="periodic axes")
@@ -202,6 +210,34 @@ def _kernel_formula(s) -> str:
         return f"W = sigma/h^{s.dim} {{1 - 3/2 s^2 + 3/4 s^3 | 1/4 (2 - s)^3}}, s = r/h, support 2h"
     return (f"W = sigma/h^{s.dim} " + ("t^3 (3/2 q + 1)" if s.dim == 1 else "t^4 (2 q + 1)")
             + ", t = 1 - q/2, q = r/h, support 2h")
+
+
+def _diffusion_title(s) -> str:
+    kind = {DIFFUSION_MOLTENI: "Molteni & Colagrossi 2009", DIFFUSION_ANTUONO: "Antuono et al. 2010",
+            DIFFUSION_FOURTAKAS: "Fourtakas et al. 2019"}.get(s.density_diffusion, "")
+    return "density diffusion: " + kind
+
+
+def _diffusion_equation(s) -> str:
+    return {DIFFUSION_MOLTENI: "their eq. 9", DIFFUSION_ANTUONO: "Antuono et al. 2010, eq. 5",
+            DIFFUSION_FOURTAKAS: "their eq. 14"}.get(s.density_diffusion, "")
+
+
+def _diffusion_formula(s) -> str:
+    core = "drho_i/dt += 2 delta h c0 sum_j (rho_i - rho_j{}) (-grad_i W_ij . r_ij)/(r^2 + eta^2) m_j/rho_j"
+    return core.format({DIFFUSION_MOLTENI: "", DIFFUSION_ANTUONO: " - (<grad rho>_i + <grad rho>_j)/2 . r_ij",
+                        DIFFUSION_FOURTAKAS: " - rho^H_ij"}.get(s.density_diffusion, "")) + {
+        DIFFUSION_MOLTENI: "",
+        DIFFUSION_ANTUONO: ", <grad rho>_i = L_i sum_j (rho_j - rho_i) grad_i W_ij V_j, "
+                           "L_i = [sum_j r_ji (x) grad_i W_ij V_j]^-1",
+        DIFFUSION_FOURTAKAS: ", rho^H_ij = rho0 ((1 + rho0 g . r_ij / p0)^(1/gamma) - 1)",
+    }.get(s.density_diffusion, "") + "; between fluid particles"
+
+
+def _surface_default(dim: int) -> float:
+    """Free-surface threshold of the divergence of the position (D inside the fluid):
+    DualSPHysics' 1.5 in 2D and 2.75 in 3D, and 0.75 D in 1D."""
+    return {1: 0.75, 2: 1.5, 3: 2.75}[dim]
 
 
 def _skin(v: dict) -> float:
@@ -266,13 +302,36 @@ TERMS = (
          "Morris, Fox & Zhu 1997, J. Comput. Phys. 136", switch=VISC, arrays=("vp",), params=(
              Param("nu", "kinematic viscosity", "physics.viscosity.nu", lo=0.0, unit="m^2/s"),
          )),
-    Term("density_diffusion", "density diffusion: Molteni & Colagrossi 2009", "their eq. 9",
-         "drho_i/dt += 2 delta h c0 sum_j (rho_i - rho_j) (-grad_i W_ij . r_ij)/(r^2 + eta^2) m_j/rho_j",
-         "Molteni & Colagrossi 2009, Comput. Phys. Commun. 180", switch=DIFFUSION, params=(
+    Term("density_diffusion", _diffusion_title, _diffusion_equation, _diffusion_formula,
+         "Molteni & Colagrossi 2009, Comput. Phys. Commun. 180; Antuono et al. 2010, Comput. Phys. Commun. 181 "
+         "and Marrone et al. 2011, Comput. Methods Appl. Mech. Engrg. 200 (antuono); Fourtakas et al. 2019, "
+         "Comput. Fluids 190 (fourtakas)", switch=DIFFUSION,
+         arrays=lambda s: ("gr",) if s.density_diffusion == DIFFUSION_ANTUONO else (), params=(
              Param("delta", "delta-SPH coefficient", "physics.density_diffusion.delta", lo=0.0, hi=1.0),
              Param("diffusion", "delta h c0, the diffusion coefficient of the density",
                    derive=lambda v: v["delta"] * v["h"] * v["c0"], unit="m^2/s"),
+             Param("hydro_k", "rho0 / p0, for the hydrostatic density difference (fourtakas)",
+                   derive=lambda v: v["rho0"] / v["p0"] if v["p0"] > 0.0 else 0.0, unit="s^2/m^2"),
          )),
+    Term("shifting", "particle shifting: Lind et al. 2012", "Skillen et al. 2013, eq. 8",
+         "x_i += dt s_i, s_i = -A h |u_i| sum_j [1 + R (W_ij/W(dx))^n] grad_i W_ij V_j; "
+         "only the part along the surface where -sum_j r_ij . grad_i W_ij V_j < threshold",
+         "Lind, Xu, Stansby & Rogers 2012, J. Comput. Phys. 231; Skillen et al. 2013, Comput. Methods Appl. "
+         "Mech. Engrg. 265; Monaghan 2000, J. Comput. Phys. 159 (tensile term)", switch=SHIFTING,
+         arrays=("ds", "vp"), params=(
+             Param("shift_a", "A, the shifting coefficient", "physics.shifting.coefficient", lo=0.0, hi=100.0,
+                   open=True),
+             Param("shift_r", "R, the tensile-term coefficient", "physics.shifting.tensile", lo=0.0, hi=1.0),
+             Param("shift_n", "n, the tensile-term exponent", "physics.shifting.exponent", default=4.0, lo=1.0,
+                   hi=8.0),
+             Param("shift_surface", "free-surface threshold on the divergence of the position",
+                   "physics.shifting.surface", default=lambda v: _surface_default(v["dim"]), lo=0.0, open=True),
+             Param("w_dx_inv", "1 / W(dx), the tensile term's reference",
+                   derive=lambda v: 1.0 / (v["wnorm"] * kernel_shape(1.0 / v["hdx"], v["dim"], v["kernel"]))),
+         )),
+    Term("free_slip", "boundary particles: free slip", "-",
+         "no artificial or physical viscosity between fluid and boundary particles",
+         "Adami, Hu & Adams 2012, J. Comput. Phys. 231 (section 2.3)", switch=FREE_SLIP),
     Term("gravity", "gravity", "eq. 7", "du_i/dt += g", switch=GRAVITY, params=(
         Param("g_x", "gravity, x", "physics.gravity", index=0, unit="m/s^2"),
         Param("g_y", "gravity, y", "physics.gravity", index=1, unit="m/s^2"),
@@ -417,7 +476,7 @@ def general_spec(dim: int = 3, **overrides) -> "EngineSpec":
     """The general build of a dimension: every term on (the body's default switches)."""
     on = dict(dim=dim, summation=False, energy=True, eos=TAIT, av=True, visc=True,
               density_diffusion=DIFFUSION_MOLTENI, gravity=True, buoyancy=True, external=True, walls=True,
-              adaptive_h=False, boundary_particles=True, transport=True, periodic=(True, True, True),
+              adaptive_h=False, boundary_particles=True, shifting=True, free_slip=True, transport=True, periodic=(True, True, True),
               kernel=WENDLAND_C2, float32=False)
     on.update(overrides)
     return EngineSpec(**on)
