@@ -115,6 +115,8 @@ def _summary(r) -> None:
         f"momentum      |dP| = {r.momentum_drift:.3e} kg m/s",
         f"max |rho-rho0|/rho0  {r.max_density_deviation:.3e}",
     ]
+    if r.probes:
+        lines.append("probes        " + ", ".join(f"{k} {v} samples" for k, v in r.probes.items()))
     if r.failed_particles:
         lines.append(f"particles at fault  {r.failed_particles}")
     for w in r.warnings:
@@ -228,6 +230,8 @@ def info(run_path: Path = typer.Argument(..., help="a run folder or its trajecto
               "host", "command_line", "created"):
         out.print(f"  {k:15s} {tr.parameters.get(k, '')}")
     out.print("  terms: " + "; ".join(tr.terms))
+    if tr.probes:
+        out.print("  probes: " + ", ".join(f"{k} {len(t)} samples" for k, (t, _) in tr.probes.items()))
 
 
 @app.command()

@@ -23,6 +23,10 @@ name the file's parts through this module.  The layout is H5MD 1.1
     /checkpoint                current = the committed slot; 0/, 1/: the engine state
                                (datasets) and its scalars (attributes), plus frames and
                                observed_steps, the extent of the file at that checkpoint
+    /probes/<name>/{step,time,value}   one row per sample of a probe (sphrun.probes):
+                               value [k] or [k][D] (velocity); attributes quantity, at,
+                               span, points, every, smoothing_length.  Not H5MD: the
+                               samples of one probe share its own step/time
 
 Every field and observable has a ``unit`` attribute on its value (:data:`UNITS`).
 """
@@ -43,6 +47,7 @@ CONFIG = "parameters/config"
 TERMS = "parameters/terms"
 SUMMARY = "parameters/summary"
 CHECKPOINT = "checkpoint"
+PROBES = "probes"
 
 #: members of every time series (a field, the box edges, an observable)
 STEP, TIME, VALUE = "step", "time", "value"
@@ -72,6 +77,12 @@ WARNINGS = "warnings"                # summary attribute
 CHECKPOINT_CURRENT = "current"
 CHECKPOINT_FRAMES = "frames"
 CHECKPOINT_OBSERVED = "observed_steps"
+PROBE_QUANTITY = "quantity"          # on probes/<name>: pressure | density | velocity
+PROBE_AT = "at"                      # the probe's point [m]
+PROBE_SPAN = "span"                  # a sensor's extent [m] (zeros: a point)
+PROBE_POINTS = "points"              # points averaged over the span
+PROBE_EVERY = "every"                # the sampling interval [s]
+PROBE_H = "smoothing_length"         # the h of the interpolation [m]
 
 UNITS = {
     "position": "m", "velocity": "m s-1", "density": "kg m-3", "pressure": "Pa",
@@ -87,6 +98,11 @@ def field(name: str) -> str:
 def observable(name: str) -> str:
     """The group of a per-step observable (``observables/<name>``)."""
     return f"{OBSERVABLES}/{name}"
+
+
+def probe(name: str) -> str:
+    """The group of one probe's samples (``probes/<name>``)."""
+    return f"{PROBES}/{name}"
 
 
 def checkpoint_slot(slot: int) -> str:

@@ -11,14 +11,20 @@ appended and flushed as the run goes, so a crash or a kill keeps everything
 written up to the last flush, and ``status`` says how the run ended
 (``running``, ``completed``, ``unstable``, ``interrupted``, ``failed``).
 The XDMF sidecar is rewritten (atomically) after every frame, so ParaView and
-VisIt open the run directly, also while it runs.
+VisIt open the run directly, also while it runs.  Observables and probe samples
+(:mod:`sphrun.probes`, ``/probes/<name>``) are kept in memory as they come and
+appended to the file before each frame, checkpoint and status write (and
+whenever :data:`PENDING_ROWS` of them have gathered), so they are flushed with
+the frames at the cost of one dataset resize per frame rather than per chunk of
+steps; a resume drops those written after the checkpoint.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import h5py
 import numpy as np
@@ -26,10 +32,14 @@ import numpy as np
 from . import checkpoint
 from . import h5layout as H
 from . import layout as L
+from . import probes as P
 from .h5layout import UNITS  # noqa: F401 - the units of the stored quantities, also read from here
 from .xdmf import write_xdmf, xdmf_text  # noqa: F401 - xdmf_text: the sidecar's text, also read from here
 
 _STR = h5py.string_dtype()
+
+#: observable rows (or samples of one probe) kept in memory before they are written
+PENDING_ROWS = 4096
 
 
 def _append(ds: h5py.Dataset, value) -> None:
@@ -114,6 +124,10 @@ class TrajectoryWriter:
         f.create_dataset(H.TERMS, data=np.array(terms, dtype=_STR))
         for k, v in provenance.items():
             pa.attrs[k] = v if v is not None else ""
+        self._probes: dict[str, tuple] = {}
+        self._pending: dict[str, tuple[list, list, list]] = {}
+        self._pending_obs: list[tuple[int, np.ndarray]] = []
+        self._pending_rows = 0
         self.set_status("running")
         self.f.flush()
         self.xmf_path = self.path.with_suffix(".xmf")
@@ -131,8 +145,37 @@ class TrajectoryWriter:
                                 chunks=(4096, *shape))
 
     # -- writing ------------------------------------------------------------------
+    def add_probes(self, specs: Sequence["P.ProbeSpec"], h: float) -> None:
+        """Create the groups of probes the file does not hold yet (``/probes/<name>``)."""
+        self._probes.update(P.create_groups(self.f, specs, h))
+        self.f.flush()
+
+    def append_probe(self, name: str, step: int, time: float, value) -> None:
+        """Add one sample of a probe; it reaches the file with the next frame,
+        checkpoint or status write (and is flushed with it)."""
+        st, tm, va = self._pending.setdefault(name, ([], [], []))
+        st.append(int(step))
+        tm.append(float(time))
+        va.append(np.asarray(value, np.float64))
+        if len(st) >= PENDING_ROWS:
+            self._write_pending()
+
+    def _write_pending(self) -> None:
+        """Append the observables and probe samples kept in memory to their datasets (no flush)."""
+        if self._pending_obs:
+            self._write_observables()
+        for name, (st, tm, va) in self._pending.items():
+            P.append(self._probes[name], st, tm, va)
+        self._pending.clear()
+
+    def probe_counts(self) -> dict[str, int]:
+        """Samples of each probe so far (in the file and pending), by name."""
+        return {name: int(ds[0].shape[0]) + len(self._pending.get(name, ((),))[0])
+                for name, ds in self._probes.items()}
+
     def write_frame(self, step: int, time: float, data: dict[str, np.ndarray]) -> None:
         """Append one frame (fields in particle-id order) and flush."""
+        self._write_pending()
         for name in self.fields:
             _append(self._value[name], data[name])
         _append(self._edges, self.domain_hi - self.domain_lo)
@@ -143,13 +186,25 @@ class TrajectoryWriter:
         self.write_xdmf()
 
     def append_observables(self, first_step: int, obs: np.ndarray) -> None:
-        """Append per-step observable rows (steps first_step, first_step + 1, ...)."""
+        """Add per-step observable rows (steps first_step, first_step + 1, ...); they
+        reach the file with the next frame, checkpoint or status write."""
         k = obs.shape[0]
         if k == 0:
             return
+        self._pending_obs.append((int(first_step), np.array(obs, dtype=np.float64)))
+        self._pending_rows += k
+        if self._pending_rows >= PENDING_ROWS:
+            self._write_pending()
+
+    def _write_observables(self) -> None:
+        steps = np.concatenate([np.arange(s, s + o.shape[0]) for s, o in self._pending_obs])
+        obs = np.concatenate([o for _, o in self._pending_obs])
+        self._pending_obs.clear()
+        self._pending_rows = 0
+        k = obs.shape[0]
         n0 = self._obs_step.shape[0]
         self._obs_step.resize(n0 + k, axis=0)
-        self._obs_step[n0:] = np.arange(first_step, first_step + k)
+        self._obs_step[n0:] = steps
         self._obs_time.resize(n0 + k, axis=0)
         self._obs_time[n0:] = obs[:, L.O_TIME]
         for col, name in L.OBS_NAMES.items():
@@ -167,7 +222,9 @@ class TrajectoryWriter:
         """Write the engine state into the spare checkpoint slot and flush; returns the slot.
 
         The slot becomes the valid checkpoint with :meth:`commit_checkpoint`,
-        once the frame written right after it is flushed (:mod:`sphrun.checkpoint`)."""
+        once the frame written right after it is flushed (:mod:`sphrun.checkpoint`).
+        Observables and probe samples kept in memory are written first (and flushed with it)."""
+        self._write_pending()
         return checkpoint.write(self.f, arrays, attrs, frames=self.frames + 1,  # counts the frame written after
                                 observed_steps=self._obs_step.shape[0])
 
@@ -177,7 +234,8 @@ class TrajectoryWriter:
     @classmethod
     def reopen(cls, path: Path) -> "TrajectoryWriter":
         """Open an existing trajectory to continue it from its checkpoint: frames and
-        observables written after the checkpoint are dropped."""
+        observables written after the checkpoint are dropped, and so are probe
+        samples after the checkpoint's step (the step of its frame)."""
         self = cls.__new__(cls)
         self.path = Path(path)
         self.f = h5py.File(self.path, "r+")
@@ -204,6 +262,13 @@ class TrajectoryWriter:
         for ds in (self._obs_step, self._obs_time, *self._obs.values()):
             ds.resize(nobs, axis=0)
         self.frames = frames
+        last_step = int(self._step[frames - 1])  # the frame written with the checkpoint
+        self._probes = P.existing(f)
+        self._pending = {}
+        self._pending_obs = []
+        self._pending_rows = 0
+        for ds in self._probes.values():
+            P.truncate(ds, last_step)
         return self
 
     def read_checkpoint(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -211,6 +276,7 @@ class TrajectoryWriter:
 
     def read_observables(self) -> np.ndarray:
         """The observables written so far, as rows in the engine's obs layout."""
+        self._write_pending()
         k = self._obs_step.shape[0]
         obs = np.zeros((k, L.N_OBS))
         obs[:, L.O_TIME] = self._obs_time[...]
@@ -222,6 +288,7 @@ class TrajectoryWriter:
 
     def set_status(self, status: str, reason: str = "", step: int = -1, time: float = float("nan"),
                    particles: Optional[np.ndarray] = None) -> None:
+        self._write_pending()
         pa = self.f[H.PARAMETERS]
         pa.attrs[H.STATUS] = status
         pa.attrs[H.STATUS_REASON] = reason
@@ -241,7 +308,10 @@ class TrajectoryWriter:
 
     def close(self) -> None:
         if self.f.id.valid:
-            self.f.close()
+            try:
+                self._write_pending()
+            finally:
+                self.f.close()
 
     def write_xdmf(self) -> None:
         """(Re)write the XDMF 3 sidecar for the frames written so far."""
@@ -299,6 +369,12 @@ class Trajectory:
     @property
     def pressure(self) -> np.ndarray:
         return self.fields["pressure"]
+
+    @cached_property
+    def probes(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The run's probes: name -> (time [s], value), read on first use
+        (:func:`sphrun.probes.read_probes`; empty for a run without probes)."""
+        return P.read_probes(self.path)
 
 
 def _s(v: Any) -> Any:

@@ -7,6 +7,7 @@ For each run folder (one holding ``trajectory.h5``) :func:`report_run` writes
 * ``timeseries.png``: kinetic, thermal, potential and total energy; the CFL
   number u_max dt/dx with its bound; max |rho - rho0|/rho0; dt coloured by its
   limiting criterion; particles inside the container and escaped,
+* ``probes.png`` for a run with probes: each probe's series against time,
 * ``report.md`` and a self-contained ``report.html`` (images inlined) with the
   metrics table and the stability verdict,
 * ``animation.gif`` on request.
@@ -253,6 +254,39 @@ def timeseries_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     return path
 
 
+def probes_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Optional[Path]:
+    """Each probe's series against time, one panel per probe (velocity: a line per
+    component); None for a run without probes."""
+    from .probes import UNITS as PROBE_UNITS
+
+    series = tr.probes
+    if not series:
+        return None
+    kinds = {p.name: p for p in cfg.probes}
+    fig, axs = plt.subplots(len(series), 1, figsize=(8, 2.6 * len(series) + 0.6), sharex=True, squeeze=False)
+    for ax, (name, (t, v)) in zip(axs[:, 0], series.items()):
+        pr = kinds.get(name)
+        quantity = pr.quantity if pr is not None else "value"
+        unit = PROBE_UNITS.get(quantity, "")
+        if v.ndim == 2:
+            for k in range(v.shape[1]):
+                ax.plot(t, v[:, k], lw=1.0, label="xyz"[k])
+            ax.legend(loc="best")
+        else:
+            ax.plot(t, v, lw=1.0)
+        where = f"at {list(pr.at)}" + (f", span {list(pr.span)} ({pr.points} points)" if pr.span else "") \
+            if pr is not None else ""
+        dry = "  (dry: NaN throughout)" if len(v) and np.all(np.isnan(v)) else ""
+        ax.set_title(f"{name}: {quantity} {where}{dry}", fontsize=9)
+        ax.set_ylabel(f"{quantity} [{unit}]")
+    axs[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(f"{cfg.name}: probes (Shepard interpolation of the fluid particles)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
 def animation(tr: Trajectory, cfg: C.SceneConfig, path: Path, fps: int = 10) -> Path:
     """A GIF of the side view (2D/3D) or of the density profile (1D), one frame per output."""
     from matplotlib.animation import FuncAnimation, PillowWriter
@@ -336,7 +370,8 @@ def report_run(run_dir: str | Path, animate: bool = False) -> RunReport:
     m = metrics(tr, cfg)
     snap = snapshot_figure(tr, cfg, run_dir / "snapshots.png")
     ts = timeseries_figure(tr, cfg, run_dir / "timeseries.png")
-    files = [snap, ts]
+    pf = probes_figure(tr, cfg, run_dir / "probes.png")
+    files = [snap, ts] + ([pf] if pf else [])
     gif = None
     if animate:
         gif = animation(tr, cfg, run_dir / "animation.gif")
@@ -346,6 +381,8 @@ def report_run(run_dir: str | Path, animate: bool = False) -> RunReport:
           + (f" ({tr.status_reason})" if tr.status_reason else ""), "", _md_table([metric_row(m)]), "",
           f"Verdict: **{m.verdict}**", "", rules, "", "Active terms: " + "; ".join(tr.terms), "",
           "![snapshots](snapshots.png)", "", "![time series](timeseries.png)", ""]
+    if pf:
+        md += ["![probes](probes.png)", ""]
     if gif:
         md += ["![animation](animation.gif)", ""]
     (run_dir / "report.md").write_text("\n".join(md))
@@ -355,6 +392,8 @@ def report_run(run_dir: str | Path, animate: bool = False) -> RunReport:
     body += [f"<li>{'PASS' if m.checks[k] else '<b>FAIL</b>'}: {html.escape(v)}</li>" for k, v in VERDICT_RULES.items()]
     body += ["</ul>", f"<p>Active terms: {html.escape('; '.join(tr.terms))}</p>",
              f'<img alt="snapshots" src="{data_uri(snap)}">', f'<img alt="time series" src="{data_uri(ts)}">']
+    if pf:
+        body.append(f'<img alt="probes" src="{data_uri(pf)}">')
     if gif:
         body.append(f'<img alt="animation" src="{data_uri(gif)}">')
     (run_dir / "report.html").write_text(html_page(m.name, body, _CSS))

@@ -7,6 +7,9 @@ as it goes, checks stability every step, and ends with a :class:`RunResult`
 unstable step stops the run with status ``unstable`` after writing the last
 good state as a final frame; SIGINT/SIGTERM stop it at the next chunk boundary
 with status ``interrupted``; any other error marks the file ``failed``.
+Probes (:mod:`sphrun.probes`) are sampled at t = 0 and at the first step at or
+after each multiple of their interval: the run loop passes the next sample time
+to the engine as a stop time, which never changes a step.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from .engine import EngineSpec, bytes_per_particle
 from .simulation import Simulation, engine_spec, neighbour_list_entries
 from .errors import OutputError, SphrunError
 from .io import TrajectoryWriter
+from .probes import ProbeSampler, Schedule, check_probes
 from .scenes import build_particles, check_memory, count_particles
 from .verdict import energy_drift
 
@@ -77,6 +81,7 @@ class RunResult:
     failed_particles: list[int] = field(default_factory=list)
     compile_time: float = 0.0   # wall time of engine set-up and the first rate evaluation
     warnings: list[str] = field(default_factory=list)
+    probes: dict[str, int] = field(default_factory=dict)  # samples of each probe in the file
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -96,6 +101,7 @@ class ScenePlan:
 
 def plan(cfg: C.SceneConfig, source: str = "<config>") -> ScenePlan:
     walls = build_walls(cfg, source)
+    check_probes(cfg, source)
     spec = engine_spec(cfg)
     return ScenePlan(walls, spec, count_particles(cfg), bytes_per_particle(spec, neighbour_list_entries(cfg)))
 
@@ -191,6 +197,25 @@ def _frame_with_checkpoint(writer: TrajectoryWriter, sim: Simulation) -> None:
     writer.commit_checkpoint(slot)
 
 
+def _sample_probes(writer: TrajectoryWriter, sim: Simulation, sampler: Optional[ProbeSampler],
+                   which: list[int]) -> None:
+    """Sample the probes ``which`` in the current state and hand the values to the writer."""
+    if sampler is None or not which:
+        return
+    for j, value in zip(which, sampler(sim, which)):
+        writer.append_probe(sampler.specs[j].name, sim.step, sim.time, value)
+
+
+def _probe_sampler(cfg: C.SceneConfig, sim: Simulation, writer: TrajectoryWriter,
+                   source: str) -> Optional[ProbeSampler]:
+    """The run's probe sampler (None without probes); creates the probes' groups in the file."""
+    if not cfg.probes:
+        return None
+    sampler = ProbeSampler(cfg, h=sim.h, source=source)
+    writer.add_probes(sampler.specs, sampler.h)
+    return sampler
+
+
 def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
         max_steps: Optional[int] = None, source: str = "<config>",
         config_path: Optional[Path] = None,
@@ -227,10 +252,12 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
     if on_start is not None:
         on_start(sim)
     try:
+        sampler = _probe_sampler(cfg, sim, writer, source)
         t0 = _time.perf_counter()
         rep = sim.initialize()
         compile_time = _time.perf_counter() - t0
         writer.append_observables(0, rep.obs)
+        _sample_probes(writer, sim, sampler, list(range(len(cfg.probes))))  # t = 0
         _frame_with_checkpoint(writer, sim)
     except OSError as exc:
         _mark_failed(writer, exc, sim)
@@ -253,7 +280,7 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
         initial = ("unstable", f"initial state: {L.STATUS_NAMES[rep.status]}",
                    {"step": 0, "time": 0.0, "particles": [int(sim.ids[rep.particle])]})
     return _drive(cfg, sim, writer, outdir, rep.obs, t_wall0, compile_time, max_steps, on_progress,
-                  chunk_seconds, initial, warnings)
+                  chunk_seconds, initial, warnings, sampler)
 
 
 def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
@@ -262,7 +289,8 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
 
     The checkpoint holds the engine state exactly (particle order included), so
     the continued run writes the same frames, bit for bit, as a run that was
-    never stopped.  Frames and observables after the checkpoint are dropped."""
+    never stopped.  Frames, observables and probe samples after the checkpoint are
+    dropped; the probes' schedule follows from the checkpoint's time."""
     t_wall0 = _time.perf_counter()
     run_dir = Path(run_dir)
     path = run_dir / "trajectory.h5"
@@ -290,18 +318,23 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
         sim.restore(arrays, attrs)
         obs_before = writer.read_observables()
         sim.raise_energy_scale(float(obs_before[:, L.O_EKIN].max()))
+        sampler = _probe_sampler(cfg, sim, writer, source)
     except BaseException:
         writer.close()
         raise
     writer.set_status("running", f"resumed at step {sim.step}, t = {sim.time:.6g} s")
     return _drive(cfg, sim, writer, run_dir, obs_before, t_wall0, compile_time, max_steps, on_progress,
-                  chunk_seconds, None, [])
+                  chunk_seconds, None, [], sampler)
 
 
 def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_before: np.ndarray,
            t_wall0: float, compile_time: float, max_steps, on_progress, chunk_seconds, initial,
-           warnings: list[str]) -> RunResult:
-    """The run loop: chunks of compiled steps between frames, checks, signals, summary."""
+           warnings: list[str], sampler: Optional[ProbeSampler] = None) -> RunResult:
+    """The run loop: chunks of compiled steps between frames, checks, signals, summary.
+
+    Each chunk stops at the next frame time or the next probe time, whichever
+    comes first (the engine stops at the first step at or past it: the steps are
+    the same with or without probes)."""
     t_end = cfg.time.end
     step_limit = min(x for x in (max_steps, cfg.time.max_steps, 2**62) if x is not None)
     frame_times = [t_end * k / cfg.output.frames for k in range(1, cfg.output.frames + 1)]
@@ -313,6 +346,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     obs_all: list[np.ndarray] = [obs_before]
     max_cfl = float(obs_before[:, L.O_CFL].max())
     step0 = sim.step
+    schedule = Schedule(sampler.specs if sampler is not None else [], sim.time)
     t_run0 = _time.perf_counter()
     try:
         with _StopFlag() as stop:
@@ -331,7 +365,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
                 good = sim.frame()
                 good_step, good_time = sim.step, sim.time
                 tc = _time.perf_counter()
-                rep = sim.advance(frame_times[fi], min(chunk, step_limit - sim.step))
+                rep = sim.advance(min(frame_times[fi], schedule.next_time()), min(chunk, step_limit - sim.step))
                 elapsed = _time.perf_counter() - tc
                 # adapt the chunk so the progress display and Ctrl-C stay responsive
                 if rep.steps:
@@ -352,6 +386,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
                     if good_step > int(writer._step[-1]):
                         writer.write_frame(good_step, good_time, good)  # last good state
                     break
+                _sample_probes(writer, sim, sampler, schedule.due(sim.time))  # before the checkpoint
                 if sim.time >= frame_times[fi] * (1 - 1e-12):
                     _frame_with_checkpoint(writer, sim)
                     if fi == len(frame_times) - 1:
@@ -398,7 +433,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
         mean_neighbours=float(np.mean(obs[:, L.O_NEIGHBOURS])),
         limit_counts={L.LIMIT_NAMES[k]: int(c) for k, c in enumerate(counts) if c},
         failed_step=failed["step"], failed_time=failed["time"], failed_particles=failed["particles"],
-        compile_time=compile_time, warnings=warnings,
+        compile_time=compile_time, warnings=warnings, probes=writer.probe_counts(),
     )
     writer.set_status(status, reason, failed["step"] if failed["step"] is not None else sim.step,
                       failed["time"] if failed["time"] is not None else sim.time,

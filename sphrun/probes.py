@@ -1,0 +1,382 @@
+r"""Probes: a fluid quantity read at a point (or over a sensor) during a run.
+
+A probe (``probes:`` in a scene, :class:`sphrun.config.Probe`) reads the
+pressure, density or velocity of the fluid at ``at``, every ``every`` seconds
+(default ``time.end / 1000``), by the Shepard-normalised SPH interpolation of
+the fluid particles f (boundary particles, ids >= ``n_fluid``, excluded):
+
+.. math::
+
+    q(\mathbf x) = \frac{\sum_f q_f \, W(|\mathbf x - \mathbf x_f|, h) \, V_f}
+                        {\sum_f W(|\mathbf x - \mathbf x_f|, h) \, V_f},
+    \qquad V_f = m_f / \rho_f,
+
+with the scene's kernel (:mod:`sphrun.kernels`) and its smoothing length
+h = ``kernel.hdx`` dx.  Shepard 1968 (*A two-dimensional interpolation function
+for irregularly-spaced data*, Proc. ACM national conference); in SPH the
+normalised (zeroth-order corrected) interpolant of Randles & Libersky 1996
+(Comput. Methods Appl. Mech. Engrg. 139).  It reproduces a constant exactly,
+and a linear field exactly where the support is full and symmetric (the
+weighted centroid of the neighbours is the point itself); where the support is
+cut by a wall or a free surface the centroid moves into the fluid and a linear
+field is biased by up to about h |grad q| (2h |grad q| at worst).
+
+With ``span`` the probe is a sensor: the value is the mean over ``points``
+points evenly spread on the segment from at - span/2 to at + span/2 (one point:
+its centre), over the points that have fluid within their support.  A point
+with no fluid particle within its support (2h) reads NaN, and so does a sensor
+none of whose points has (a *dry* probe).
+
+Probes need one smoothing length: a scene with ``kernel.adaptive: true`` and
+probes is refused (:func:`check_probes`) rather than sampled with a wrong h.
+
+In ``trajectory.h5`` each probe is a group ``/probes/<name>`` (layout:
+:mod:`sphrun.h5layout`) with datasets ``step`` (int64), ``time`` (float64,
+unit s) and ``value`` (float64: ``(k,)`` for pressure and density, ``(k, D)``
+for velocity; its ``unit`` attribute Pa, kg m-3 or m s-1) and attributes
+``quantity``, ``at``, ``span`` (zeros for a point probe), ``points``, ``every``
+and ``smoothing_length``.  :func:`read_probes` reads them back.  The probes are
+not observables: ``/observables`` holds the engine's per-step columns only.
+
+Sampling schedule (:class:`Schedule`): at t = 0 and at the first step at or
+after each multiple of ``every``; the run loop stops the engine there (it never
+shortens a step to reach a stop time, so probes do not change the trajectory).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional, Sequence, Union
+
+import h5py
+import numpy as np
+
+from . import config as C
+from . import h5layout as H
+from .errors import ConfigError
+from .kernels import KERNELS, SUPPORT, w as kernel_w
+
+#: the simulation field each quantity reads, and the unit of its values
+FIELD = {"pressure": "pressure", "density": "density", "velocity": "velocity"}
+UNITS = {q: H.UNITS[f] for q, f in FIELD.items()}
+
+#: relative tolerance of "at or after" a sample time (the run loop's, and advance's, for frames)
+_AT_OR_AFTER = 1.0 - 1e-12
+
+
+@dataclass(frozen=True)
+class ProbeSpec:
+    """A probe as the run samples it: its config, sample points and resolved interval."""
+
+    name: str
+    quantity: str
+    at: np.ndarray        # (D,)
+    span: np.ndarray      # (D,), zeros for a point probe
+    npoints: int
+    every: float          # [s]
+    points: np.ndarray    # (P, D) sample points
+
+    @property
+    def components(self) -> int:
+        """Values per sample: D for velocity, else 1."""
+        return self.at.shape[0] if self.quantity == "velocity" else 1
+
+    @property
+    def unit(self) -> str:
+        return UNITS[self.quantity]
+
+
+def sample_points(probe: C.Probe) -> np.ndarray:
+    """The points a probe reads, shape (P, D): ``at`` alone, or with ``span`` its
+    ``points`` points evenly spread from at - span/2 to at + span/2 (both ends
+    included; one point is the centre)."""
+    at = np.asarray(probe.at, dtype=float)
+    if probe.span is None:
+        return at[None, :]
+    span = np.asarray(probe.span, dtype=float)
+    if probe.points == 1:
+        return at[None, :]
+    s = np.linspace(-0.5, 0.5, probe.points)
+    return at[None, :] + s[:, None] * span[None, :]
+
+
+def probe_every(probe: C.Probe, cfg: C.SceneConfig) -> float:
+    """The sampling interval [s]: ``every``, default ``time.end / 1000``."""
+    return float(probe.every) if probe.every is not None else cfg.time.end / 1000.0
+
+
+def probe_specs(cfg: C.SceneConfig) -> list[ProbeSpec]:
+    """The scene's probes, resolved (sample points, interval), in config order."""
+    d = cfg.dimension
+    return [ProbeSpec(p.name, p.quantity, np.asarray(p.at, float),
+                      np.asarray(p.span if p.span is not None else [0.0] * d, float), p.points,
+                      probe_every(p, cfg), sample_points(p)) for p in cfg.probes]
+
+
+def check_probes(cfg: C.SceneConfig, source: str = "<config>") -> None:
+    """Refuse what the sampler cannot do (ConfigError naming the key): probes in a
+    scene with adaptive smoothing lengths (the interpolation uses one h)."""
+    if cfg.probes and cfg.kernel.adaptive:
+        raise ConfigError(source, "probes", "probes interpolate with one smoothing length: they cannot be "
+                                            "used with kernel.adaptive: true")
+
+
+# ------------------------------------------------------------------- interpolation
+def shepard(points: np.ndarray, x: np.ndarray, vol: np.ndarray, q: np.ndarray, h: float, dim: int,
+            kind: int, periods: Optional[np.ndarray] = None) -> np.ndarray:
+    """Shepard-normalised interpolation sum_f q_f W_f V_f / sum_f W_f V_f at ``points``.
+
+    points (P, D); x (N, D) particle positions; vol (N,) volumes m/rho; q (N,) or
+    (N, C) values; ``kind`` a kernel code of :mod:`sphrun.kernels`; ``periods``
+    (D,) the domain length along periodic axes and 0 elsewhere (minimum image).
+    Returns (P,) or (P, C); NaN at a point with no particle within 2h.  The sums
+    are numpy's (pairwise, in the order of x): the same inputs give the same bits."""
+    dx = points[:, None, :] - x[None, :, :]                      # (P, N, D)
+    if periods is not None and np.any(periods > 0):
+        per = periods > 0
+        L = periods[per]
+        dx[..., per] -= L * np.round(dx[..., per] / L)
+    r = np.sqrt(np.einsum("pnd,pnd->pn", dx, dx))
+    wv = kernel_w(r, h, dim, kind) * vol                         # (P, N)
+    den = wv.sum(axis=1)
+    if q.ndim == 1:
+        num = (wv * q).sum(axis=1)
+    else:
+        num = (wv[:, :, None] * q).sum(axis=1)
+        den = den[:, None]
+    out = np.full(num.shape, np.nan)
+    return np.divide(num, den, out=out, where=np.broadcast_to(den > 0.0, num.shape))
+
+
+class ProbeSampler:
+    """Samples a scene's probes from a :class:`sphrun.simulation.Simulation`.
+
+    Built once per run: the sample points, the kernel, h and the periodic
+    lengths are fixed.  Each call keeps, for each probe, the fluid particles in
+    the box around its points widened by the support 2h (one pass over the
+    positions, axis by axis), puts them in particle-id order (so a value does
+    not depend on the engine's cell sorting), and evaluates the kernel for the
+    (point, particle) pairs of every probe due in one call; the sums of
+    :func:`shepard` are then taken per point over its own particles, so a
+    probe's value depends on its own neighbours only.  The fields are read
+    in the engine's order (:func:`engine_arrays`), which saves the reordering
+    :meth:`Simulation.field` does for every particle."""
+
+    def __init__(self, cfg: C.SceneConfig, specs: Optional[list[ProbeSpec]] = None, h: Optional[float] = None,
+                 source: str = "<config>"):
+        check_probes(cfg, source)
+        self.specs = probe_specs(cfg) if specs is None else specs
+        self.dim = cfg.dimension
+        self.kind = KERNELS[cfg.kernel.kind]
+        self.h = float(h) if h is not None else cfg.kernel.hdx * cfg.particles.spacing
+        lengths = np.asarray(cfg.domain.hi, float) - np.asarray(cfg.domain.lo, float)
+        periodic = np.asarray(cfg.domain.periodic or [False] * self.dim, bool)
+        self.periods = np.where(periodic, lengths, 0.0)
+        self._periodic = bool(np.any(self.periods > 0))
+        self._wrap = np.where(self.periods > 0, self.periods, 1.0)
+        reach = SUPPORT * self.h
+        self._centre = [0.5 * (s.points.min(axis=0) + s.points.max(axis=0)) for s in self.specs]
+        self._half = [0.5 * (s.points.max(axis=0) - s.points.min(axis=0)) + reach for s in self.specs]
+        self._offsets = [s.points - c for s, c in zip(self.specs, self._centre)]
+
+    def _near(self, cols: list[np.ndarray], i: int) -> np.ndarray:
+        """Indices (engine order) of the particles within probe i's box, axis by axis."""
+        c, half = self._centre[i], self._half[i]
+        cand = None
+        for k, col in enumerate(cols):
+            if cand is not None:
+                col = col[cand]
+            L = self.periods[k]
+            if L > 0:
+                rel = col - c[k]
+                inside = np.abs(rel - L * np.round(rel / L)) <= half[k]
+            else:
+                inside = (col >= c[k] - half[k]) & (col <= c[k] + half[k])
+            cand = np.flatnonzero(inside) if cand is None else cand[inside]
+        return cand
+
+    def __call__(self, sim, which: Optional[Sequence[int]] = None) -> list[np.ndarray]:
+        """The values of the probes ``which`` (default all), in that order: a float64
+        array of shape () for pressure and density, (D,) for velocity."""
+        which = list(range(len(self.specs)) if which is None else which)
+        if not which:
+            return []
+        names = {"position", "density", "mass"} | {FIELD[self.specs[i].quantity] for i in which}
+        ids, arr = engine_arrays(sim, names)
+        nf = int(sim.n_fluid)
+        x = arr["position"]
+        cols = [np.ascontiguousarray(x[:, k]) for k in range(self.dim)]
+        dxs, vols, qs, lengths = [], [], [], []
+        for i in which:
+            near = self._near(cols, i)
+            near = near[ids[near] < nf]                          # fluid only
+            near = near[np.argsort(ids[near], kind="stable")]    # in particle-id order
+            lengths.append(near.shape[0])
+            if near.shape[0] == 0:
+                continue
+            rel = np.asarray(x[near], np.float64) - self._centre[i]
+            if self._periodic:
+                rel -= self.periods * np.round(rel / self._wrap)
+            dxs.append((self._offsets[i][:, None, :] - rel[None, :, :]).reshape(-1, self.dim))   # (P n, D)
+            vols.append(np.asarray(arr["mass"][near], np.float64) / np.asarray(arr["density"][near], np.float64))
+            qs.append(np.asarray(arr[FIELD[self.specs[i].quantity]][near], np.float64))
+        if dxs:  # the kernel of every (point, particle) pair of every probe, in one call
+            dx = np.concatenate(dxs)
+            w_all = kernel_w(np.sqrt(np.einsum("md,md->m", dx, dx)), self.h, self.dim, self.kind)
+        out, m, j = [], 0, 0
+        for i, n in zip(which, lengths):
+            spec = self.specs[i]
+            shape = (spec.components,) if spec.quantity == "velocity" else ()
+            if n == 0:
+                out.append(np.full(shape, np.nan))
+                continue
+            npt = self._offsets[i].shape[0]
+            wv = w_all[m:m + npt * n].reshape(npt, n) * vols[j]  # (P, n): W V of each point's particles
+            q = qs[j]
+            m += npt * n
+            j += 1
+            den = wv.sum(axis=1)
+            if q.ndim == 1:
+                num = (wv * q).sum(axis=1)
+            else:
+                num = (wv[:, :, None] * q).sum(axis=1)
+                den = den[:, None]
+            v = np.divide(num, den, out=np.full(num.shape, np.nan), where=np.broadcast_to(den > 0.0, num.shape))
+            if npt == 1:
+                out.append(v[0])
+                continue
+            wet = ~np.isnan(v) if v.ndim == 1 else ~np.isnan(v[:, 0])
+            out.append(v[wet].mean(axis=0) if wet.any() else np.full(shape, np.nan))
+        return out
+
+
+def engine_arrays(sim, names) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(ids, {name: array}): the per-particle fields ``names`` (position, velocity,
+    density, mass, pressure) in the engine's current order, with each row's particle
+    id: the arrays :meth:`sphrun.simulation.Simulation.field` reads, before it
+    puts them in id order.  An object without the engine's state (``S``, ``K``)
+    is read through its ``field`` method, in id order."""
+    S, K = getattr(sim, "S", None), getattr(sim, "K", None)
+    if S is None or K is None:
+        arr = {n: sim.field(n) for n in names}
+        return np.arange(arr["position"].shape[0]), arr
+    src = {"position": S.x, "velocity": S.v, "density": S.rho, "mass": S.m, "pressure": K.p}
+    return S.ids, {n: src[n] for n in names}
+
+
+def sample(sim, probes: Optional[Sequence[C.Probe]] = None) -> list[np.ndarray]:
+    """The values of ``probes`` (default: the scene's) in ``sim``'s current state, one
+    array per probe: shape () for pressure and density, (D,) for velocity (units:
+    :data:`UNITS`).  See :class:`ProbeSampler`, which a run builds once."""
+    cfg = sim.cfg if probes is None else sim.cfg.model_copy(update={"probes": list(probes)})
+    return ProbeSampler(cfg, h=sim.h)(sim)
+
+
+class Schedule:
+    """When each probe is due: at the first step at or after each multiple k * every.
+
+    After the step that reaches time t, probe j's next sample is the first
+    k * every_j past t (within the run loop's tolerance), so the schedule
+    follows from the time alone: a resumed run continues it exactly."""
+
+    def __init__(self, specs: Sequence[ProbeSpec], t: float = 0.0):
+        self.every = np.array([s.every for s in specs], float)
+        self.k = np.array([self._next_k(e, t) for e in self.every], np.int64)
+
+    @staticmethod
+    def _next_k(every: float, t: float) -> int:
+        k = max(0, int(math.floor(t / every)) - 1)
+        while k * every * _AT_OR_AFTER <= t:
+            k += 1
+        return k
+
+    def next_time(self) -> float:
+        """The earliest next sample time (inf without probes)."""
+        return float(np.min(self.k * self.every)) if self.every.size else math.inf
+
+    def due(self, t: float) -> list[int]:
+        """The probes due at time t (a step just reached it); moves them to their next time."""
+        if not self.every.size:
+            return []
+        hit = np.flatnonzero(t >= self.k * self.every * _AT_OR_AFTER)
+        for j in hit:
+            self.k[j] = self._next_k(float(self.every[j]), t)
+        return [int(j) for j in hit]
+
+
+# ------------------------------------------------------------------- the file
+def create_groups(f: h5py.File, specs: Sequence[ProbeSpec], h: float) -> dict[str, tuple]:
+    """Create ``/probes/<name>`` for each spec that has no group yet; returns every
+    spec's (step, time, value) datasets by name.  The probes are listed in the
+    order they were created (the config's)."""
+    if H.PROBES not in f:
+        f.create_group(H.PROBES, track_order=True)
+    out = {}
+    for s in specs:
+        path = H.probe(s.name)
+        if path not in f:
+            g = f.create_group(path)
+            g.attrs[H.PROBE_QUANTITY] = s.quantity
+            g.attrs[H.PROBE_AT] = s.at
+            g.attrs[H.PROBE_SPAN] = s.span
+            g.attrs[H.PROBE_POINTS] = np.int64(s.npoints)
+            g.attrs[H.PROBE_EVERY] = float(s.every)
+            g.attrs[H.PROBE_H] = float(h)
+            g.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(1024,))
+            t = g.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(1024,))
+            t.attrs[H.UNIT] = "s"
+            shape = (s.components,) if s.quantity == "velocity" else ()
+            v = g.create_dataset(H.VALUE, (0, *shape), maxshape=(None, *shape), dtype=np.float64,
+                                 chunks=(1024, *shape))
+            v.attrs[H.UNIT] = s.unit
+        out[s.name] = datasets(f, s.name)
+    return out
+
+
+def datasets(f: h5py.File, name: str) -> tuple[h5py.Dataset, h5py.Dataset, h5py.Dataset]:
+    g = f[H.probe(name)]
+    return g[H.STEP], g[H.TIME], g[H.VALUE]
+
+
+def existing(f: h5py.File) -> dict[str, tuple]:
+    """The (step, time, value) datasets of every probe in the file, by name, in the config's order."""
+    if H.PROBES not in f:
+        return {}
+    return {name: datasets(f, name) for name in f[H.PROBES]}
+
+
+def append(ds: tuple, steps: Sequence[int], times: Sequence[float], values: Sequence[np.ndarray]) -> None:
+    """Append rows to one probe's (step, time, value) datasets."""
+    k = len(steps)
+    if not k:
+        return
+    st, tm, va = ds
+    n = st.shape[0]
+    for d, rows in ((st, np.asarray(steps, np.int64)), (tm, np.asarray(times, np.float64)),
+                    (va, np.asarray(values, np.float64).reshape(k, *va.shape[1:]))):
+        d.resize(n + k, axis=0)
+        d[n:] = rows
+
+
+def truncate(ds: tuple, last_step: int) -> int:
+    """Drop one probe's rows after step ``last_step`` (a resume); returns the rows kept."""
+    st = ds[0]
+    keep = int(np.searchsorted(st[...], last_step, side="right"))
+    for d in ds:
+        d.resize(keep, axis=0)
+    return keep
+
+
+def read_probes(source: Union[str, Path, h5py.File, h5py.Group]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Every probe of a run: name -> (time [s], value), value (k,) or (k, D) in the
+    probe's unit (the ``unit`` attribute of ``/probes/<name>/value``: Pa, kg m-3,
+    m s-1).  ``source``: a trajectory file, its run folder, or an open h5py file."""
+    if isinstance(source, (h5py.File, h5py.Group)):
+        return {name: (t[...], v[...]) for name, (_, t, v) in existing(source).items()}
+    path = Path(source)
+    if path.is_dir():
+        path = path / "trajectory.h5"
+    with h5py.File(path, "r") as f:
+        return read_probes(f)
