@@ -241,11 +241,13 @@ class Shifting(_Strict):
     Skillen et al. 2013 with the tensile term of Monaghan 2000), so particles
     spread evenly instead of lining up into strings: each drift moves a fluid
     particle by dr_i = -A h |u_i| dt grad C_i, with the concentration gradient
-    grad C_i = sum_j [1 + R (W_ij / W(dx))^n] grad_i W_ij V_j.  Near a free
-    surface (the divergence of the position, -sum_j r_ij . grad_i W_ij V_j,
+    grad C_i = sum_j [1 + R (W_ij / W(dx))^n] grad_i W_ij V_j, V_j = m_j / rho0
+    (the concentration counts particles).  Near a free surface (the divergence
+    of the position, -sum_j r_ij . grad_i W_ij V_j,
     below ``surface``; D inside the fluid) only the part along the surface is
-    kept (Lind et al. 2012).  Positions only: density and velocity are carried
-    unchanged (no Taylor correction)."""
+    kept (Lind et al. 2012).  The shifted particle's velocity and (continuity
+    density) its density follow the Taylor expansion, du/dt += (s . grad) u,
+    drho/dt += s . grad rho, as in Lind et al. 2012."""
 
     kind: Literal["lind"] = Field("lind", description="lind: Lind et al. 2012 / Skillen et al. 2013")
     coefficient: float = Field(2.0, gt=0.0, le=100.0, description="A, the shifting coefficient (DualSPHysics: 2)")

@@ -124,8 +124,8 @@ class Simulation:
         self.dim = d
         f8 = np.float32 if sp.float32 else np.float64  # particle arrays; parameters stay float64
         st = _allocate(sp, State._fields, n, f8)
-        st["x"] = np.ascontiguousarray(particles.x, dtype=f8)
-        st["v"] = np.ascontiguousarray(particles.v, dtype=f8)
+        st["x"] = np.array(particles.x, dtype=f8, order="C")  # a copy: the engine sorts it in place
+        st["v"] = np.array(particles.v, dtype=f8, order="C")
         st["rho"] = particles.rho.astype(f8).copy()
         if sp.carries("E"):
             st["E"] = particles.energy.astype(f8).copy()

@@ -517,11 +517,15 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
     Free slip (FREE_SLIP): no artificial or physical viscosity between fluid and
         boundary particles.
     Shifting (Lind et al. 2012; Skillen et al. 2013): the shifting velocity
-        ds_i = -A h |u_i| grad C_i, grad C_i = sum_j [1 + R (W_ij/W(dx))^n] grad_i W_ij V_j,
+        ds_i = -A h |u_i| grad C_i, grad C_i = sum_j [1 + R (W_ij/W(dx))^n] grad_i W_ij m_j/rho0,
         only its part along the surface where the divergence of the position
-        -sum_j r_ij . grad_i W_ij V_j is below the threshold (normal n along
-        -sum_j grad_i W_ij V_j, the plain concentration gradient; Lind et al. 2012);
-        the next drift adds dt ds_i.
+        -sum_j r_ij . grad_i W_ij m_j/rho0 is below the threshold (normal n along
+        -sum_j grad_i W_ij m_j/rho0, the plain concentration gradient; Lind et al. 2012);
+        the concentration counts particles (V_j = m_j / rho0), so a density summed
+        low at a free surface does not make its outer rows weigh more;
+        the next drift adds dt ds_i, and the particle's velocity and density follow
+        the Taylor expansion (Lind et al. 2012): du_i/dt += (ds_i . grad) u_i,
+        drho_i/dt += ds_i . grad rho_i, with the SPH gradients sum_j (q_j - q_i) grad_i W_ij V_j.
     Body forces: gravity g (a runtime value: 0 where a scene has none); buoyancy
         eq. (20) (Foster & Metaxas 1997) a_i += -beta_T (T_i - T0) g, T = E / cv;
         scripted pushes in a box and time window (a loop over none where a scene has none).
@@ -544,6 +548,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
     rho0 = prm.rho0
     hydro_k = prm.hydro_k
     inv_gamma = 1.0 / prm.gamma
+    inv_rho0 = 1.0 / rho0
     wn = prm.wnorm
     sh_a = prm.shift_a * h
     sh_r = prm.shift_r
@@ -596,6 +601,18 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
         q1 = 0.0
         q2 = 0.0
         divr = 0.0
+        u00 = 0.0  # shifting: grad u_i (u00 = du_x/dx, u01 = du_x/dy, ...) and grad rho_i, for the
+        u01 = 0.0  # Taylor correction of the shifted particle's velocity and density
+        u02 = 0.0
+        u10 = 0.0
+        u11 = 0.0
+        u12 = 0.0
+        u20 = 0.0
+        u21 = 0.0
+        u22 = 0.0
+        gr0 = 0.0
+        gr1 = 0.0
+        gr2 = 0.0
         cnt = 0
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
@@ -669,15 +686,33 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
                 if DIM >= 3:
                     b2 += kb * (vi2 * abi_g + vp[j, 2] * abj_g)
             if SHIFTING:
-                fv = f * m[j] / rhoj  # grad_i W_ij V_j = fv r_ij
-                sw = shifting_weight(_kernel_w(r * hinv, wn) if inside else 0.0, w_dx_inv, sh_r, sh_n) * fv
+                # the particle concentration counts particles: V_j = m_j / rho0 (a summed density
+                # is low at a free surface, and m_j / rho_j would make the outer rows weigh more)
+                fc = f * m[j] * inv_rho0
+                sw = shifting_weight(_kernel_w(r * hinv, wn) if inside else 0.0, w_dx_inv, sh_r, sh_n) * fc
                 s0 += sw * d0
                 s1 += sw * d1
                 s2 += sw * d2
-                q0 += fv * d0
-                q1 += fv * d1
-                q2 += fv * d2
-                divr -= fv * r2
+                q0 += fc * d0
+                q1 += fc * d1
+                q2 += fc * d2
+                divr -= fc * r2
+                fv = f * m[j] / rhoj  # grad_i W_ij V_j = fv r_ij, V_j = m_j / rho_j
+                # grad u_i = sum_j (u_j - u_i) (x) grad_i W_ij V_j, with u_j - u_i = -u_ij
+                u00 -= u0 * fv * d0
+                u01 -= u0 * fv * d1
+                u02 -= u0 * fv * d2
+                u10 -= u1 * fv * d0
+                u11 -= u1 * fv * d1
+                u12 -= u1 * fv * d2
+                u20 -= u2 * fv * d0
+                u21 -= u2 * fv * d1
+                u22 -= u2 * fv * d2
+                if CONTINUITY:
+                    drj = (rhoj - rhoi) * fv
+                    gr0 += drj * d0
+                    gr1 += drj * d1
+                    gr2 += drj * d2
             if VISC:
                 kv = morris_viscosity(m[j], nu, rhoi, rhoj, f, r2, eta2)
                 if FREE_SLIP:
@@ -712,6 +747,13 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
                 ds[i, 1] = s1
             if DIM >= 3:
                 ds[i, 2] = s2
+            # the particle moves by dt ds relative to the flow: its velocity and (with the
+            # continuity equation) its density follow the Taylor expansion, du/dt += (ds . grad) u
+            a0 += s0 * u00 + s1 * u01 + s2 * u02
+            a1 += s0 * u10 + s1 * u11 + s2 * u12
+            a2 += s0 * u20 + s1 * u21 + s2 * u22
+            if CONTINUITY:
+                dr += s0 * gr0 + s1 * gr1 + s2 * gr2
         a0 += g0  # gravity: a runtime value, 0 where a scene has none
         a1 += g1
         a2 += g2

@@ -314,8 +314,9 @@ TERMS = (
                    derive=lambda v: v["rho0"] / v["p0"] if v["p0"] > 0.0 else 0.0, unit="s^2/m^2"),
          )),
     Term("shifting", "particle shifting: Lind et al. 2012", "Skillen et al. 2013, eq. 8",
-         "x_i += dt s_i, s_i = -A h |u_i| sum_j [1 + R (W_ij/W(dx))^n] grad_i W_ij V_j; "
-         "only the part along the surface where -sum_j r_ij . grad_i W_ij V_j < threshold",
+         "x_i += dt s_i, s_i = -A h |u_i| sum_j [1 + R (W_ij/W(dx))^n] grad_i W_ij m_j/rho0; "
+         "only the part along the surface where -sum_j r_ij . grad_i W_ij m_j/rho0 < threshold; "
+         "du_i/dt += (s_i . grad) u_i, drho_i/dt += s_i . grad rho_i (Taylor correction)",
          "Lind, Xu, Stansby & Rogers 2012, J. Comput. Phys. 231; Skillen et al. 2013, Comput. Methods Appl. "
          "Mech. Engrg. 265; Monaghan 2000, J. Comput. Phys. 159 (tensile term)", switch=SHIFTING,
          arrays=("ds", "vp"), params=(

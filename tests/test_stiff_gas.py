@@ -1,0 +1,156 @@
+"""Stiff-gas terms: density diffusion of kinds antuono and fourtakas, particle
+shifting and free-slip walls, each checked for its defining property."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sphrun import validation as V
+from sphrun.config import load_config
+from sphrun.engine import body, pairs
+from sphrun.eos import tait_density
+from sphrun.neighbours import brute_force_lists
+from sphrun.scenes import build_particles
+from sphrun.simulation import Simulation, engine_inputs
+
+from conftest import cfg_of, scene
+
+
+def _lists(x, radius):
+    """The engine's list layout (nb[ns[i]:ns[i+1]-1], a spare slot each) from the brute-force search."""
+    lists = brute_force_lists(x, radius)
+    ns = np.zeros(len(x) + 1, np.int64)
+    for i, nbrs in enumerate(lists):
+        ns[i + 1] = ns[i] + len(nbrs) + 1
+    nb = np.zeros(ns[-1], np.int32)
+    for i, nbrs in enumerate(lists):
+        nb[ns[i]:ns[i] + len(nbrs)] = sorted(nbrs)
+    return ns, nb
+
+
+# ------------------------------------------------------------ density diffusion
+def test_renormalised_density_gradient_is_exact_for_a_linear_field():
+    """Antuono et al.'s <grad rho>_i = L_i sum_j (rho_j - rho_i) grad_i W_ij V_j is exact
+    for a linear field at every particle of a block, its faces and corners included,
+    where the plain SPH gradient is off by the missing half of the support."""
+    cfg = cfg_of(scene(3, kernel={"kind": "wendland_c2", "hdx": 1.5},
+                       physics={"density_diffusion": {"kind": "antuono"}}))
+    ps = build_particles(cfg)
+    _, prm, _ = engine_inputs(cfg, ps)
+    x = ps.x.copy()
+    ns, nb = _lists(x, 2.0 * prm.h)
+    a = np.array([3.0, -2.0, 5.0])
+    rho = 1000.0 + x @ a
+    gr = np.zeros_like(x)
+    body._density_gradient(x, rho, ps.mass.copy(), np.arange(ps.n), ns, nb, gr, prm)  # the general build
+    assert np.abs(gr - a).max() < 1e-9 * np.abs(a).max()
+    # the same sum without L_i at a corner particle: far from exact
+    i = int(np.argmin(x.sum(axis=1)))
+    plain = np.zeros(3)
+    for j in nb[ns[i]:ns[i + 1] - 1]:
+        r_ij = x[i] - x[j]
+        r = np.linalg.norm(r_ij)
+        q = r / prm.h
+        f = prm.gnorm * (-5.0 * q * (1 - q / 2) ** 3) / r  # Wendland C2 (3D): dW/dq = -5 q (1 - q/2)^3
+        plain += (rho[j] - rho[i]) * f * r_ij * ps.mass[j] / rho[j]
+    assert np.abs(plain - a).max() > 0.3 * np.abs(a).max()
+
+
+@pytest.mark.parametrize("field", ["linear", "quadratic"])
+def test_antuono_correction_removes_every_linear_and_quadratic_difference(field):
+    """rho_i - rho_j - (grad rho_i + grad rho_j)/2 . r_ij is zero for a linear or a
+    quadratic density (the midpoint rule is exact up to second order), so the
+    corrected diffusion acts on the third and higher derivatives only."""
+    rng = np.random.default_rng(1)
+    A = np.array([[2.0, 0.5], [0.5, -1.0]]) if field == "quadratic" else np.zeros((2, 2))
+    b = np.array([3.0, -4.0])
+    rho = lambda x: 1000.0 + b @ x + x @ A @ x  # noqa: E731
+    grad = lambda x: b + 2.0 * A @ x  # noqa: E731
+    for _ in range(20):
+        xi, xj = rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2)
+        r_ij = xi - xj
+        left = rho(xi) - rho(xj) - pairs.antuono_correction(grad(xi) @ r_ij, grad(xj) @ r_ij)
+        assert abs(left) < 1e-10 * abs(rho(xi) - rho(xj))
+
+
+def test_fourtakas_hydrostatic_difference_matches_the_exact_tait_column():
+    """rho^H_ij = rho0 ((1 + rho0 g . r_ij / p0)^(1/gamma) - 1) is the density difference
+    of two particles of a Tait column at rest up to the pressure of the upper one:
+    relative error at most (1 - 1/gamma) p_j / p0 (4 % at the floor of a 1 m tank at
+    c0 = 40 m/s), against Molteni's uncorrected rho_i - rho_j."""
+    rho0, c0, gam, g = 1000.0, 40.0, 7.0, np.array([0.0, -9.81])
+    p0 = rho0 * c0**2 / gam
+    for depth_j, dy in ((0.0, 0.02), (0.5, 0.05), (0.98, 0.02)):
+        p_j = rho0 * 9.81 * depth_j
+        p_i = p_j + rho0 * 9.81 * dy  # i lies dy below j
+        r_ij = np.array([0.01, -dy])
+        exact = tait_density(p_i, rho0, p0, gam) - tait_density(p_j, rho0, p0, gam)
+        est = pairs.hydrostatic_difference(rho0, rho0 / p0, g @ r_ij, 1.0 / gam)
+        assert abs(est - exact) <= (1 - 1 / gam) * p_j / p0 * abs(exact) + 1e-12 * exact
+
+
+def test_density_diffusion_keeps_a_tank_at_rest(tmp_path):
+    """The hydrostatic tank settles for its 1 s with each corrected kind: the pressure's
+    L2 error against the exact Tait profile is no worse than without diffusion (a
+    diffusion that ignores the hydrostatic gradient, Molteni's, doubles it by 3 s)."""
+    base = V.run_case("hydrostatic_tank", tmp_path / "none", {"output.frames": 2})
+    assert base.passed, base
+    for kind in ("antuono", "fourtakas"):
+        m = V.run_case("hydrostatic_tank", tmp_path / kind,
+                       {"output.frames": 2, "physics.density_diffusion": {"kind": kind, "delta": 0.1}})
+        assert m.status == "completed"
+        assert m.error <= base.error, (kind, m.error, base.error)
+        assert m.details["max_speed_end"] < 0.05
+
+
+# ------------------------------------------------------------------- shifting
+def _shift_scene(block_hi=1.0, block_lo=0.0, **shifting):
+    """A periodic 2D box (the Taylor-Green case's numerics, with shifting) whose fluid
+    moves uniformly at (1, 0.5) m/s: a lattice filling the box, or a slab with two
+    free surfaces."""
+    return load_config(V.case("taylor_green").config, {
+        "particles.spacing": 0.05, "particles.blocks.0.fields": None, "kernel.hdx": 1.5,
+        "particles.blocks.0.velocity": [1.0, 0.5], "particles.blocks.0.perturb.position": 0.0,
+        "particles.blocks.0.lo": [0.0, block_lo], "particles.blocks.0.hi": [1.0, block_hi],
+        "physics.shifting": shifting})
+
+
+def _shift_of(cfg, move=None):
+    ps = build_particles(cfg)
+    if move is not None:
+        ps.x[move[0]] += move[1]
+    sim = Simulation(cfg, ps)
+    sim.initialize()
+    ds = np.empty((ps.n, 2))
+    ds[sim.ids] = sim.K.ds
+    return ps, sim, ds
+
+
+def test_shifting_leaves_a_lattice_alone_and_pushes_a_displaced_particle_back():
+    """grad C = 0 on a uniform lattice, so the shift is zero at round-off; a particle
+    moved by dx/5 towards a neighbour is shifted back (-A h |u| grad C points away
+    from the crowded side), and its neighbours are shifted less than it."""
+    cfg = _shift_scene()
+    ps, sim, ds = _shift_of(cfg)
+    assert sim.spec.shifting
+    scale = 2.0 * sim.params.h * math.hypot(1.0, 0.5) / 0.05  # A h |u| / dx: the shift of an O(1) disorder
+    assert np.abs(ds).max() < 1e-9 * scale
+    k = ps.n // 2 + 10
+    ps, sim, ds = _shift_of(cfg, (k, np.array([0.01, 0.0])))
+    assert ds[k, 0] < -0.05 * scale and abs(ds[k, 1]) < 1e-9 * abs(ds[k, 0])
+    assert np.abs(np.delete(ds, k, axis=0)).max() < abs(ds[k, 0])
+
+
+def test_shifting_moves_free_surface_particles_only_along_the_surface():
+    """A slab with free surfaces at y = 0.3 and 0.7: its outer rows see grad C along
+    the normal.  With the free-surface treatment (the divergence of the position
+    below 1.5, D = 2 inside) their shift has no normal part and the slab keeps its
+    thickness; treating no particle as surface pushes the outer rows outwards."""
+    ps, sim, ds = _shift_of(_shift_scene(block_lo=0.3, block_hi=0.7))
+    top = ps.x[:, 1] > 0.7 - 0.05
+    bottom = ps.x[:, 1] < 0.3 + 0.05
+    scale = 2.0 * sim.params.h * math.hypot(1.0, 0.5) / 0.05
+    assert np.abs(ds[top | bottom, 1]).max() < 1e-9 * scale
+    ps, sim, ds = _shift_of(_shift_scene(block_lo=0.3, block_hi=0.7, surface=1e-6))
+    assert ds[top, 1].min() > 0.05 * scale and ds[bottom, 1].max() < -0.05 * scale
