@@ -14,6 +14,8 @@ taylor_green  u = U exp(b t) ..., b = -8 pi^2 / Re        relative error of the 
 hydrostatic   exact Tait profile                          relative L2 pressure error, particles more
 _tank         (:func:`sphrun.eos.tait_hydrostatic_pressure`) than one spacing from the walls
 dam_break     surge front of Koshizuka & Oka (1996)       mean |Z - Z_exp| / L for T <= 2.7
+dam_break     wall pressure P1 of Buchner (2002), the      mean |P1 - P1_exp| for t sqrt(g/H) in
+_pressure     set-up of Marrone et al. (2011)             [2, 6.45]; noise, peaks, density checks
 ballistic     piecewise parabola with restitution e       max |y - y_exact| / y0 over the frames
 ============  ==========================================  ===========================================
 
@@ -330,6 +332,165 @@ def dam_break_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     return path
 
 
+# ----------------------------------------------------- dam break, wall pressure
+# Marrone et al. (2011) set-up, Buchner's (2002) sensor P1; the curves and their
+# provenance are in sphrun/reference/dam_break_marrone2011 (README.md).
+MARRONE_DIR = Path(__file__).resolve().parent / "reference" / "dam_break_marrone2011"
+P1_WINDOW = (2.0, 6.45)        # t sqrt(g/H): the mean-absolute-error window
+P1_FIRST = (2.0, 4.0)          # where the first impact peak is looked for
+P1_SECOND = (5.4, 6.8)         # where the second impact is looked for (experiment 5.8, delta-SPH 6.4)
+P1_SMOOTH = 0.05               # the peaks: moving average over the experiment's point spacing
+P1_NOISE = 0.1                 # the noise: RMS of the signal minus its moving average over this
+P1_RISE = 0.1                  # a second impact rises this far above the plateau (experiment 0.20)
+P1_PROBE = "P1"
+
+
+def marrone_references() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The reference curves (t sqrt(g/H), p / (rho0 g H)): Buchner's experiment,
+    Marrone et al.'s delta-SPH at H/40, H/80 and H/320, and TrixiParticles' WCSPH at H/40."""
+    exp = np.loadtxt(MARRONE_DIR / "buchner2002_p1_experiment.csv", delimiter=",", skiprows=1)
+    mar = np.genfromtxt(MARRONE_DIR / "marrone2011_p1_deltasph.csv", delimiter=",", names=True)
+    trixi = json.loads((MARRONE_DIR / "trixiparticles_wcsph_h40_p1.json").read_text())["pressure_P1_fluid_1"]
+    H, g, rho0 = 0.6, 9.81, 1000.0
+    out = {"experiment (Buchner 2002)": (exp[:, 0], exp[:, 1])}
+    for col, label in (("h40", "delta-SPH H/40"), ("h80", "delta-SPH H/80"), ("h320", "delta-SPH H/320")):
+        ok = np.isfinite(mar[col])
+        out[f"{label} (Marrone et al. 2011)"] = (mar["time"][ok], mar[col][ok])
+    out["WCSPH H/40 (TrixiParticles)"] = (np.asarray(trixi["time"]) * math.sqrt(g / H),
+                                          np.asarray(trixi["values"]) / (rho0 * g * H))
+    return out
+
+
+def _moving_average(T: np.ndarray, P: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """P resampled on a uniform grid of T (200 points per unit) and its centred moving
+    average over ``width`` (edges: the average over the part of the window inside)."""
+    step = 0.005
+    grid = np.arange(T[0], T[-1] + 0.5 * step, step)
+    u = np.interp(grid, T, P)
+    k = max(1, int(round(width / step)))
+    ones = np.ones(k)
+    avg = np.convolve(u, ones, "same") / np.convolve(np.ones_like(u), ones, "same")
+    return grid, avg
+
+
+def wall_pressure_metrics(T: np.ndarray, P: np.ndarray) -> dict:
+    """The figures of a wall-pressure history against the experiment (Buchner 2002):
+
+    - mae: mean |P - P_exp| over the samples with T in [2, 6.45], the experiment
+      interpolated linearly to the sample times (on the reference files this gives
+      Marrone et al.'s delta-SPH H/40 0.10 and TrixiParticles' WCSPH H/40 0.19, the
+      figures of the reference README);
+    - noise: RMS of P minus its moving average over 0.1, over the same window;
+    - first peak: height and time of the largest P smoothed over 0.05 in T in [2, 4]
+      (and the raw maximum), and the time P (smoothed) first exceeds 0.1;
+    - second impact: the largest smoothed P in T in [5.4, 6.8] and its rise above
+      the lowest smoothed P between T = 4.6 and it."""
+    T = np.asarray(T, float)
+    P = np.asarray(P, float)
+    ok = np.isfinite(P)
+    T, P = T[ok], P[ok]
+    eT, eP = marrone_references()["experiment (Buchner 2002)"]
+    w = (T >= P1_WINDOW[0]) & (T <= P1_WINDOW[1])
+    out: dict = {"samples": int(w.sum())}
+    if w.sum() < 10:
+        return {**out, "mae": float("nan"), "reason": "fewer than 10 samples in t sqrt(g/H) in [2, 6.45]"}
+    out["mae"] = float(np.mean(np.abs(P[w] - np.interp(T[w], eT, eP))))
+    grid, avg = _moving_average(T, P, P1_NOISE)
+    wg = (grid >= P1_WINDOW[0]) & (grid <= P1_WINDOW[1])
+    out["noise"] = float(np.sqrt(np.mean((np.interp(grid[wg], T, P) - avg[wg]) ** 2)))
+    grid, sm = _moving_average(T, P, P1_SMOOTH)
+    f = (grid >= P1_FIRST[0]) & (grid <= P1_FIRST[1])
+    k = int(np.argmax(np.where(f, sm, -np.inf)))
+    out["first_peak"] = float(sm[k])
+    out["first_peak_time"] = float(grid[k])
+    fr = (T >= P1_FIRST[0]) & (T <= P1_FIRST[1])
+    out["first_peak_raw"] = float(P[fr].max()) if fr.any() else float("nan")
+    rising = np.nonzero(f & (sm > 0.1))[0]
+    out["rise_time"] = float(grid[rising[0]]) if rising.size else float("nan")
+    s2 = (grid >= P1_SECOND[0]) & (grid <= P1_SECOND[1])
+    if s2.any() and grid[-1] >= P1_SECOND[1] - 0.2:
+        k2 = int(np.argmax(np.where(s2, sm, -np.inf)))
+        before = (grid >= 4.6) & (grid <= grid[k2])
+        out["second_peak"] = float(sm[k2])
+        out["second_peak_time"] = float(grid[k2])
+        out["second_rise"] = float(sm[k2] - sm[before].min())
+    return out
+
+
+def _p1_history(tr: Trajectory, cfg: C.SceneConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(t sqrt(g/H), p / (rho0 g H)) at the sensor P1; H is the column's height."""
+    b = cfg.particles.blocks[0]
+    H = float(b.hi[1] - b.lo[1])
+    g = abs(cfg.physics.gravity[1])
+    t, p = tr.probes[P1_PROBE]
+    p = np.where(np.isfinite(p), p, 0.0)  # a dry sensor (no fluid within its support) reads the gauge 0
+    return np.asarray(t) * math.sqrt(g / H), p / (cfg.material.rho0 * g * H)
+
+
+def dam_pressure_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
+    """Mean |P1 - P1_exp| over t sqrt(g/H) in [2, 6.45] (:func:`wall_pressure_metrics`),
+    with the issue's further targets as checks: noise <= 0.05, first peak within 10 %
+    of the experiment's height and 0.1 of its time, a second impact (a rise of at
+    least 0.1 above the plateau), density within 3 % of rho0."""
+    if P1_PROBE not in tr.probes:
+        return float("nan"), {"reason": f"the run has no probe named {P1_PROBE}"}
+    T, P = _p1_history(tr, cfg)
+    m = wall_pressure_metrics(T, P)
+    e = wall_pressure_metrics(*marrone_references()["experiment (Buchner 2002)"])
+    m["experiment"] = {k: e[k] for k in ("first_peak", "first_peak_time", "rise_time", "second_peak",
+                                         "second_peak_time", "second_rise") if k in e}
+    rdev = float(tr.summary.get("max_density_deviation", float("nan")))
+    m["max_density_deviation"] = rdev
+    fails = []
+    if not m.get("noise", np.inf) <= 0.05:
+        fails.append(f"noise {m.get('noise', float('nan')):.3g} > 0.05")
+    if "first_peak" in m:
+        if not abs(m["first_peak"] - e["first_peak"]) <= 0.1 * e["first_peak"]:
+            fails.append(f"first peak {m['first_peak']:.3g}, not within 10 % of {e['first_peak']:.3g}")
+        if not abs(m["first_peak_time"] - e["first_peak_time"]) <= 0.1:
+            fails.append(f"first peak at {m['first_peak_time']:.3g}, not within 0.1 of {e['first_peak_time']:.3g}")
+    if not m.get("second_rise", -np.inf) >= P1_RISE:
+        fails.append(f"no second impact (rise {m.get('second_rise', float('nan')):.3g} < {P1_RISE})")
+    if not rdev <= 0.03:
+        fails.append(f"density deviates by {rdev:.3g} > 3 % of rho0")
+    m["fails"] = fails
+    return m["mae"], m
+
+
+def dam_pressure_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
+    plt = pyplot()
+    T, P = _p1_history(tr, cfg)
+    fig, axs = plt.subplots(1, 2, figsize=(13, 4.4), gridspec_kw={"width_ratios": [1.6, 1]})
+    ax = axs[0]
+    refs = marrone_references()
+    eT, eP = refs["experiment (Buchner 2002)"]
+    ax.plot(eT, eP, "ko", ms=3.5, label="experiment (Buchner 2002)")
+    for label, color in (("delta-SPH H/40 (Marrone et al. 2011)", "tab:blue"),
+                         ("WCSPH H/40 (TrixiParticles)", "tab:green")):
+        ax.plot(*refs[label], color=color, lw=1.0, label=label)
+    ax.plot(T, P, color="tab:red", lw=0.5, alpha=0.5)
+    g, sm = _moving_average(T[np.isfinite(P)], P[np.isfinite(P)], P1_SMOOTH)
+    ax.plot(g, sm, color="tab:red", lw=1.6, label=f"sphrun H/{round(0.6 / cfg.particles.spacing)}, {tr.n} particles")
+    ax.axvspan(*P1_WINDOW, color="0.95", zorder=0)
+    ax.set_xlim(1.5, 7.0)
+    ax.set_ylim(-0.2, 1.4)
+    ax.set_xlabel("t sqrt(g/H)")
+    ax.set_ylabel("p / (rho0 g H) at P1")
+    ax.legend(fontsize=8)
+    s = math.sqrt(abs(cfg.physics.gravity[1]) / (cfg.particles.blocks[0].hi[1] - cfg.particles.blocks[0].lo[1]))
+    k = int(np.argmin(np.abs(tr.time * s - 5.8)))
+    x = tr.position[k]
+    sc = axs[1].scatter(x[:, 0], x[:, 1], s=0.6, c=tr.pressure[k], cmap="viridis", vmin=0,
+                        vmax=cfg.material.rho0 * abs(cfg.physics.gravity[1]) * 0.6)
+    fig.colorbar(sc, ax=axs[1], label="p [Pa]")
+    axs[1].set_aspect("equal")
+    axs[1].set_title(f"t sqrt(g/H) = {tr.time[k] * s:.2f}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 # ------------------------------------------------------------------ ballistic
 def _ballistic_params(cfg: C.SceneConfig):
     y0 = float(cfg.particles.blocks[0].positions[0][1])
@@ -413,6 +574,11 @@ CASES: dict[str, Case] = {c.name: c for c in (
     Case("dam_break", "mean |Z - Z_exp| / L for T <= 2.7", 0.12,
          "target: half of PySPH 1.0b2's example (0.23 L); the experiment's gate opening delays its front",
          dam_break_error, dam_break_figure, reference="Koshizuka & Oka 1996 experiment"),
+    Case("dam_break_pressure", "mean |P1 - P1_exp| for t sqrt(g/H) in [2, 6.45]", 0.10,
+         "Marrone et al.'s delta-SPH at the same resolution H/40, measured on their published curve "
+         "(TrixiParticles' WCSPH at H/40: 0.19); also noise <= 0.05, first peak within 10 % and 0.1, "
+         "a second impact, density within 3 %", dam_pressure_error, dam_pressure_figure,
+         reference="Buchner 2002 experiment; Marrone et al. 2011"),
     Case("ballistic", "max |y - y_exact| / y0", 0.01,
          "leap-frog is exact for constant gravity; what remains is the impact resolved within one step "
          "(g dt^2) and its effect on later flights", ballistic_error, ballistic_figure,
@@ -441,7 +607,7 @@ def _measure(c: Case, tr: Trajectory, cfg: C.SceneConfig, run_dir: Path, wall_ti
         err, details = c.error(tr, cfg)
     if wall_time is None:
         wall_time = float(tr.summary.get("wall_time", float("nan")))
-    ok = bool(np.isfinite(err) and err <= c.tolerance)
+    ok = bool(np.isfinite(err) and err <= c.tolerance and not details.get("fails"))
     return Measurement(case=c.name, error=float(err), tolerance=c.tolerance, passed=ok, metric=c.metric,
                        particles=tr.n, spacing=cfg.particles.spacing, wall_time=wall_time,
                        status=tr.status, details=details, run_dir=str(run_dir))
@@ -551,6 +717,8 @@ def write_report(ms: list[Measurement], convs: list[Convergence], out: Path) -> 
     for m in ms:
         c = case(m.case)
         md.append(f"- **{c.name}** ({c.reference}): {c.metric} <= {c.tolerance:g}. {c.tolerance_source}.")
+        if m.details.get("fails"):
+            md.append(f"  - checks failed: {'; '.join(m.details['fails'])}")
     if convs:
         md += ["", "## Convergence", "", "| case | spacings | errors | observed order |", "|---|---|---|---|"]
         for cv in convs:

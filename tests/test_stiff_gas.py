@@ -154,3 +154,42 @@ def test_shifting_moves_free_surface_particles_only_along_the_surface():
     assert np.abs(ds[top | bottom, 1]).max() < 1e-9 * scale
     ps, sim, ds = _shift_of(_shift_scene(block_lo=0.3, block_hi=0.7, surface=1e-6))
     assert ds[top, 1].min() > 0.05 * scale and ds[bottom, 1].max() < -0.05 * scale
+
+
+# ------------------------------------------------------- dam break, wall pressure
+def test_wall_pressure_metric_reproduces_the_published_comparison():
+    """On the reference curves themselves the metric gives the figures of the
+    reference README (mean absolute error against the experiment over t sqrt(g/H)
+    in [2, 6.45]: Marrone et al.'s delta-SPH H/40 0.10, TrixiParticles' WCSPH H/40
+    0.19), and finds the experiment's first peak (0.69 at 2.77) and second impact."""
+    refs = V.marrone_references()
+    mar = V.wall_pressure_metrics(*refs["delta-SPH H/40 (Marrone et al. 2011)"])
+    trixi = V.wall_pressure_metrics(*refs["WCSPH H/40 (TrixiParticles)"])
+    exp = V.wall_pressure_metrics(*refs["experiment (Buchner 2002)"])
+    assert round(mar["mae"], 2) == 0.10 and round(trixi["mae"], 2) == 0.19
+    assert exp["mae"] == 0.0
+    assert abs(exp["first_peak"] - 0.69) < 0.02 and abs(exp["first_peak_time"] - 2.77) < 0.05
+    assert exp["second_rise"] > V.P1_RISE and 5.6 < exp["second_peak_time"] < 6.0
+    assert mar["noise"] < 0.05  # a smooth curve: the figure measures noise, not the signal
+
+
+def test_dam_break_pressure_case_reads_the_surge_on_the_wall(tmp_path):
+    """The validation case at H/20 up to t sqrt(g/H) = 3.2: the probe P1 is dry until
+    the surge arrives, which it does when the experiment's pressure starts rising
+    (t sqrt(g/H) = 2.48, Buchner 2002) to within 0.15 (half the spread between the
+    experiment, 2.48, and the peers: Marrone 2.58, TrixiParticles 2.73); the density
+    stays within 3 % of rho0 until then.  Free-slip walls and Antuono's diffusion are
+    on (the config)."""
+    T_end = 3.2
+    m = V.run_case("dam_break_pressure", tmp_path / "dbp", {
+        "particles.spacing": 0.03, "time.end": T_end * math.sqrt(0.6 / 9.81), "output.frames": 8,
+        "probes.0.every": 0.002})
+    assert m.status == "completed"
+    tr = V.load(tmp_path / "dbp")
+    t, p = tr.probes["P1"]
+    T = t * math.sqrt(9.81 / 0.6)
+    assert np.all(np.isnan(p[T < 2.2]))  # no water at the wall yet
+    assert abs(m.details["rise_time"] - 2.48) < 0.15, m.details
+    assert (tmp_path / "dbp" / "dam_break_pressure.png").exists()
+    spec = V.load(tmp_path / "dbp").terms
+    assert any("Antuono" in s for s in spec) and any("free slip" in s for s in spec)
