@@ -206,7 +206,9 @@ def explain(
         out.print("time-step limits: " + "; ".join(lim))
     out.print(f"checks: CFL u_max dt/dx <= {cfg.checks.cfl_max:g}, finite values, particles in the domain, "
               f"rho > 0" + (f", rho/rho0 within 1/{cfg.checks.density_factor:g}..{cfg.checks.density_factor:g}"
-                            if cfg.checks.density_factor else ""))
+                            if cfg.checks.density_factor else "")
+              + (", no fluid particle inside a wall" if any(b.boundary for b in cfg.particles.blocks) else "")
+              + (f" (warn only: {', '.join(cfg.checks.warn)})" if cfg.checks.warn else ""))
     bpp = pl.bytes_per_particle
     out.print(f"memory: {bpp} bytes per particle, ~{n * bpp / 2**20:.1f} MiB for the particles")
 

@@ -276,7 +276,9 @@ class Physics(_Strict):
     shifting: Optional[Shifting] = Field(None, description="particle shifting (Lind et al. 2012)")
     wall_slip: Literal["no_slip", "free_slip"] = Field(
         "no_slip", description="boundary particles: no_slip (artificial and physical viscosity act between fluid "
-                               "and wall, the wall at rest) or free_slip (no viscous term between fluid and wall)")
+                               "and wall, the wall at rest) or free_slip for free-surface flows (no physical "
+                               "viscosity against the wall, the artificial viscosity on the normal approach "
+                               "only, and a wall pressure of at least 0: walls push and never pull)")
 
 
 # ----------------------------------------------------------------------- boundaries
@@ -398,7 +400,7 @@ class Checks(_Strict):
         None, gt=0.0, description="unstable if total energy grows by more than this fraction of its scale "
                                   "(max of |E0| and the largest kinetic energy); for unforced scenes"
     )
-    warn: list[Literal["cfl", "domain", "density", "energy"]] = Field(
+    warn: list[Literal["cfl", "domain", "density", "energy", "wall"]] = Field(
         [], description="checks that warn (first step and count recorded) instead of stopping the run; "
                         "non-finite values always stop it")
 

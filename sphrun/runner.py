@@ -420,7 +420,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     for code in range(1, L.N_STATUS):
         count, t_first, who = sim.warnings[code]
         if count:
-            pid = f", first particle {int(sim.ids[int(who)])}" if who >= 0 else ""
+            pid = f", first particle {int(who)}" if who >= 0 else ""
             warnings.append(f"{L.STATUS_NAMES[code]}: {int(count)} step(s), first at t = {t_first:.6g} s{pid} "
                             "(check set to warn)")
     steps_here = sim.step - step0

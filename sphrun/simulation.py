@@ -159,7 +159,7 @@ class Simulation:
         self.W = self.walls.as_tuple()
         self.n_fluid = particles.fluid
         self.counters = np.zeros(L.N_COUNTERS)
-        self.warnings = np.zeros((L.N_STATUS, 3))  # per check: count, first time, first particle
+        self.warnings = np.zeros((L.N_STATUS, 3))  # per check: count, first time, first particle id
         self.obs = np.zeros((obs_rows, L.N_OBS))
         self.step = 0
         self.initialized = False

@@ -436,6 +436,8 @@ def dam_pressure_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]
         return float("nan"), {"reason": f"the run has no probe named {P1_PROBE}"}
     T, P = _p1_history(tr, cfg)
     m = wall_pressure_metrics(T, P)
+    wet = np.nonzero(np.isfinite(tr.probes[P1_PROBE][1]))[0]
+    m["arrival_time"] = float(T[wet[0]]) if wet.size else float("nan")  # the first fluid at the sensor
     e = wall_pressure_metrics(*marrone_references()["experiment (Buchner 2002)"])
     m["experiment"] = {k: e[k] for k in ("first_peak", "first_peak_time", "rise_time", "second_peak",
                                          "second_peak_time", "second_rise") if k in e}
@@ -453,6 +455,7 @@ def dam_pressure_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]
         fails.append(f"no second impact (rise {m.get('second_rise', float('nan')):.3g} < {P1_RISE})")
     if not rdev <= 0.03:
         fails.append(f"density deviates by {rdev:.3g} > 3 % of rho0")
+    fails += [w for w in tr.summary.get("warnings", []) if "inside a wall" in w]
     m["fails"] = fails
     return m["mae"], m
 

@@ -189,7 +189,8 @@ def test_dam_break_pressure_case_reads_the_surge_on_the_wall(tmp_path):
     t, p = tr.probes["P1"]
     T = t * math.sqrt(9.81 / 0.6)
     assert np.all(np.isnan(p[T < 2.2]))  # no water at the wall yet
-    assert abs(m.details["rise_time"] - 2.48) < 0.15, m.details
+    assert abs(m.details["arrival_time"] - 2.48) < 0.15, m.details
     assert (tmp_path / "dbp" / "dam_break_pressure.png").exists()
     spec = V.load(tmp_path / "dbp").terms
     assert any("Antuono" in s for s in spec) and any("free slip" in s for s in spec)
+    assert not any("inside a wall" in f for f in m.details["fails"])

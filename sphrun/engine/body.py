@@ -36,7 +36,7 @@ from sphrun.engine.codes import (C_DT_NEXT, C_E0, C_E_SCALE, C_HMIN, C_LIMIT_NEX
                                  LIMIT_END, LIMIT_FIXED, LIMIT_FORCE, LIMIT_MAX, LIMIT_VISCOUS, O_CFL,
                                  O_CMAX, O_COURANT, O_DT, O_EKIN, O_EPOT, O_ETHERM, O_LIMIT, O_MOM,
                                  O_NEIGHBOURS, O_REBUILT, O_RHO_DEV, O_TIME, O_UMAX, S_CFL, S_DENSITY,
-                                 S_DOMAIN, S_ENERGY, S_NONFINITE, S_OK)
+                                 S_DOMAIN, S_ENERGY, S_NONFINITE, S_OK, S_WALL)
 from sphrun.engine.collide import collide_particle, touches_no_wall
 from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
                                tait_pressure_and_sound_speed)
@@ -105,7 +105,7 @@ def _position(x, i):
 
 
 BLOCK = 512   # particles per reduction block (fixed: sums do not depend on threads)
-N_PART = 14   # partial observables per block
+N_PART = 15   # partial observables per block
 
 
 # ------------------------------------------------------------------ reordering
@@ -332,15 +332,18 @@ def _equation_of_state(rhop, Ep, p, c, pr, prm):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, ns, nb, prm):
+def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, ns, nb, prm):
     """Pressure of the boundary particles extrapolated from the fluid (Adami, Hu &
     Adams 2012, J. Comput. Phys. 231, eq. 27), for a wall at rest:
         p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf,  r_wf = r_w - r_f,
     rho_w from the inverse Tait EOS, u_w = 0 (no-slip).  A boundary particle with
-    no fluid neighbour gets p = 0."""
+    no fluid neighbour gets p = 0.  Its unit normal bn_w points away from the other
+    boundary particles, n_w ~ -sum_b grad_w W_wb m_b/rho0 (towards the fluid for the
+    layers that face it; 0 for an isolated boundary particle)."""
     hinv = 1.0 / prm.h
     sup2 = prm.support2
     wn = prm.wnorm
+    gn = prm.gnorm
     g0 = prm.g_x
     g1 = prm.g_y
     g2 = prm.g_z
@@ -358,17 +361,28 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, ns, nb, prm):
         xi0, xi1, xi2 = _position(x, i)
         sw = 0.0
         spw = 0.0
+        n0 = 0.0
+        n1 = 0.0
+        n2 = 0.0
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
-            if ids[j] >= nf:
-                continue
             d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
             if r2 >= sup2:
+                continue
+            if ids[j] >= nf:  # another boundary particle: the normal
+                if r2 > 0.0:
+                    r = math.sqrt(r2)
+                    fm = _kernel_f(r * hinv, r, gn, hinv) * m[j]
+                    n0 -= fm * d0
+                    n1 -= fm * d1
+                    n2 -= fm * d2
                 continue
             wij = _kernel_w(math.sqrt(r2) * hinv, wn)
             sw += wij
             spw += (p[j] + rhop[j] * (g0 * d0 + g1 * d1 + g2 * d2)) * wij
         pw = spw / sw if sw > 0.0 else 0.0
+        if FREE_SLIP:  # free-surface flows: a wall pushes the fluid and never pulls it (no sticking films)
+            pw = max(pw, 0.0)
         if pw <= -p0:
             pw = -0.999 * p0
         rw = rho0 * (pw / p0 + 1.0) ** (1.0 / gam)
@@ -379,6 +393,13 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, ns, nb, prm):
         if NEED_VP:
             for d in range(DIM):
                 vp[i, d] = 0.0
+        nn = n0 * n0 + n1 * n1 + n2 * n2
+        nn = 1.0 / math.sqrt(nn) if nn > 0.0 else 0.0
+        bn[i, 0] = n0 * nn
+        if DIM >= 2:
+            bn[i, 1] = n1 * nn
+        if DIM >= 3:
+            bn[i, 2] = n2 * nn
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
@@ -500,7 +521,7 @@ def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds,
+def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn, inwall,
            flo, fhi, ft0, ft1, facc, prm, t, dt):
     """Rates of change by gathering over each particle's neighbours.
 
@@ -514,8 +535,12 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
         with its dissipation added to dE_i/dt so total energy is kept.
     Transport velocity (Adami, Hu & Adams 2013, pairs.transport_stress): the
         artificial stress of advecting with u~ = u + dt/2 ab (ab from _transport).
-    Free slip (FREE_SLIP): no artificial or physical viscosity between fluid and
-        boundary particles.
+    Free slip (FREE_SLIP): no physical viscosity between fluid and boundary
+        particles, and the artificial viscosity of such a pair sees the approach
+        along the wall's normal only, u_ij . r_ij -> (u_i . n_j)(r_ij . n_j), so it
+        damps an impact without a drag along the wall.
+    Walls' check (BOUNDARY_PARTICLES): a fluid particle behind the normal of its
+        nearest boundary particle, r_ij . n_j < 0, is inside the wall (inwall = 1).
     Shifting (Lind et al. 2012; Skillen et al. 2013): the shifting velocity
         ds_i = -A h |u_i| grad C_i, grad C_i = sum_j [1 + R (W_ij/W(dx))^n] grad_i W_ij m_j/rho0,
         only its part along the surface where the divergence of the position
@@ -581,6 +606,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
                 for d in range(DIM):
                     ds[i, d] = 0.0
             nnb[i] = 0
+            inwall[i] = 0
             continue
         rhoi = rhop[i]
         pri = pr[i]
@@ -613,6 +639,11 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
         gr0 = 0.0
         gr1 = 0.0
         gr2 = 0.0
+        bmin = np.inf  # the nearest boundary particle and r_ij to it
+        bj = -1
+        bd0 = 0.0
+        bd1 = 0.0
+        bd2 = 0.0
         cnt = 0
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
@@ -651,11 +682,23 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
                 else:  # both pieces computed and one selected
                     f = cubic_dwdr_over_r_select(r * hinv, 1.0 / r, gn, hinv)
                 f = f if inside else 0.0
+            wall = False
+            if BOUNDARY_PARTICLES:
+                wall = ids[j] >= nf
+                nearer = wall and r2 < bmin
+                bmin = r2 if nearer else bmin
+                bj = j if nearer else bj
+                bd0 = d0 if nearer else bd0
+                bd1 = d1 if nearer else bd1
+                bd2 = d2 if nearer else bd2
             if AV:
-                pi_ij = monaghan_pi(r2, eta2, rhoi, rhoj, hij, udotr, ci, c[j], alpha, beta)
-                if FREE_SLIP:  # no viscous term against the wall
-                    pi_ij = pi_ij if ids[j] < nf else 0.0
-                pij += pi_ij
+                ur = udotr
+                if FREE_SLIP and wall:  # against the wall: the normal approach only
+                    nj0 = bn[j, 0]
+                    nj1 = bn[j, 1] if DIM >= 2 else 0.0
+                    nj2 = bn[j, 2] if DIM >= 3 else 0.0
+                    ur = (vi0 * nj0 + vi1 * nj1 + vi2 * nj2) * (d0 * nj0 + d1 * nj1 + d2 * nj2)
+                pij += monaghan_pi(r2, eta2, rhoi, rhoj, hij, ur, ci, c[j], alpha, beta)
             fac = m[j] * pij * f
             a0 -= fac * d0
             a1 -= fac * d1
@@ -786,6 +829,9 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
         if ENERGY:
             dE[i] = de
         nnb[i] = cnt
+        if BOUNDARY_PARTICLES:
+            side = bd0 * bn[bj, 0] + (bd1 * bn[bj, 1] if DIM >= 2 else 0.0) + (bd2 * bn[bj, 2] if DIM >= 3 else 0.0)
+            inwall[i] = 1 if bj >= 0 and side < 0.0 else 0
 
 
 @njit(cache=True)
@@ -806,17 +852,17 @@ def _evaluate(S, K, G, X, ns, nb, prm, counters, t, dt):
     if TRANSPORT:
         _transport(S.x, K.rhop, S.m, ns, nb, K.ab, prm)
     if BOUNDARY_PARTICLES:
-        _boundary_pressure(S.x, K.vp, K.rhop, S.m, S.ids, K.p, K.c, K.pr, ns, nb, prm)
+        _boundary_pressure(S.x, K.vp, K.rhop, S.m, S.ids, K.p, K.c, K.pr, K.bn, ns, nb, prm)
     if DENSITY_DIFFUSION == DIFFUSION_ANTUONO:
         _density_gradient(S.x, K.rhop, S.m, S.ids, ns, nb, K.gr, prm)
     _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb, K.ab,
-           K.gr, K.ds,
+           K.gr, K.ds, K.bn, K.inwall,
            X.lo, X.hi, X.t_start, X.t_end, X.acceleration, prm, t, dt)
 
 
 # ------------------------------------------------------------ observables
 @njit(cache=True, parallel=True)
-def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, part, lo, hi, prm):
+def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, inwall, part, lo, hi, prm):
     """Per-block partial observables and first offending particle per check
     (fixed blocks: the sums do not depend on the thread count)."""
     n = x.shape[0]
@@ -843,6 +889,7 @@ def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, part, lo, hi, prm):
         bad_nf = -1
         bad_dom = -1
         bad_rho = -1
+        bad_wall = -1
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
             u2 = 0.0
             aa = 0.0
@@ -880,6 +927,8 @@ def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, part, lo, hi, prm):
             if bad_rho < 0:
                 if rho[i] <= 0.0 or (rf > 0.0 and (rho[i] > rf * rho0 or rho[i] * rf < rho0)):
                     bad_rho = i
+            if BOUNDARY_PARTICLES and bad_wall < 0 and inwall[i] != 0:
+                bad_wall = i
         part[b, 0] = ek
         part[b, 1] = et
         part[b, 2] = ep
@@ -894,6 +943,7 @@ def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, part, lo, hi, prm):
         part[b, 11] = bad_nf
         part[b, 12] = bad_dom
         part[b, 13] = bad_rho
+        part[b, 14] = bad_wall
 
 
 @njit(cache=True)
@@ -901,10 +951,10 @@ def observe(S, K, G, prm, obs, row):
     """Fill obs[row] (all but time, dt, limit, CFL); return (status, particle, |a|max).
 
     Checks, in order: non-finite values, particles outside the domain, density
-    out of bounds.  The CFL check is done by the caller, which knows dt.
+    out of bounds, fluid particles inside a wall (boundary particles).  The CFL check is done by the caller, which knows dt.
     """
     part = K.part
-    _reduce_blocks(S.x, S.v, S.rho, S.E, S.m, S.ids, S.a, K.c, K.nnb, part, G.lo, G.hi, prm)
+    _reduce_blocks(S.x, S.v, S.rho, S.E, S.m, S.ids, S.a, K.c, K.nnb, K.inwall, part, G.lo, G.hi, prm)
     nblk = part.shape[0]
     ek = 0.0
     et = 0.0
@@ -931,7 +981,7 @@ def observe(S, K, G, prm, obs, row):
         nsum += part[b, 10]
     status = S_OK
     bad = -1
-    for code, col in ((S_NONFINITE, 11), (S_DOMAIN, 12), (S_DENSITY, 13)):
+    for code, col in ((S_NONFINITE, 11), (S_DOMAIN, 12), (S_DENSITY, 13), (S_WALL, 14)):
         if status == S_OK:
             for b in range(nblk):
                 if part[b, col] >= 0:
@@ -1103,7 +1153,7 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
     The counters (time, next dt and its limit, energy scale) are updated in
     place; the state is handed back in S.  A check set to warn (bit ``code`` of
     prm.warn) does not stop the run: wrn[code] counts its violations and keeps
-    the first time and particle.  Returns (steps taken, status code, sorted
+    the first time and particle (its id).  Returns (steps taken, status code, sorted
     index at fault or -1);
     obs[k] holds step k's observables.  The neighbour list array nb is returned
     as a fourth value: it is replaced where the list outgrows it.
@@ -1162,7 +1212,7 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
         if status != S_OK and status != S_NONFINITE and (warn >> status) & 1:
             if wrn[status, 0] == 0:
                 wrn[status, 1] = counters[C_TIME]
-                wrn[status, 2] = bad
+                wrn[status, 2] = cur.ids[bad] if bad >= 0 else -1  # its id: the order changes
             wrn[status, 0] += 1
             status = S_OK
             bad = -1

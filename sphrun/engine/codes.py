@@ -43,8 +43,8 @@ LIMIT_CONVECTIVE, LIMIT_FORCE, LIMIT_VISCOUS, LIMIT_FIXED, LIMIT_END, LIMIT_MAX 
 
 # ---- step status
 STATUS_NAMES = ("ok", "non-finite value", "CFL number above its bound", "particle left the domain",
-                "density out of bounds", "energy grew beyond its bound")
-S_OK, S_NONFINITE, S_CFL, S_DOMAIN, S_DENSITY, S_ENERGY = range(len(STATUS_NAMES))
+                "density out of bounds", "energy grew beyond its bound", "fluid particle inside a wall")
+S_OK, S_NONFINITE, S_CFL, S_DOMAIN, S_DENSITY, S_ENERGY, S_WALL = range(len(STATUS_NAMES))
 N_STATUS = len(STATUS_NAMES)
 #: checks a scene may set to warn instead of stop (checks.warn), by status code
-CHECK_KEYS = {"cfl": S_CFL, "domain": S_DOMAIN, "density": S_DENSITY, "energy": S_ENERGY}
+CHECK_KEYS = {"cfl": S_CFL, "domain": S_DOMAIN, "density": S_DENSITY, "energy": S_ENERGY, "wall": S_WALL}

@@ -45,6 +45,8 @@ class Scratch(NamedTuple):
     ab: np.ndarray     # (N, D) transport-velocity acceleration (read by the next drift)
     gr: np.ndarray     # (N, D) renormalised density gradient (density diffusion of kind antuono)
     ds: np.ndarray     # (N, D) shifting velocity (read by the next drift)
+    bn: np.ndarray     # (N, D) unit normal of each boundary particle, towards the fluid (0 for fluid)
+    inwall: np.ndarray  # (N,) int32: 1 for a fluid particle behind its nearest boundary particle's normal
     hk: np.ndarray     # (N, 4) adaptive h: 1/h, sigma/h^D, sigma/h^(D+1), h
 
 

@@ -158,6 +158,8 @@ ARRAYS = (
     Array("ab", "scratch", "D", label="transport-velocity acceleration", carried=True),
     Array("gr", "scratch", "D", label="renormalised density gradient (delta-SPH)"),
     Array("ds", "scratch", "D", label="shifting velocity", carried=True),
+    Array("bn", "scratch", "D", label="boundary-particle normal"),
+    Array("inwall", "scratch", dtype="int32", label="fluid particle inside a wall (flag)"),
     Array("ids", "state", dtype="int64", always=True),
     Array("cell", "state", dtype="int64", always=True),
     Array("rhop", "scratch", always=True),
@@ -229,7 +231,7 @@ def _diffusion_formula(s) -> str:
                         DIFFUSION_FOURTAKAS: " - rho^H_ij"}.get(s.density_diffusion, "")) + {
         DIFFUSION_MOLTENI: "",
         DIFFUSION_ANTUONO: ", <grad rho>_i = L_i sum_j (rho_j - rho_i) grad_i W_ij V_j, "
-                           "L_i = [sum_j r_ji (x) grad_i W_ij V_j]^-1",
+                           "L_i = (sum_j r_ji (x) grad_i W_ij V_j)^-1",
         DIFFUSION_FOURTAKAS: ", rho^H_ij = rho0 ((1 + rho0 g . r_ij / p0)^(1/gamma) - 1)",
     }.get(s.density_diffusion, "") + "; between fluid particles"
 
@@ -330,9 +332,6 @@ TERMS = (
              Param("w_dx_inv", "1 / W(dx), the tensile term's reference",
                    derive=lambda v: 1.0 / (v["wnorm"] * kernel_shape(1.0 / v["hdx"], v["dim"], v["kernel"]))),
          )),
-    Term("free_slip", "boundary particles: free slip", "-",
-         "no artificial or physical viscosity between fluid and boundary particles",
-         "Adami, Hu & Adams 2012, J. Comput. Phys. 231 (section 2.3)", switch=FREE_SLIP),
     Term("gravity", "gravity", "eq. 7", "du_i/dt += g", switch=GRAVITY, params=(
         Param("g_x", "gravity, x", "physics.gravity", index=0, unit="m/s^2"),
         Param("g_y", "gravity, y", "physics.gravity", index=1, unit="m/s^2"),
@@ -354,10 +353,18 @@ TERMS = (
          "h_i = hdx (m_i/rho_i)^(1/D) from the last step's density; W_ij = (W(h_i) + W(h_j))/2",
          "Price 2012, J. Comput. Phys. 231", switch=ADAPTIVE_H, arrays=("hk",)),
     Term("boundary_particles", "boundary particles: Adami, Hu & Adams 2012", "their eq. 27",
-         "fixed; p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf, u_w = 0",
-         "Adami, Hu & Adams 2012, J. Comput. Phys. 231", switch=BOUNDARY_PARTICLES, params=(
+         "fixed; p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf, u_w = 0; "
+         "normal n_w along -sum_b grad_w W_wb V_b; a fluid particle behind its nearest boundary "
+         "particle's normal is inside the wall (check)",
+         "Adami, Hu & Adams 2012, J. Comput. Phys. 231", switch=BOUNDARY_PARTICLES, arrays=("bn", "inwall"),
+         params=(
              Param("n_fluid", "particles with ids >= this are boundary particles", "@n_fluid"),
          )),
+    Term("free_slip", "boundary particles: free slip", "-",
+         "no physical viscosity between fluid and boundary particles; the artificial viscosity sees the "
+         "normal approach only, u_ij . r_ij -> (u_i . n_w)(r_ij . n_w); p_w = max(p_w, 0): a wall pushes "
+         "the fluid and never pulls it",
+         "Adami, Hu & Adams 2012, J. Comput. Phys. 231 (section 2.3)", switch=FREE_SLIP),
     Term("transport", "transport velocity: Adami, Hu & Adams 2013", "their eqs. 13-14",
          "x += dt (u + dt/2 a_b), a_b,i = -(p_b/m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij, V = m/rho "
          "(without their artificial-stress term)",

@@ -4,8 +4,9 @@
 # H = 0.6 m high and 2H wide at the left end of a tank 5.366 H long;
 # rho0 = 1000 kg/m^3, c0 = 20 sqrt(g H), Tait gamma = 7, particle spacing H/40.
 # The walls are four layers of boundary particles (the Wendland C2 support,
-# 2h = 3.5 dx, reaches four spacings), free slip, their pressure extrapolated
-# from the fluid (Adami et al. 2012).  Delta-SPH with the renormalised density
+# 2h = 3.5 dx, reaches four spacings), free slip (the artificial viscosity
+# damps the approach along the wall's normal only, and a wall never pulls),
+# their pressure extrapolated from the fluid (Adami et al. 2012).  Delta-SPH with the renormalised density
 # gradient (Antuono et al. 2010, delta = 0.1) and artificial viscosity
 # alpha = 0.02, both as in Marrone et al.
 #
@@ -37,5 +38,6 @@ physics:
   wall_slip: free_slip
 probes:
   - {name: P1, quantity: pressure, at: [3.2196, 0.16], span: [0.0, 0.009], points: 3, every: 0.001}
+checks: {warn: [wall]}                  # a particle inside a wall is counted and named, and fails the case
 time: {end: 1.7311}                     # t sqrt(g/H) = 7
 output: {frames: 70}
