@@ -276,7 +276,11 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
         if on_warning is not None:
             on_warning(w)
     initial = None
-    if rep.status != L.S_OK:
+    warned = {L.CHECK_KEYS[k] for k in cfg.checks.warn}
+    if rep.status != L.S_OK and rep.status in warned:  # a check set to warn warns at t = 0 too
+        warnings.append(f"{L.STATUS_NAMES[rep.status]}: in the initial state, particle "
+                        f"{int(sim.ids[rep.particle])} (check set to warn)")
+    elif rep.status != L.S_OK:
         initial = ("unstable", f"initial state: {L.STATUS_NAMES[rep.status]}",
                    {"step": 0, "time": 0.0, "particles": [int(sim.ids[rep.particle])]})
     return _drive(cfg, sim, writer, outdir, rep.obs, t_wall0, compile_time, max_steps, on_progress,

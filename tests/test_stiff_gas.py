@@ -194,3 +194,46 @@ def test_dam_break_pressure_case_reads_the_surge_on_the_wall(tmp_path):
     spec = V.load(tmp_path / "dbp").terms
     assert any("Antuono" in s for s in spec) and any("free slip" in s for s in spec)
     assert not any("inside a wall" in f for f in m.details["fails"])
+
+
+# ----------------------------------------------------------------------- walls
+def _tank_with_intruder(tmp_path, **over):
+    """The hydrostatic tank with one more fluid particle, 3 mm below the centres of the
+    floor's top layer of boundary particles: inside the wall."""
+    cfg = load_config(V.case("hydrostatic_tank").config, {
+        "time.end": 0.002, "output.frames": 1,
+        "particles.blocks": load_config(V.case("hydrostatic_tank").config).model_dump()["particles"]["blocks"]
+        + [{"kind": "points", "positions": [[0.51, -0.013]]}], **over})
+    ps = build_particles(cfg)
+    intruder = int(np.nonzero(np.all(np.isclose(ps.x, [0.51, -0.013]), axis=1))[0][0])
+    return cfg, ps, intruder
+
+
+def test_boundary_normals_point_into_the_fluid_and_a_fluid_particle_inside_a_wall_stops_the_run(tmp_path):
+    """The floor's top layer has the normal (0, 1), the left wall's inner layer (1, 0),
+    the middle of the three layers none; the intruder is flagged at t = 0 and the run
+    stops naming it, or with checks.warn: [wall] goes on and the summary names it."""
+    import sphrun
+
+    cfg, ps, intruder = _tank_with_intruder(tmp_path)
+    assert intruder < ps.fluid  # a fluid particle
+    sim = Simulation(cfg, ps)
+    sim.initialize()
+    x = np.empty_like(sim.S.x)
+    x[sim.ids] = sim.S.x
+    bn = np.empty_like(x)
+    bn[sim.ids] = sim.K.bn
+    top = np.isclose(x[:, 1], -0.01) & (x[:, 0] > 0.1) & (x[:, 0] < 0.9)
+    middle = np.isclose(x[:, 1], -0.03) & (x[:, 0] > 0.1) & (x[:, 0] < 0.9)
+    inner = np.isclose(x[:, 0], -0.01) & (x[:, 1] > 0.1) & (x[:, 1] < 0.9)
+    assert np.allclose(bn[top], [0.0, 1.0]) and np.allclose(bn[inner], [1.0, 0.0])
+    assert np.all(bn[middle] == 0.0)
+    flags = np.empty(ps.n, np.int32)
+    flags[sim.ids] = sim.K.inwall
+    assert flags[intruder] == 1 and flags.sum() == 1
+    res = sphrun.run(cfg, tmp_path / "stop")
+    assert res.status == "unstable" and "inside a wall" in res.reason and res.failed_particles == [intruder]
+    cfg, _, _ = _tank_with_intruder(tmp_path, **{"checks.warn": ["wall"]})
+    res = sphrun.run(cfg, tmp_path / "warn")
+    assert res.status == "completed"
+    assert any("inside a wall" in w and f"first particle {intruder} " in w for w in res.warnings)

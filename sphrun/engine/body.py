@@ -339,8 +339,10 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, ns, nb, prm):
     rho_w from the inverse Tait EOS, u_w = 0 (no-slip).  A boundary particle with
     no fluid neighbour gets p = 0.  Its unit normal bn_w points away from the other
     boundary particles, n_w ~ -sum_b grad_w W_wb m_b/rho0 (towards the fluid for the
-    layers that face it; 0 for an isolated boundary particle)."""
+    layers that face it; 0 for an isolated boundary particle and where the sum is
+    below 0.05/h, inside a wall, where it has no direction)."""
     hinv = 1.0 / prm.h
+    h2 = prm.h * prm.h
     sup2 = prm.support2
     wn = prm.wnorm
     gn = prm.gnorm
@@ -372,7 +374,7 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, ns, nb, prm):
             if ids[j] >= nf:  # another boundary particle: the normal
                 if r2 > 0.0:
                     r = math.sqrt(r2)
-                    fm = _kernel_f(r * hinv, r, gn, hinv) * m[j]
+                    fm = _kernel_f(r * hinv, r, gn, hinv) * m[j] / rho0
                     n0 -= fm * d0
                     n1 -= fm * d1
                     n2 -= fm * d2
@@ -394,7 +396,8 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, ns, nb, prm):
             for d in range(DIM):
                 vp[i, d] = 0.0
         nn = n0 * n0 + n1 * n1 + n2 * n2
-        nn = 1.0 / math.sqrt(nn) if nn > 0.0 else 0.0
+        # |sum| ~ 1/h at a wall's face, ~0 inside a thick wall: no direction there
+        nn = 1.0 / math.sqrt(nn) if nn * h2 > 0.0025 else 0.0
         bn[i, 0] = n0 * nn
         if DIM >= 2:
             bn[i, 1] = n1 * nn
