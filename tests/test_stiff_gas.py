@@ -211,8 +211,9 @@ def _tank_with_intruder(tmp_path, **over):
 
 def test_boundary_normals_point_into_the_fluid_and_a_fluid_particle_inside_a_wall_stops_the_run(tmp_path):
     """The floor's top layer has the normal (0, 1), the left wall's inner layer (1, 0),
-    the middle of the three layers none; the intruder is flagged at t = 0 and the run
-    stops naming it, or with checks.warn: [wall] goes on and the summary names it."""
+    the middle of the three layers none; the intruder is flagged at t = 0 (by the one
+    boundary particle within dx of it) and the run stops naming it, or with
+    checks.warn: [wall] goes on and the summary names it; the tank alone flags nothing."""
     import sphrun
 
     cfg, ps, intruder = _tank_with_intruder(tmp_path)
@@ -228,12 +229,13 @@ def test_boundary_normals_point_into_the_fluid_and_a_fluid_particle_inside_a_wal
     inner = np.isclose(x[:, 0], -0.01) & (x[:, 1] > 0.1) & (x[:, 1] < 0.9)
     assert np.allclose(bn[top], [0.0, 1.0]) and np.allclose(bn[inner], [1.0, 0.0])
     assert np.all(bn[middle] == 0.0)
-    flags = np.empty(ps.n, np.int32)
-    flags[sim.ids] = sim.K.inwall
-    assert flags[intruder] == 1 and flags.sum() == 1
+    flagged = sim.K.inwall[sim.K.inwall > 0]  # per boundary particle: 1 + the fluid particle behind it
+    assert flagged.size == 1 and sim.ids[flagged[0] - 1] == intruder
     res = sphrun.run(cfg, tmp_path / "stop")
     assert res.status == "unstable" and "inside a wall" in res.reason and res.failed_particles == [intruder]
     cfg, _, _ = _tank_with_intruder(tmp_path, **{"checks.warn": ["wall"]})
     res = sphrun.run(cfg, tmp_path / "warn")
     assert res.status == "completed"
     assert any("inside a wall" in w and f"first particle {intruder} " in w for w in res.warnings)
+    m = V.run_case("hydrostatic_tank", tmp_path / "tank", {"time.end": 0.05, "output.frames": 1})
+    assert m.status == "completed"

@@ -332,20 +332,21 @@ def _equation_of_state(rhop, Ep, p, c, pr, prm):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, ns, nb, prm):
+def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, inwall, ns, nb, prm):
     """Pressure of the boundary particles extrapolated from the fluid (Adami, Hu &
     Adams 2012, J. Comput. Phys. 231, eq. 27), for a wall at rest:
         p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf,  r_wf = r_w - r_f,
     rho_w from the inverse Tait EOS, u_w = 0 (no-slip).  A boundary particle with
-    no fluid neighbour gets p = 0.  Its unit normal bn_w points away from the other
-    boundary particles, n_w ~ -sum_b grad_w W_wb m_b/rho0 (towards the fluid for the
-    layers that face it; 0 for an isolated boundary particle and where the sum is
-    below 0.05/h, inside a wall, where it has no direction)."""
+    no fluid neighbour gets p = 0.  With free slip (FREE_SLIP) p_w >= 0: a wall
+    pushes the fluid and never pulls it.
+
+    The walls' check: a fluid particle within dx of boundary particle w and behind
+    its normal, (r_f - r_w) . n_w < 0 (_boundary_normals), is inside the wall;
+    inwall[w] <- 1 + the first such particle (0: none)."""
     hinv = 1.0 / prm.h
-    h2 = prm.h * prm.h
+    dx2 = prm.dx * prm.dx
     sup2 = prm.support2
     wn = prm.wnorm
-    gn = prm.gnorm
     g0 = prm.g_x
     g1 = prm.g_y
     g2 = prm.g_z
@@ -361,27 +362,25 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, ns, nb, prm):
         if ids[i] < nf:
             continue
         xi0, xi1, xi2 = _position(x, i)
+        nw0 = bn[i, 0]
+        nw1 = bn[i, 1] if DIM >= 2 else 0.0
+        nw2 = bn[i, 2] if DIM >= 3 else 0.0
+        intruder = 0
         sw = 0.0
         spw = 0.0
-        n0 = 0.0
-        n1 = 0.0
-        n2 = 0.0
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
+            if ids[j] >= nf:
+                continue
             d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
             if r2 >= sup2:
                 continue
-            if ids[j] >= nf:  # another boundary particle: the normal
-                if r2 > 0.0:
-                    r = math.sqrt(r2)
-                    fm = _kernel_f(r * hinv, r, gn, hinv) * m[j] / rho0
-                    n0 -= fm * d0
-                    n1 -= fm * d1
-                    n2 -= fm * d2
-                continue
+            if intruder == 0 and r2 < dx2 and d0 * nw0 + d1 * nw1 + d2 * nw2 > 0.0:
+                intruder = j + 1  # r_wf . n_w > 0: the fluid particle is behind the wall's face
             wij = _kernel_w(math.sqrt(r2) * hinv, wn)
             sw += wij
             spw += (p[j] + rhop[j] * (g0 * d0 + g1 * d1 + g2 * d2)) * wij
+        inwall[i] = intruder
         pw = spw / sw if sw > 0.0 else 0.0
         if FREE_SLIP:  # free-surface flows: a wall pushes the fluid and never pulls it (no sticking films)
             pw = max(pw, 0.0)
@@ -395,9 +394,45 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, ns, nb, prm):
         if NEED_VP:
             for d in range(DIM):
                 vp[i, d] = 0.0
+
+
+@njit(cache=True, parallel=True, fastmath=PAIR_MATH)
+def _boundary_normals(x, m, ids, bn, ns, nb, prm):
+    """The unit normal of each boundary particle, away from the other boundary
+    particles: n_w ~ -sum_b grad_w W_wb m_b/rho0 (towards the fluid for the layers
+    that face it; 0 for an isolated boundary particle and where the sum is below
+    0.05/h, inside a thick wall, where it has no direction; 0 for fluid particles).
+    Boundary particles do not move: computed again only where the list is built
+    (the order changes)."""
+    hinv = 1.0 / prm.h
+    h2 = prm.h * prm.h
+    sup2 = prm.support2
+    gn = prm.gnorm
+    inv_rho0 = 1.0 / prm.rho0
+    nf = prm.n_fluid
+    L0 = prm.period_x
+    L1 = prm.period_y
+    L2 = prm.period_z
+    for i in prange(x.shape[0]):
+        n0 = 0.0
+        n1 = 0.0
+        n2 = 0.0
+        if ids[i] >= nf:
+            xi0, xi1, xi2 = _position(x, i)
+            for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
+                j = nb[k]
+                if ids[j] < nf:
+                    continue
+                d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
+                if r2 >= sup2 or r2 == 0.0:
+                    continue
+                r = math.sqrt(r2)
+                fm = _kernel_f(r * hinv, r, gn, hinv) * m[j] * inv_rho0
+                n0 -= fm * d0
+                n1 -= fm * d1
+                n2 -= fm * d2
         nn = n0 * n0 + n1 * n1 + n2 * n2
-        # |sum| ~ 1/h at a wall's face, ~0 inside a thick wall: no direction there
-        nn = 1.0 / math.sqrt(nn) if nn * h2 > 0.0025 else 0.0
+        nn = 1.0 / math.sqrt(nn) if nn * h2 > 0.0025 else 0.0  # |sum| ~ 1/h at a wall's face
         bn[i, 0] = n0 * nn
         if DIM >= 2:
             bn[i, 1] = n1 * nn
@@ -524,7 +559,7 @@ def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn, inwall,
+def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn,
            flo, fhi, ft0, ft1, facc, prm, t, dt):
     """Rates of change by gathering over each particle's neighbours.
 
@@ -542,8 +577,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
         particles, and the artificial viscosity of such a pair sees the approach
         along the wall's normal only, u_ij . r_ij -> (u_i . n_j)(r_ij . n_j), so it
         damps an impact without a drag along the wall.
-    Walls' check (BOUNDARY_PARTICLES): a fluid particle behind the normal of its
-        nearest boundary particle, r_ij . n_j < 0, is inside the wall (inwall = 1).
+
     Shifting (Lind et al. 2012; Skillen et al. 2013): the shifting velocity
         ds_i = -A h |u_i| grad C_i, grad C_i = sum_j [1 + R (W_ij/W(dx))^n] grad_i W_ij m_j/rho0,
         only its part along the surface where the divergence of the position
@@ -609,7 +643,6 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
                 for d in range(DIM):
                     ds[i, d] = 0.0
             nnb[i] = 0
-            inwall[i] = 0
             continue
         rhoi = rhop[i]
         pri = pr[i]
@@ -642,11 +675,6 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
         gr0 = 0.0
         gr1 = 0.0
         gr2 = 0.0
-        bmin = np.inf  # the nearest boundary particle and r_ij to it
-        bj = -1
-        bd0 = 0.0
-        bd1 = 0.0
-        bd2 = 0.0
         cnt = 0
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
@@ -685,18 +713,9 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
                 else:  # both pieces computed and one selected
                     f = cubic_dwdr_over_r_select(r * hinv, 1.0 / r, gn, hinv)
                 f = f if inside else 0.0
-            wall = False
-            if BOUNDARY_PARTICLES:
-                wall = ids[j] >= nf
-                nearer = wall and r2 < bmin
-                bmin = r2 if nearer else bmin
-                bj = j if nearer else bj
-                bd0 = d0 if nearer else bd0
-                bd1 = d1 if nearer else bd1
-                bd2 = d2 if nearer else bd2
             if AV:
                 ur = udotr
-                if FREE_SLIP and wall:  # against the wall: the normal approach only
+                if FREE_SLIP and ids[j] >= nf:  # against the wall: the normal approach only
                     nj0 = bn[j, 0]
                     nj1 = bn[j, 1] if DIM >= 2 else 0.0
                     nj2 = bn[j, 2] if DIM >= 3 else 0.0
@@ -832,9 +851,6 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
         if ENERGY:
             dE[i] = de
         nnb[i] = cnt
-        if BOUNDARY_PARTICLES:
-            side = bd0 * bn[bj, 0] + (bd1 * bn[bj, 1] if DIM >= 2 else 0.0) + (bd2 * bn[bj, 2] if DIM >= 3 else 0.0)
-            inwall[i] = 1 if bj >= 0 and side < 0.0 else 0
 
 
 @njit(cache=True)
@@ -855,11 +871,11 @@ def _evaluate(S, K, G, X, ns, nb, prm, counters, t, dt):
     if TRANSPORT:
         _transport(S.x, K.rhop, S.m, ns, nb, K.ab, prm)
     if BOUNDARY_PARTICLES:
-        _boundary_pressure(S.x, K.vp, K.rhop, S.m, S.ids, K.p, K.c, K.pr, K.bn, ns, nb, prm)
+        _boundary_pressure(S.x, K.vp, K.rhop, S.m, S.ids, K.p, K.c, K.pr, K.bn, K.inwall, ns, nb, prm)
     if DENSITY_DIFFUSION == DIFFUSION_ANTUONO:
         _density_gradient(S.x, K.rhop, S.m, S.ids, ns, nb, K.gr, prm)
     _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb, K.ab,
-           K.gr, K.ds, K.bn, K.inwall,
+           K.gr, K.ds, K.bn,
            X.lo, X.hi, X.t_start, X.t_end, X.acceleration, prm, t, dt)
 
 
@@ -930,8 +946,8 @@ def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, inwall, part, lo, hi, prm):
             if bad_rho < 0:
                 if rho[i] <= 0.0 or (rf > 0.0 and (rho[i] > rf * rho0 or rho[i] * rf < rho0)):
                     bad_rho = i
-            if BOUNDARY_PARTICLES and bad_wall < 0 and inwall[i] != 0:
-                bad_wall = i
+            if BOUNDARY_PARTICLES and bad_wall < 0 and inwall[i] > 0:
+                bad_wall = inwall[i] - 1  # the fluid particle behind boundary particle i
         part[b, 0] = ek
         part[b, 1] = et
         part[b, 2] = ep
@@ -1040,6 +1056,8 @@ def initialize(S, B, K, G, X, ns, nb, xref, prm, counters, obs):
     fault, the neighbour list array nb)."""
     _sort(S, B, G)
     nb = build_list(B.x, B.cell, G, ns, nb, xref, prm)
+    if BOUNDARY_PARTICLES:
+        _boundary_normals(B.x, B.m, B.ids, K.bn, ns, nb, prm)
     _evaluate(B, K, G, X, ns, nb, prm, counters, counters[C_TIME], 0.0)
     _hand_back(B, S)
     status, bad, amax = observe(S, K, G, prm, obs, 0)
@@ -1172,6 +1190,8 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
     skin2 = prm.skin * prm.skin
     if relist:  # the state was restored (or changed) since the list was built
         nb = _relist(cur, G, ns, nb, xref, prm)
+        if BOUNDARY_PARTICLES:
+            _boundary_normals(cur.x, cur.m, cur.ids, K.bn, ns, nb, prm)
     warn = int(prm.warn)
     while steps < max_steps and counters[C_TIME] < t_stop * (1.0 - 1e-12) and status == S_OK:
         t = counters[C_TIME]
@@ -1187,6 +1207,8 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
             cur, buf = buf, cur
             flipped = not flipped
             nb = build_list(cur.x, cur.cell, G, ns, nb, xref, prm)
+            if BOUNDARY_PARTICLES:
+                _boundary_normals(cur.x, cur.m, cur.ids, K.bn, ns, nb, prm)
         _evaluate(cur, K, G, X, ns, nb, prm, counters, t + dt, dt)  # 4
         _kick_only(cur, prm, dt)                    # 5
         t = t + dt if lim != LIMIT_END else t_end

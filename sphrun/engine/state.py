@@ -46,7 +46,7 @@ class Scratch(NamedTuple):
     gr: np.ndarray     # (N, D) renormalised density gradient (density diffusion of kind antuono)
     ds: np.ndarray     # (N, D) shifting velocity (read by the next drift)
     bn: np.ndarray     # (N, D) unit normal of each boundary particle, towards the fluid (0 for fluid)
-    inwall: np.ndarray  # (N,) int32: 1 for a fluid particle behind its nearest boundary particle's normal
+    inwall: np.ndarray  # (N,) int32: per boundary particle, 1 + a fluid particle behind its face (0: none)
     hk: np.ndarray     # (N, 4) adaptive h: 1/h, sigma/h^D, sigma/h^(D+1), h
 
 

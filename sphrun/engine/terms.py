@@ -159,7 +159,7 @@ ARRAYS = (
     Array("gr", "scratch", "D", label="renormalised density gradient (delta-SPH)"),
     Array("ds", "scratch", "D", label="shifting velocity", carried=True),
     Array("bn", "scratch", "D", label="boundary-particle normal"),
-    Array("inwall", "scratch", dtype="int32", label="fluid particle inside a wall (flag)"),
+    Array("inwall", "scratch", dtype="int32", label="fluid particle inside a wall (check)"),
     Array("ids", "state", dtype="int64", always=True),
     Array("cell", "state", dtype="int64", always=True),
     Array("rhop", "scratch", always=True),
@@ -354,8 +354,8 @@ TERMS = (
          "Price 2012, J. Comput. Phys. 231", switch=ADAPTIVE_H, arrays=("hk",)),
     Term("boundary_particles", "boundary particles: Adami, Hu & Adams 2012", "their eq. 27",
          "fixed; p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf, u_w = 0; "
-         "normal n_w along -sum_b grad_w W_wb V_b; a fluid particle behind its nearest boundary "
-         "particle's normal is inside the wall (check)",
+         "normal n_w along -sum_b grad_w W_wb V_b; a fluid particle within dx of w and behind its normal "
+         "is inside the wall (check)",
          "Adami, Hu & Adams 2012, J. Comput. Phys. 231", switch=BOUNDARY_PARTICLES, arrays=("bn", "inwall"),
          params=(
              Param("n_fluid", "particles with ids >= this are boundary particles", "@n_fluid"),
