@@ -139,15 +139,19 @@ def shepard(points: np.ndarray, x: np.ndarray, vol: np.ndarray, q: np.ndarray, h
         L = periods[per]
         dx[..., per] -= L * np.round(dx[..., per] / L)
     r = np.sqrt(np.einsum("pnd,pnd->pn", dx, dx))
-    wv = kernel_w(r, h, dim, kind) * vol                         # (P, N)
+    return _normalised(kernel_w(r, h, dim, kind) * vol, q)
+
+
+def _normalised(wv: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """sum_f q_f wv_pf / sum_f wv_pf for each point p, given the weights W V (P, N)
+    and values q (N,) or (N, C); NaN where the weights sum to 0."""
     den = wv.sum(axis=1)
     if q.ndim == 1:
         num = (wv * q).sum(axis=1)
     else:
         num = (wv[:, :, None] * q).sum(axis=1)
         den = den[:, None]
-    out = np.full(num.shape, np.nan)
-    return np.divide(num, den, out=out, where=np.broadcast_to(den > 0.0, num.shape))
+    return np.divide(num, den, out=np.full(num.shape, np.nan), where=np.broadcast_to(den > 0.0, num.shape))
 
 
 class ProbeSampler:
@@ -237,13 +241,7 @@ class ProbeSampler:
             q = qs[j]
             m += npt * n
             j += 1
-            den = wv.sum(axis=1)
-            if q.ndim == 1:
-                num = (wv * q).sum(axis=1)
-            else:
-                num = (wv[:, :, None] * q).sum(axis=1)
-                den = den[:, None]
-            v = np.divide(num, den, out=np.full(num.shape, np.nan), where=np.broadcast_to(den > 0.0, num.shape))
+            v = _normalised(wv, q)
             if npt == 1:
                 out.append(v[0])
                 continue
@@ -255,15 +253,12 @@ class ProbeSampler:
 def engine_arrays(sim, names) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """(ids, {name: array}): the per-particle fields ``names`` (position, velocity,
     density, mass, pressure) in the engine's current order, with each row's particle
-    id: the arrays :meth:`sphrun.simulation.Simulation.field` reads, before it
-    puts them in id order.  An object without the engine's state (``S``, ``K``)
-    is read through its ``field`` method, in id order."""
-    S, K = getattr(sim, "S", None), getattr(sim, "K", None)
-    if S is None or K is None:
+    id (:meth:`sphrun.simulation.Simulation.engine_field`).  An object without
+    ``engine_field`` is read through its ``field`` method, in id order."""
+    if not hasattr(sim, "engine_field"):
         arr = {n: sim.field(n) for n in names}
         return np.arange(arr["position"].shape[0]), arr
-    src = {"position": S.x, "velocity": S.v, "density": S.rho, "mass": S.m, "pressure": K.p}
-    return S.ids, {n: src[n] for n in names}
+    return sim.ids, {n: sim.engine_field(n) for n in names}
 
 
 def sample(sim, probes: Optional[Sequence[C.Probe]] = None) -> list[np.ndarray]:

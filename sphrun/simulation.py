@@ -210,8 +210,9 @@ class Simulation:
         self.counters[L.C_E_SCALE] = max(self.counters[L.C_E_SCALE], kinetic)
 
     # -- fields in particle-id order -------------------------------------------------
-    def field(self, name: str) -> np.ndarray:
-        """A per-particle field in the original particle order."""
+    def engine_field(self, name: str) -> np.ndarray:
+        """A per-particle field in the engine's current (cell-sorted) order: row k is
+        particle ``self.ids[k]``.  The engine's own array where there is one (not a copy)."""
         S, K = self.S, self.K
         src = {
             "position": S.x, "velocity": S.v, "density": S.rho, "mass": S.m, "acceleration": S.a,
@@ -219,11 +220,15 @@ class Simulation:
         }
         if self.spec.energy:
             src["internal_energy"] = S.E
-        if self.spec.buoyancy:
-            src["temperature"] = S.E / self.cfg.material.cv if self.spec.energy else S.T
-        data = src[name]
+        if name == "temperature" and self.spec.buoyancy:
+            return S.E / self.cfg.material.cv if self.spec.energy else S.T
+        return src[name]
+
+    def field(self, name: str) -> np.ndarray:
+        """A per-particle field in the original particle order."""
+        data = self.engine_field(name)
         out = np.empty_like(data)
-        out[S.ids] = data
+        out[self.S.ids] = data
         return out
 
     @property

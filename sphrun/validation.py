@@ -27,6 +27,7 @@ resolutions.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time as _time
@@ -345,6 +346,7 @@ P1_RISE = 0.1                  # a second impact rises this far above the platea
 P1_PROBE = "P1"
 
 
+@functools.lru_cache(maxsize=1)
 def marrone_references() -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The reference curves (t sqrt(g/H), p / (rho0 g H)): Buchner's experiment,
     Marrone et al.'s delta-SPH at H/40, H/80 and H/320, and TrixiParticles' WCSPH at H/40."""
