@@ -208,6 +208,7 @@ def explain(
               f"rho > 0" + (f", rho/rho0 within 1/{cfg.checks.density_factor:g}..{cfg.checks.density_factor:g}"
                             if cfg.checks.density_factor else "")
               + (", no fluid particle inside a wall" if any(b.boundary for b in cfg.particles.blocks) else "")
+              + (", thermal energy > 0" if cfg.material.eos.kind == "ideal_gas" else "")
               + (f" (warn only: {', '.join(cfg.checks.warn)})" if cfg.checks.warn else ""))
     bpp = pl.bytes_per_particle
     out.print(f"memory: {bpp} bytes per particle, ~{n * bpp / 2**20:.1f} MiB for the particles")
@@ -347,8 +348,9 @@ def stability(
 
 @app.command()
 def validate(
-    cases: List[str] = typer.Argument(None, help="cases to run (default: all): sod, taylor_green, "
-                                                 "hydrostatic_tank, dam_break, dam_break_pressure, ballistic"),
+    cases: List[str] = typer.Argument(None, help="cases to run (default: all): sod_equal_mass, "
+                                                 "blast_tube, sedov_2d, sod, taylor_green, hydrostatic_tank, "
+                                                 "dam_break, dam_break_pressure, ballistic"),
     results: Path = typer.Option(Path("results/validation"), "--results", help="output root"),
     convergence: bool = typer.Option(False, "--convergence", help="also run each case's resolution "
                                                                   "ladder and fit the observed order"),

@@ -80,6 +80,8 @@ class Formulas(_Strict):
     velocity: Optional[list[str]] = Field(None, description="one formula per component [m/s]")
     pressure: Optional[str] = Field(None, description="[Pa]; sets the density (Tait) or energy (ideal gas)")
     density: Optional[str] = Field(None, description="[kg/m^3]")
+    energy: Optional[str] = Field(None, description="thermal energy per unit mass [J/kg] (e.g. a point blast)")
+    temperature: Optional[str] = Field(None, description="[K] (buoyancy)")
 
 
 class _BlockFields(_Strict):
@@ -143,7 +145,12 @@ class Kernel(_Strict):
     adaptive: bool = Field(False, description="per-particle h_i = hdx (m_i/rho_i)^(1/D), following the density "
                                               "(blocks of different spacing, strong compression)")
     h_max: Optional[float] = Field(None, gt=0.0, description="cap on the adaptive h [m]; default twice the "
-                                                             "largest initial h")
+                                                             "largest initial h (a particle held there is "
+                                                             "counted and warned of)")
+    grad_h: bool = Field(False, description="adaptive h solved with the density each step (rho_i = m_i (hdx/h_i)^D, "
+                                            "Newton-Raphson) and the grad-h terms in momentum and energy, so energy "
+                                            "is conserved with varying h (Springel & Hernquist 2002; Price 2012); "
+                                            "needs adaptive: true and summation density")
 
 
 # ------------------------------------------------------------------------- material
@@ -174,12 +181,44 @@ class Material(_Strict):
 
 
 # -------------------------------------------------------------------------- physics
+class ViscositySwitch(_Strict):
+    """A per-particle alpha that follows the flow (Morris & Monaghan 1997, J. Comput.
+    Phys. 136, with the source term of Rosswog et al. 2000, Astron. Astrophys. 360):
+    d alpha_i/dt = -(alpha_i - alpha_min) / tau_i + max(-div u_i, 0) (alpha - alpha_i),
+    tau_i = h_i / (decay c_i); the pair uses alpha_ij = (alpha_i + alpha_j)/2 and
+    beta alpha_ij / alpha.  alpha starts at its maximum (the viscosity's alpha) and
+    decays where the flow is smooth."""
+
+    kind: Literal["morris_monaghan"] = Field("morris_monaghan", description="morris_monaghan (Morris & Monaghan "
+                                                                          "1997)")
+    alpha_min: float = Field(0.1, ge=0.0, description="the floor alpha decays to in smooth flow")
+    decay: float = Field(0.1, gt=0.0, le=1.0, description="C of the decay time tau = h / (C c); "
+                                                          "0.1-0.2 (Morris & Monaghan 1997)")
+
+
 class ArtificialViscosity(_Strict):
     """Monaghan's artificial viscosity (paper eq. 17)."""
 
-    alpha: float = Field(1.0, ge=0.0)
-    beta: float = Field(2.0, ge=0.0)
+    alpha: float = Field(1.0, ge=0.0, description="alpha (with a switch: its maximum)")
+    beta: float = Field(2.0, ge=0.0, description="beta (with a switch: at alpha; scaled with alpha_ij)")
     eta: float = Field(0.1, gt=0.0, le=1.0, description="eta / h in mu_ij")
+    switch: Optional[ViscositySwitch] = Field(None, description="a per-particle alpha (shocks only); default "
+                                                                "a constant alpha everywhere")
+
+
+class ArtificialConductivity(_Strict):
+    """Artificial conductivity of thermal energy (Price 2008, J. Comput. Phys. 227):
+    dE_i/dt += sum_j m_j alpha_u v_sig (E_i - E_j) / rhobar_ij  r^_ij . grad_i W_ij,
+    with v_sig = sqrt(|p_i - p_j| / rhobar_ij) (pressure, Price 2008) or
+    |u_ij . r^_ij| (velocity, Wadsley et al. 2008; for flows with gravity, where
+    a pressure gradient is in equilibrium).  It smooths the energy across a
+    contact discontinuity, so the pressure there carries no blip; energy is
+    exchanged in pairs, so the total is conserved."""
+
+    alpha_u: float = Field(1.0, gt=0.0, le=10.0, description="alpha_u; Price 2008 uses 1")
+    signal: Literal["pressure", "velocity"] = Field(
+        "pressure", description="v_sig from the pressure jump (Price 2008) or the approach speed (Wadsley et al. "
+                                "2008)")
 
 
 class Viscosity(_Strict):
@@ -263,6 +302,12 @@ class Physics(_Strict):
         "continuity", description="summation (eq. 2) or continuity equation (eq. 15)"
     )
     energy_equation: bool = Field(False, description="evolve thermal energy with eq. 16")
+    energy_form: Literal["symmetric", "asymmetric"] = Field(
+        "symmetric", description="symmetric: eq. 16, both particles' p/rho^2; asymmetric: the particle's own, "
+                                 "dE_i/dt = p_i/rho_i^2 sum_j m_j u_ij . grad W_ij + viscous heating (the first "
+                                 "law per particle, Monaghan 1992; keeps E > 0 next to a strong contact)")
+    artificial_conductivity: Optional[ArtificialConductivity] = Field(
+        None, description="artificial conductivity of thermal energy (Price 2008); needs the energy equation")
     artificial_viscosity: Optional[ArtificialViscosity] = ArtificialViscosity()
     viscosity: Optional[Viscosity] = None
     gravity: Optional[Vec] = Field(None, description="[m/s^2], e.g. [0, 0, -9.81]")
@@ -400,7 +445,7 @@ class Checks(_Strict):
         None, gt=0.0, description="unstable if total energy grows by more than this fraction of its scale "
                                   "(max of |E0| and the largest kinetic energy); for unforced scenes"
     )
-    warn: list[Literal["cfl", "domain", "density", "energy", "wall"]] = Field(
+    warn: list[Literal["cfl", "domain", "density", "energy", "wall", "positivity"]] = Field(
         [], description="checks that warn (first step and count recorded) instead of stopping the run; "
                         "non-finite values always stop it")
 
@@ -539,6 +584,12 @@ def check_rules(cfg: SceneConfig) -> None:
                     vec(f"{p}.velocities.{j}", u)
         if b.pressure is not None and b.energy is not None:
             raise RuleError(p + ".pressure", "give either pressure or energy, not both")
+        fx = b.fields
+        if fx is not None and fx.energy is not None:
+            if b.pressure is not None or fx.pressure is not None or b.energy is not None:
+                raise RuleError(p + ".fields.energy", "give either pressure or energy, not both")
+            if not cfg.physics.energy_equation:
+                raise RuleError(p + ".fields.energy", "needs the energy equation (physics.energy_equation: true)")
         if b.fields is not None and b.fields.velocity is not None:
             vec(p + ".fields.velocity", b.fields.velocity)
         if b.hydrostatic:
@@ -578,6 +629,17 @@ def check_rules(cfg: SceneConfig) -> None:
         raise RuleError("checks.energy_growth", "scripted pushes add energy: the check needs a scene without them")
     if isinstance(cfg.material.eos, IdealGas) and not ph.energy_equation:
         raise RuleError("physics.energy_equation", "must be true for material.eos.kind = ideal_gas")
+    if cfg.kernel.grad_h and not (cfg.kernel.adaptive and ph.density == "summation"):
+        raise RuleError("kernel.grad_h", "needs kernel.adaptive: true and physics.density: summation")
+    if ph.artificial_conductivity is not None and not ph.energy_equation:
+        raise RuleError("physics.artificial_conductivity", "needs the energy equation (physics.energy_equation: "
+                                                           "true)")
+    if ph.energy_form != "symmetric" and not ph.energy_equation:
+        raise RuleError("physics.energy_form", "needs the energy equation (physics.energy_equation: true)")
+    av = ph.artificial_viscosity
+    if av is not None and av.switch is not None and av.switch.alpha_min > av.alpha:
+        raise RuleError("physics.artificial_viscosity.switch.alpha_min",
+                        f"must not exceed alpha ({av.alpha:g}), the switch's maximum, got {av.switch.alpha_min:g}")
     if cfg.kernel.adaptive and (ph.transport_velocity is not None or walls):
         raise RuleError("kernel.adaptive", "adaptive smoothing lengths do not combine with the transport "
                                            "velocity or boundary particles")

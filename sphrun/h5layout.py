@@ -87,6 +87,7 @@ PROBE_H = "smoothing_length"         # the h of the interpolation [m]
 UNITS = {
     "position": "m", "velocity": "m s-1", "density": "kg m-3", "pressure": "Pa",
     "internal_energy": "J kg-1", "temperature": "K", "mass": "kg",
+    "viscosity_alpha": "1",
 }
 
 

@@ -427,6 +427,10 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
             pid = f", first particle {int(who)}" if who >= 0 else ""
             warnings.append(f"{L.STATUS_NAMES[code]}: {int(count)} step(s), first at t = {t_first:.6g} s{pid} "
                             "(check set to warn)")
+    capped = int(sim.counters[L.C_HCAPPED])
+    if capped:
+        warnings.append(f"smoothing length held at its cap kernel.h_max = {sim.h_max:.6g} m: {capped} "
+                        "particle-step(s) (the density cannot fall below m W(0) there; raise kernel.h_max)")
     steps_here = sim.step - step0
     result = RunResult(
         status=status, reason=reason, exit_code=exit_code, outdir=outdir, particles=sim.n,

@@ -178,12 +178,23 @@ def build_particles(cfg: C.SceneConfig, source: str = "<config>") -> ParticleSet
                     key = ".perturb.pressure" if b.perturb.pressure > 0 else ".fields.pressure"
                     raise ConfigError(source, path + key, "pressure falls to -p0 or below somewhere")
                 rho = tait_density(pressure, mat.rho0, p0, eos.gamma)
-        if b.energy is not None:
+        given_t = None
+        if fx.temperature is not None:
+            given_t = _formula(fx.temperature, x, d, source, f"{path}.fields.temperature")
+            if not np.all(given_t > 0):
+                raise ConfigError(source, path + ".fields.temperature", "must be > 0 at every particle")
+        if fx.energy is not None:
+            energy = _formula(fx.energy, x, d, source, f"{path}.fields.energy")
+            if not np.all(energy >= 0):
+                raise ConfigError(source, path + ".fields.energy", "must be >= 0 at every particle")
+        elif b.energy is not None:
             energy = np.full(n, b.energy)
         elif given_p is not None and isinstance(eos, C.IdealGas):
             if not np.all(given_p > 0):
                 raise ConfigError(source, path + ".fields.pressure", "must be > 0 for an ideal gas")
             energy = given_p / ((eos.gamma - 1.0) * rho)
+        elif given_t is not None and cfg.physics.energy_equation:
+            energy = mat.cv * given_t
         elif b.temperature is not None and cfg.physics.energy_equation:
             energy = np.full(n, mat.cv * b.temperature)
         else:
@@ -196,6 +207,8 @@ def build_particles(cfg: C.SceneConfig, source: str = "<config>") -> ParticleSet
             raise ConfigError(source, path + ".energy",
                               "an ideal gas needs a thermal energy > 0 (give energy, pressure or material.energy)")
         temperature = np.full(n, b.temperature if b.temperature is not None else mat.temperature)
+        if given_t is not None:
+            temperature = given_t
         if isinstance(b, C.PointsBlock) and b.mass is not None:
             mass = np.full(n, b.mass)
         else:

@@ -131,6 +131,8 @@ class Simulation:
             st["E"] = particles.energy.astype(f8).copy()
         if sp.carries("T"):
             st["T"] = particles.temperature.astype(f8).copy()
+        if sp.carries("al"):  # the viscosity switch's alpha starts at its maximum
+            st["al"] = np.full(n, cfg.physics.artificial_viscosity.alpha, dtype=f8)
         st["m"] = particles.mass.astype(f8).copy()
         st["ids"] = np.arange(n, dtype=np.int64)
         self.S = State(**st)
@@ -220,6 +222,8 @@ class Simulation:
         }
         if self.spec.energy:
             src["internal_energy"] = S.E
+        if self.spec.av and self.spec.av_switch:
+            src["viscosity_alpha"] = S.al
         if name == "temperature" and self.spec.buoyancy:
             return S.E / self.cfg.material.cv if self.spec.energy else S.T
         return src[name]
@@ -253,6 +257,8 @@ class Simulation:
     def restore(self, arrays: dict[str, np.ndarray], attrs: dict) -> None:
         """Continue from a checkpoint taken by :meth:`checkpoint` (after initialize)."""
         for name, arr in self.S._asdict().items():
+            if arr.size == 0 and name not in arrays:  # a term this run does not use (older files lack it)
+                continue
             src = arrays[name]
             if src.shape != arr.shape or src.dtype != arr.dtype:
                 raise ValueError(f"checkpoint array {name} has shape {src.shape}, expected {arr.shape}")
@@ -284,4 +290,6 @@ class Simulation:
             names.append("internal_energy")
         if self.spec.buoyancy:
             names.append("temperature")
+        if self.spec.av and self.spec.av_switch:
+            names.append("viscosity_alpha")
         return names

@@ -7,8 +7,13 @@ comes from, and a figure that overlays the run and the reference.
 ============  ==========================================  ===========================================
 case          reference                                   error metric
 ============  ==========================================  ===========================================
+sod_equal     Sod with equal-mass particles: exact        L1 density error over x in [-0.4, 0.4]
+_mass         Riemann solution at t = 0.2                 and the pressure blip at the contact
+blast_tube    Toro's test 3 (p 1000 | 0.01) at t = 0.012  L1 density error, shell density, shock
+                                                          position, thermal energy > 0
 sod           exact Riemann solution (Toro ch. 4,         L1 density error over x in [-0.4, 0.4]
-              :mod:`sphrun.riemann`) at t = 0.2           (length-weighted mean |rho - rho_exact|)
+              :mod:`sphrun.riemann`) at t = 0.2           (length-weighted mean |rho - rho_exact|);
+                                                          right-hand spacing 1.5 times the left
 taylor_green  u = U exp(b t) ..., b = -8 pi^2 / Re        relative error of the decay rate fitted to
                                                           ln(amplitude) over the run
 hydrostatic   exact Tait profile                          relative L2 pressure error, particles more
@@ -124,6 +129,7 @@ def sod_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     star = star_state(left, right, gamma)
     contact = x0 + star.u * t
     plateau = sel & (np.abs(x - (contact - 0.05)) < 0.02)  # between the fan's tail and the contact
+    near = sel & (np.abs(x - contact) < 0.05)
     d = {
         "L1_density": float(np.sum(w * np.abs(rho - re)[sel])),
         "L1_velocity": float(np.sum(w * np.abs(u - ue)[sel])),
@@ -132,9 +138,59 @@ def sod_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
         "u_star": float(np.median(u[plateau])) if plateau.any() else float("nan"),
         "p_star_exact": star.p,
         "u_star_exact": star.u,
+        # the pressure blip at the contact: max |p - p*| / p* within 0.05 of it
+        "contact_blip": float(np.max(np.abs(p[near] - star.p)) / star.p) if near.any() else float("nan"),
         "time": t,
     }
+    if "internal_energy" in tr.fields:  # over every frame
+        d["min_internal_energy"] = float(np.min(tr.fields["internal_energy"]))
     return d["L1_density"], d
+
+
+#: the contact blip the equal-mass Sod case allows (PySPH 1.0b2 on the same set-up:
+#: GSPH 0.3 %, ADKE 0.8 %, MPM 6.6 %, MAGMA2 12 %)
+SOD_BLIP = 0.01
+
+
+def sod_equal_mass_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
+    """:func:`sod_error` with the contact blip as a second target (at most SOD_BLIP)."""
+    err, d = sod_error(tr, cfg)
+    d["fails"] = [f"contact blip {d['contact_blip']:.2%} > {SOD_BLIP:.0%}"] if not d["contact_blip"] <= SOD_BLIP else []
+    return err, d
+
+
+def blast_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
+    """Toro's test 3 (a strong blast, p 1000 | 0.01): the L1 density error over
+    SOD_WINDOW as for Sod, the shell's density (median over the middle half of the
+    shell between contact and shock) against the exact rho*_R, the shock's position
+    (the last particle whose density is above the mean of shell and pre-shock density), and
+    every particle's thermal energy positive (else the case fails)."""
+    from .riemann import sample, star_state
+
+    err, d = sod_error(tr, cfg)
+    left, right, gamma, x0 = _sod_states(cfg)
+    star = star_state(left, right, gamma)
+    t = d["time"]
+    x = tr.position[-1][:, 0]
+    rho = tr.density[-1]
+    contact = x0 + star.u * t
+    s_speed = right.u + math.sqrt(gamma * right.p / right.rho) * math.sqrt(
+        (gamma + 1) / (2 * gamma) * star.p / right.p + (gamma - 1) / (2 * gamma))
+    shock = x0 + s_speed * t
+    shell = (x > contact + 0.25 * (shock - contact)) & (x < contact + 0.75 * (shock - contact))
+    mid = 0.5 * (star.rho_right + right.rho)
+    order = np.argsort(x)
+    xs, rs = x[order], rho[order]
+    behind = np.nonzero((xs > contact) & (rs >= mid))[0]  # the shell; the shock is its right end
+    d.update({
+        "shell_density": float(np.median(rho[shell])) if shell.any() else float("nan"),
+        "shell_density_exact": star.rho_right,
+        "shock_position": float(xs[behind[-1]]) if behind.size else float("nan"),
+        "shock_position_exact": shock,
+    })
+    emin = d.get("min_internal_energy", float("nan"))
+    d["fails"] = [] if emin > 0 else [f"thermal energy {emin:.3g} <= 0"]
+    return err, d
 
 
 def sod_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
@@ -157,6 +213,84 @@ def sod_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
         ax.axvspan(SOD_WINDOW[1], 0.5, color="0.92")
     axs[0].legend(fontsize=8)
     fig.suptitle(f"Sod shock tube at t = {t:.3g} (grey: outside the error window)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+# --------------------------------------------------------------------- Sedov
+#: xi0 of the Sedov-Taylor similarity solution R = xi0 (E t^2 / rho)^(1/(D+2)), by
+#: (dimension, gamma): Kamm & Timmes 2007 (LA-UR-07-2849), as in the codes' test suites
+SEDOV_XI0 = {(2, 1.4): 1.00402, (3, 5.0 / 3.0): 1.15167}
+
+
+def sedov_profile(tr: Trajectory, frame: int = -1, width: Optional[float] = None):
+    """The azimuthally averaged density of a point blast centred at the origin:
+    (bin centres r, mean density per bin), bins of ``width`` (default the spacing)."""
+    x = tr.position[frame]
+    r = np.sqrt(np.sum(x * x, axis=1))
+    cfg = tr.scene()
+    w = width or cfg.particles.spacing
+    edges = np.arange(0.0, r.max() + w, w)
+    k = np.digitize(r, edges) - 1
+    cnt = np.bincount(k, minlength=len(edges))
+    tot = np.bincount(k, weights=tr.density[frame], minlength=len(edges))
+    keep = cnt > 0
+    return (edges[:-1] + 0.5 * w)[keep[:-1]], (tot[:-1] / np.maximum(cnt[:-1], 1))[keep[:-1]]
+
+
+def sedov_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
+    """Relative error of the shock radius (where the azimuthally averaged density
+    peaks) against R = xi0 (E t^2 / rho)^(1/(D+2)), with E the run's initial total
+    energy; the peak density against (gamma + 1)/(gamma - 1) rho, at least 80 %
+    of it (else the case fails); every particle's thermal energy positive."""
+    d = cfg.dimension
+    gamma = cfg.material.eos.gamma
+    xi0 = next((v for (dd, g), v in SEDOV_XI0.items() if dd == d and abs(g - gamma) < 1e-9), None)
+    if xi0 is None:
+        known = ", ".join(f"{dd}D gamma {g:.4g}" for dd, g in SEDOV_XI0)
+        raise SphrunError(f"no Sedov constant xi0 for {d}D gamma {gamma:g}; known: {known}")
+    rho0 = cfg.particles.blocks[0].density or cfg.material.rho0
+    obs = tr.observables
+    energy = float(obs["thermal_energy"][0] + obs["kinetic_energy"][0])
+    t = float(tr.time[-1])
+    radius = xi0 * (energy * t * t / rho0) ** (1.0 / (d + 2))
+    r, rho = sedov_profile(tr)
+    k = int(np.argmax(rho))
+    peak_exact = (gamma + 1.0) / (gamma - 1.0) * rho0
+    err = abs(r[k] - radius) / radius
+    emin = float(np.min(tr.fields["internal_energy"]))
+    details = {"shock_radius": float(r[k]), "shock_radius_exact": radius, "peak_density": float(rho[k]),
+               "peak_density_exact": peak_exact, "peak_fraction": float(rho[k] / peak_exact),
+               "energy": energy, "min_internal_energy": emin, "time": t}
+    fails = []
+    if not rho[k] >= 0.8 * peak_exact:
+        fails.append(f"peak density {rho[k] / peak_exact:.0%} of exact < 80 %")
+    if not emin > 0:
+        fails.append(f"thermal energy {emin:.3g} <= 0")
+    details["fails"] = fails
+    return err, details
+
+
+def sedov_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
+    plt = pyplot()
+    _, det = sedov_error(tr, cfg)
+    r, rho = sedov_profile(tr)
+    x = tr.position[-1]
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    axs[0].plot(np.sqrt(np.sum(x * x, axis=1)), tr.density[-1], ".", ms=1, color="0.7", label="particles")
+    axs[0].plot(r, rho, "-", color="tab:red", label="azimuthal mean")
+    axs[0].axvline(det["shock_radius_exact"], color="k", lw=1, ls="--", label="exact shock radius")
+    axs[0].axhline(det["peak_density_exact"], color="k", lw=1, ls=":", label="(gamma+1)/(gamma-1) rho")
+    axs[0].set_xlabel("r")
+    axs[0].set_ylabel("density")
+    axs[0].legend(fontsize=8)
+    sc = axs[1].scatter(x[:, 0], x[:, 1], c=tr.density[-1], s=1, cmap="viridis")
+    axs[1].set_aspect("equal")
+    fig.colorbar(sc, ax=axs[1], label="density")
+    fig.suptitle(f"Sedov-Taylor blast at t = {det['time']:.3g}: R = {det['shock_radius']:.4f} "
+                 f"(exact {det['shock_radius_exact']:.4f}), peak {det['peak_fraction']:.0%} of exact")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -565,6 +699,19 @@ def ballistic_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
 
 # ----------------------------------------------------------------------- cases
 CASES: dict[str, Case] = {c.name: c for c in (
+    Case("sod_equal_mass", "L1 density error, x in [-0.4, 0.4]", 0.0035,
+         "the target at 400 equal-mass particles per half metre (PySPH 1.0b2's best scheme on the same work, "
+         "MAGMA2: 0.0041); also the contact blip <= 1 % (PySPH's GSPH 0.3 %, ADKE 0.8 %)",
+         sod_equal_mass_error, sod_figure, spacings=(0.005, 0.0025, 0.00125, 0.000625),
+         reference="exact Riemann solution"),
+    Case("blast_tube", "L1 density error, x in [-0.4, 0.4]", 0.012,
+         "Toro's test 3 at 400 particles per half metre: PySPH 1.0b2's best scheme on the same work (TSPH "
+         "0.0121); every particle's thermal energy positive",
+         blast_error, sod_figure, spacings=(0.005, 0.0025, 0.00125), reference="exact Riemann solution"),
+    Case("sedov_2d", "relative error of the shock radius", 0.02,
+         "the target at 100 x 100 particles; also the azimuthally averaged peak density at least 80 % of "
+         "(gamma+1)/(gamma-1) (PySPH 1.0b2's MPM on the same work: 62 %)", sedov_error, sedov_figure,
+         spacings=(0.02, 0.01, 0.005), reference="Sedov-Taylor similarity solution"),
     Case("sod", "L1 density error, x in [-0.4, 0.4]", 0.003,
          "target at 400 particles in the left half [-0.5, 0] (dx = 0.00125)",
          sod_error, sod_figure, spacings=(0.005, 0.0025, 0.00125, 0.000625), reference="exact Riemann solution"),

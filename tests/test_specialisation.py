@@ -59,8 +59,9 @@ def test_memory_follows_the_terms():
         assert sim.nbytes_per_particle() == pytest.approx(bytes_per_particle(sim.spec) + 4 * sim.nb.size / sim.n)
     assert bytes_per_particle(minimal.spec) < bytes_per_particle(general.spec)
     # no energy, rate or predicted-velocity arrays where no term needs them
-    x, v, rho, E, T, m, ids, a, drho, dE, cell = minimal.S
-    assert E.size == 0 and dE.size == 0 and drho.size == 0 and T.size == 0
+    S = minimal.S
+    assert S.E.size == 0 and S.dE.size == 0 and S.drho.size == 0 and S.T.size == 0
+    assert S.al.size == 0 and S.dal.size == 0  # the viscosity switch's alpha: off
     assert minimal.K[1].size == 0  # predicted velocity: unused without AV/continuity/energy/viscosity
     assert "internal_energy" not in minimal.frame_fields()
     assert "internal_energy" in general.frame_fields() and "temperature" in general.frame_fields()

@@ -241,3 +241,47 @@ def test_spacing_factor_sets_block_spacing_and_conflicts_are_errors():
     data["particles"]["blocks"][0].update({"spacing": 0.1, "spacing_factor": 2.0})
     with pytest.raises(ConfigError, match="spacing_factor: give either spacing or spacing_factor"):
         cfg_of(data)
+
+
+@pytest.mark.slow
+def test_equal_mass_sod_error_and_contact_blip_shrink_with_resolution(tmp_path):
+    """The equal-mass Sod case (grad-h, conductivity, viscosity switch) at 100 and 200
+    particles per half metre: the L1 density error and the pressure blip at the
+    contact both fall as dx halves (the blip does not without conductivity: 9-10 %
+    at every resolution), the star state within 1 %."""
+    ms = [V.run_case("sod_equal_mass", tmp_path / f"dx{dx}", {"particles.spacing": dx, "output.frames": 1})
+          for dx in (0.005, 0.0025)]
+    assert all(m.status == "completed" for m in ms)
+    assert ms[1].error < 0.75 * ms[0].error
+    assert ms[1].details["contact_blip"] < ms[0].details["contact_blip"]
+    d = ms[1].details
+    assert d["u_star"] == pytest.approx(d["u_star_exact"], rel=0.01)
+    assert d["p_star"] == pytest.approx(d["p_star_exact"], rel=0.01)
+
+
+@pytest.mark.slow
+def test_blast_tube_shell_and_shock_with_positive_energy(tmp_path):
+    """Toro's test 3 at 100 particles per half metre: every particle's thermal energy
+    stays positive, the shell's density is within 2 % of the exact 5.999 and the shock
+    within two spacings of the exact position (a captured shock spans a few particles)."""
+    m = V.run_case("blast_tube", tmp_path / "b", {"particles.spacing": 0.005, "output.frames": 1})
+    assert m.status == "completed" and not m.details["fails"]
+    d = m.details
+    assert d["min_internal_energy"] > 0.0
+    assert d["shell_density"] == pytest.approx(d["shell_density_exact"], rel=0.02)
+    assert abs(d["shock_position"] - d["shock_position_exact"]) <= 2 * 0.005
+
+
+@pytest.mark.slow
+def test_sedov_blast_radius_and_peak_density_with_resolution(tmp_path):
+    """2D Sedov-Taylor blast at 50 x 50 and 100 x 100 particles: the shock radius within
+    2 % of the similarity solution R = xi0 (E t^2 / rho)^(1/4) at 100 x 100 (the target),
+    the azimuthally averaged peak density rising with resolution, every particle's
+    energy positive, and the deposited energy the unit E of the set-up."""
+    ms = [V.run_case("sedov_2d", tmp_path / f"s{k}", {"particles.spacing": dx, "output.frames": 1})
+          for k, dx in enumerate((0.02, 0.01))]
+    assert all(m.status == "completed" for m in ms)
+    assert ms[1].error <= 0.02
+    assert ms[0].details["peak_fraction"] < ms[1].details["peak_fraction"]
+    assert all(m.details["min_internal_energy"] > 0.0 for m in ms)
+    assert ms[1].details["energy"] == pytest.approx(1.0, rel=1e-4)

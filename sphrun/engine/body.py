@@ -32,21 +32,23 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from sphrun.engine.codes import (C_DT_NEXT, C_E0, C_E_SCALE, C_HMIN, C_LIMIT_NEXT, C_TIME, LIMIT_CONVECTIVE,
+from sphrun.engine.codes import (C_DT_NEXT, C_E0, C_E_SCALE, C_HCAPPED, C_HMIN, C_LIMIT_NEXT, C_TIME, LIMIT_CONVECTIVE,
                                  LIMIT_END, LIMIT_FIXED, LIMIT_FORCE, LIMIT_MAX, LIMIT_VISCOUS, O_CFL,
                                  O_CMAX, O_COURANT, O_DT, O_EKIN, O_EPOT, O_ETHERM, O_LIMIT, O_MOM,
                                  O_NEIGHBOURS, O_REBUILT, O_RHO_DEV, O_TIME, O_UMAX, S_CFL, S_DENSITY,
-                                 S_DOMAIN, S_ENERGY, S_NONFINITE, S_OK, S_WALL)
+                                 S_DOMAIN, S_ENERGY, S_NONFINITE, S_OK, S_POSITIVITY, S_WALL)
 from sphrun.engine.collide import collide_particle, touches_no_wall
 from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
                                tait_pressure_and_sound_speed)
 from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
 from sphrun.engine.kernels import (WENDLAND_C2, cubic_dwdr_over_r, cubic_dwdr_over_r_select, cubic_w,
                                    wendland_dwdr_over_r, wendland_dwdr_over_r_in_support, wendland_w)
-from sphrun.engine.pairs import (antuono_correction, continuity, density_diffusion, hydrostatic_difference,
-                                 monaghan_pi, morris_viscosity, shifting_weight, transport_push, transport_stress)
+from sphrun.engine.pairs import (alpha_rate, antuono_correction, conduction, continuity, density_diffusion,
+                                 hydrostatic_difference, monaghan_pi, morris_viscosity, shifting_weight,
+                                 transport_push, transport_stress)
 from sphrun.engine.switches import *  # noqa: F401,F403  sphrun: variant switches
-from sphrun.engine.terms import DIFFUSION_ANTUONO, DIFFUSION_FOURTAKAS, DIFFUSION_NONE
+from sphrun.engine.terms import (CONDUCTIVITY_NONE, CONDUCTIVITY_PRESSURE, DIFFUSION_ANTUONO, DIFFUSION_FOURTAKAS,
+                                 DIFFUSION_NONE)
 
 # The pair loops may reassociate sums, fuse multiply-adds and ignore the sign of
 # zero (LLVM fast-math flags reassoc, contract, nsz), but keep IEEE NaN and
@@ -63,6 +65,15 @@ PERIODIC = PERIODIC_X or PERIODIC_Y or PERIODIC_Z
 # the predicted density is final (no summation, no smoothing lengths from it):
 # the equation of state runs in the predictor's loop
 EOS_IN_PREDICT = not SUMMATION and not ADAPTIVE_H
+# a per-particle alpha of the artificial viscosity (Morris & Monaghan 1997)
+SWITCHED_AV = AV and AV_SWITCH
+# artificial conductivity of thermal energy (Price 2008)
+CONDUCTION = ENERGY and CONDUCTIVITY != CONDUCTIVITY_NONE
+# smoothing lengths solved with the density, and the grad-h terms (Springel & Hernquist 2002)
+GRAD_SOLVE = ADAPTIVE_H and GRAD_H
+# Newton-Raphson iterations of the grad-h density at most, and their tolerance on |dh| / h
+NEWTON_MAX = 30
+NEWTON_TOL = 1e-6
 
 
 @njit(cache=True, inline="always")
@@ -105,13 +116,13 @@ def _position(x, i):
 
 
 BLOCK = 512   # particles per reduction block (fixed: sums do not depend on threads)
-N_PART = 15   # partial observables per block
+N_PART = 16   # partial observables per block
 
 
 # ------------------------------------------------------------------ reordering
 @njit(cache=True, parallel=True)
-def _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell,
-            x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2):
+def _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell, al, dal,
+            x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2, al2, dal2):
     """Copy the state into the second buffer in cell order: slot k <- particle order[k]."""
     for k in prange(x.shape[0]):
         o = order[k]
@@ -130,21 +141,24 @@ def _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell,
             dE2[k] = dE[o]
         if TEMP_FIELD:
             T2[k] = T[o]
+        if SWITCHED_AV:
+            al2[k] = al[o]
+            dal2[k] = dal[o]
 
 
 @njit(cache=True)
 def _sort(S, B, G):
     """Counting sort by cell into B (the caller then swaps S and B)."""
     bin_particles(S.x, G.lo, G.inv_cell, G.ncell, S.cell, G.cell_start, G.fill, G.order)
-    _gather(G.order, S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell,
-            B.x, B.v, B.rho, B.E, B.T, B.m, B.ids, B.a, B.drho, B.dE, B.cell)
+    _gather(G.order, S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell, S.al, S.dal,
+            B.x, B.v, B.rho, B.E, B.T, B.m, B.ids, B.a, B.drho, B.dE, B.cell, B.al, B.dal)
 
 
 @njit(cache=True)
 def _hand_back(S, B):
     """B <- S in the same order (once per call to advance, to hand the state back)."""
-    _gather(np.arange(S.x.shape[0]), S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell,
-            B.x, B.v, B.rho, B.E, B.T, B.m, B.ids, B.a, B.drho, B.dE, B.cell)
+    _gather(np.arange(S.x.shape[0]), S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell, S.al,
+            S.dal, B.x, B.v, B.rho, B.E, B.T, B.m, B.ids, B.a, B.drho, B.dE, B.cell, B.al, B.dal)
 
 
 # ------------------------------------------------------------ neighbour list
@@ -264,15 +278,18 @@ def _smoothing_lengths(m, rho, hk, prm):
     """Adaptive smoothing lengths from the density of the last step (lagged, no
     iteration; Monaghan 1992, Price 2012 J. Comput. Phys. 231):
         h_i = hdx (m_i / rho_i)^(1/D),  capped at the grid's h_max.
-    hk[i] = (1/h_i, sigma/h_i^D, sigma/h_i^(D+1), h_i)."""
+    hk[i] = (1/h_i, sigma/h_i^D, sigma/h_i^(D+1), h_i).  Returns the number of
+    particles held at the cap."""
     hdx = prm.hdx
     hmax = prm.h_max
     sig = prm.sigma
+    capped = 0
     for i in prange(m.shape[0]):
         vol = m[i] / rho[i]
         hi = hdx * (vol if DIM == 1 else (math.sqrt(vol) if DIM == 2 else vol ** (1.0 / 3.0)))
         if not hi <= hmax:
             hi = hmax
+            capped += 1
         hinv = 1.0 / hi
         wn = sig * hinv
         if DIM >= 2:
@@ -283,14 +300,105 @@ def _smoothing_lengths(m, rho, hk, prm):
         hk[i, 1] = wn
         hk[i, 2] = wn * hinv
         hk[i, 3] = hi
+    return capped
+
+
+@njit(cache=True, parallel=True, fastmath=PAIR_MATH)
+def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
+    """Smoothing length and density solved together (Springel & Hernquist 2002,
+    Mon. Not. R. Astron. Soc. 333, eqs. 5-8; Price 2012, J. Comput. Phys. 231, sec. 3):
+
+        rho_i = sum_j m_j W(r_ij, h_i) = m_i (hdx / h_i)^D   (self included, own h only)
+
+    by Newton-Raphson on f(h) = rho(h) - m_i (hdx/h)^D, f'(h) = sum_j m_j dW/dh
+    + D m_i (hdx/h)^D / h, dW/dh = -(D W + r dW/dr) / h, from the last step's
+    h_i = hdx (m_i / rho_i)^(1/D), until |dh| < 1e-6 h (a step that leaves
+    [h/2, 2h] or has f' <= 0 is replaced by the fixed-point step h = hdx (m/rho(h))^(1/D)).
+    h is held at h_max where it would exceed it (the list's reach): counted.
+    The density, h and the grad-h term are those of the last evaluation:
+
+        Omega_i = 1 - (dh_i/drho_i) sum_j m_j dW_ij(h_i)/dh_i = 1 + h_i / (D rho_i) sum_j m_j dW/dh,
+
+    hk[i] = (1/h_i, sigma/h_i^D, sigma/h_i^(D+1), h_i).  Returns the number of
+    particles held at h_max."""
+    hdx = prm.hdx
+    hmax = prm.h_max
+    sig = prm.sigma
+    L0 = prm.period_x
+    L1 = prm.period_y
+    L2 = prm.period_z
+    capped = 0
+    for i in prange(x.shape[0]):
+        xi0, xi1, xi2 = _position(x, i)
+        mi = m[i]
+        vol = mi / rho[i]
+        h = hdx * (vol if DIM == 1 else (math.sqrt(vol) if DIM == 2 else vol ** (1.0 / 3.0)))
+        if not h <= hmax:
+            h = hmax
+        s = 0.0
+        dsw = 0.0
+        held = 0
+        for it in range(NEWTON_MAX):
+            hinv = 1.0 / h
+            wn = sig * hinv
+            if DIM >= 2:
+                wn *= hinv
+            if DIM >= 3:
+                wn *= hinv
+            gn = wn * hinv
+            s = mi * _kernel_w(0.0, wn)
+            dsw = -DIM * s * hinv  # dW/dh at r = 0: -D W(0) / h
+            sup = 4.0 * h * h
+            for k in range(ns[i], ns[i + 1] - 1):
+                j = nb[k]
+                d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
+                if r2 < sup:
+                    r = math.sqrt(r2)
+                    q = r * hinv
+                    w = _kernel_w(q, wn)
+                    s += m[j] * w
+                    dsw -= m[j] * (DIM * w + _kernel_f(q, r, gn, hinv) * r2) * hinv
+            rho_h = mi * wn / sig * hdx ** DIM  # m_i (hdx / h)^D
+            dfdh = dsw + DIM * rho_h * hinv
+            hn = h - (s - rho_h) / dfdh
+            if not (dfdh > 0.0 and hn > 0.5 * h and hn < 2.0 * h):  # fixed-point step instead
+                v = mi / s
+                hn = hdx * (v if DIM == 1 else (math.sqrt(v) if DIM == 2 else v ** (1.0 / 3.0)))
+            if hn > hmax:
+                hn = hmax
+                if h == hmax:
+                    held = 1
+                    break
+            if abs(hn - h) < NEWTON_TOL * h:
+                break
+            if it < NEWTON_MAX - 1:
+                h = hn
+        capped += held
+        hinv = 1.0 / h
+        wn = sig * hinv
+        if DIM >= 2:
+            wn *= hinv
+        if DIM >= 3:
+            wn *= hinv
+        rhop[i] = s
+        om[i] = 1.0 + h / (DIM * s) * dsw
+        hk[i, 0] = hinv
+        hk[i, 1] = wn
+        hk[i, 2] = wn * hinv
+        hk[i, 3] = h
+    return capped
 
 
 @njit(cache=True, parallel=True)
-def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, p, c, pr, prm, dt):
+def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, p, c, pr, al, dal, prm, dt):
     """Leap-frog predictor, paper eq. (22): velocity, density and energy at the
     new whole step from the half step and the previous rates; then, where the
-    density is not summed (EOS_IN_PREDICT), the equation of state in the same loop."""
+    density is not summed (EOS_IN_PREDICT), the equation of state in the same loop.
+    The viscosity switch's alpha (SWITCHED_AV) takes a forward Euler step with the
+    last rate, kept in [alpha_min, alpha] (its bounds by definition)."""
     hdt = 0.5 * dt
+    a_lo = prm.alpha_min
+    a_hi = prm.alpha
     gam = prm.gamma
     rho0 = prm.rho0
     p0 = prm.p0
@@ -303,6 +411,8 @@ def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, p, c, pr, prm, dt):
             rhop[i] = rho[i] + hdt * drho[i]
         if ENERGY:
             Ep[i] = E[i] + hdt * dE[i]
+        if SWITCHED_AV:
+            al[i] = min(max(al[i] + dt * dal[i], a_lo), a_hi)
         if EOS_IN_PREDICT:
             _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0)
 
@@ -321,14 +431,17 @@ def _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0):
 
 
 @njit(cache=True, parallel=True)
-def _equation_of_state(rhop, Ep, p, c, pr, prm):
-    """The equation of state (_eos_at) of every particle, after a summed density."""
+def _equation_of_state(rhop, Ep, p, c, pr, om, prm):
+    """The equation of state (_eos_at) of every particle, after a summed density;
+    with the grad-h terms pr = p / (Omega rho^2)."""
     gam = prm.gamma
     rho0 = prm.rho0
     p0 = prm.p0
     c0 = prm.c0
     for i in prange(rhop.shape[0]):
         _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0)
+        if GRAD_SOLVE:
+            pr[i] = pr[i] / om[i]
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
@@ -559,7 +672,7 @@ def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn,
+def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn, al, dal,
            flo, fhi, ft0, ft1, facc, prm, t, dt):
     """Rates of change by gathering over each particle's neighbours.
 
@@ -568,7 +681,16 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
         a_i = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) grad_i W_ij
     Continuity, eq. (15) (pairs.continuity):  drho_i/dt = sum_j m_j u_ij . grad_i W_ij,
         plus density diffusion (delta-SPH, pairs.density_diffusion) between fluid particles
-    Energy, eq. (16):      dE_i/dt = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) u_ij . grad_i W_ij
+    Energy, eq. (16):      dE_i/dt = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) u_ij . grad_i W_ij,
+        or (ENERGY_ASYMMETRIC, Monaghan 1992) dE_i/dt = sum_j m_j (p_i/rho_i^2 + Pi_ij/2) u_ij . grad_i W_ij:
+        both conserve the total energy with the symmetric momentum equation;
+        the asymmetric form is the first law of each particle, dE_i = p_i/rho_i^2 drho_i.
+    Artificial conductivity (CONDUCTION, Price 2008, pairs.conduction):
+        dE_i/dt += sum_j m_j alpha_u v_sig (E_i - E_j)/rhobar_ij r^_ij . grad_i W_ij,
+        v_sig = sqrt(|p_i - p_j|/rhobar_ij) (Price 2008) or |u_ij . r^_ij| (Wadsley et al. 2008).
+    Viscosity switch (SWITCHED_AV, Morris & Monaghan 1997): Pi_ij with alpha_ij = (alpha_i + alpha_j)/2,
+        beta alpha_ij / alpha, and d alpha_i/dt = -(alpha_i - alpha_min)/tau_i + max(-div u_i, 0)(alpha - alpha_i),
+        tau_i = h_i/(C c_i), div u_i = -1/rho_i sum_j m_j u_ij . grad_i W_ij (pairs.alpha_rate).
     Viscosity, eq. (19) in the form of Morris, Fox & Zhu 1997 (pairs.morris_viscosity),
         with its dissipation added to dE_i/dt so total energy is kept.
     Transport velocity (Adami, Hu & Adams 2013, pairs.transport_stress): the
@@ -606,6 +728,10 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
     eta2 = prm.eta2
     eta_f2 = prm.eta2 / (h * h)  # (eta / h)^2, for per-pair smoothing lengths
     nu = prm.nu
+    alpha_u = prm.alpha_u
+    a_min = prm.alpha_min
+    a_decay = prm.av_decay
+    b_per_a = prm.beta_per_alpha
     diffusion = prm.diffusion
     rho0 = prm.rho0
     hydro_k = prm.hydro_k
@@ -642,6 +768,8 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
             if SHIFTING:
                 for d in range(DIM):
                     ds[i, d] = 0.0
+            if SWITCHED_AV:
+                dal[i] = 0.0
             nnb[i] = 0
             continue
         rhoi = rhop[i]
@@ -675,6 +803,10 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
         gr0 = 0.0
         gr1 = 0.0
         gr2 = 0.0
+        dv = 0.0  # viscosity switch: sum_j m_j u_ij . grad_i W_ij = -rho_i div u_i
+        ali = al[i] if SWITCHED_AV else alpha
+        Ei = Ep[i] if ENERGY else 0.0
+        pi_ = p[i] if CONDUCTIVITY == CONDUCTIVITY_PRESSURE else 0.0
         cnt = 0
         for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
             j = nb[k]
@@ -702,8 +834,9 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
             rhoj = rhop[j]
             pij = pri + pr[j]
             if ADAPTIVE_H:  # grad W_ij = (grad W(h_i) + grad W(h_j)) / 2, h_ij = (h_i + h_j) / 2
-                f = 0.5 * (_kernel_f(r * hk[i, 0], r, hk[i, 2], hk[i, 0])
-                           + _kernel_f(r * hk[j, 0], r, hk[j, 2], hk[j, 0]))
+                fi_ = _kernel_f(r * hk[i, 0], r, hk[i, 2], hk[i, 0])  # grad W(h_i) / r, grad W(h_j) / r
+                fj_ = _kernel_f(r * hk[j, 0], r, hk[j, 2], hk[j, 0])
+                f = 0.5 * (fi_ + fj_)
                 hij = 0.5 * (hk[i, 3] + hk[j, 3])
                 eta2 = eta_f2 * hij * hij
             else:
@@ -713,6 +846,8 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
                 else:  # both pieces computed and one selected
                     f = cubic_dwdr_over_r_select(r * hinv, 1.0 / r, gn, hinv)
                 f = f if inside else 0.0
+                fi_ = f
+                fj_ = f
             if AV:
                 ur = udotr
                 if FREE_SLIP and ids[j] >= nf:  # against the wall: the normal approach only
@@ -720,8 +855,18 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
                     nj1 = bn[j, 1] if DIM >= 2 else 0.0
                     nj2 = bn[j, 2] if DIM >= 3 else 0.0
                     ur = (vi0 * nj0 + vi1 * nj1 + vi2 * nj2) * (d0 * nj0 + d1 * nj1 + d2 * nj2)
-                pij += monaghan_pi(r2, eta2, rhoi, rhoj, hij, ur, ci, c[j], alpha, beta)
-            fac = m[j] * pij * f
+                if SWITCHED_AV:
+                    aij = 0.5 * (ali + al[j])
+                    piv = monaghan_pi(r2, eta2, rhoi, rhoj, hij, ur, ci, c[j], aij, b_per_a * aij)
+                else:
+                    piv = monaghan_pi(r2, eta2, rhoi, rhoj, hij, ur, ci, c[j], alpha, beta)
+                pij += piv
+            else:
+                piv = 0.0
+            if GRAD_SOLVE:  # each particle's pressure with its own h (pr = p / (Omega rho^2))
+                fac = m[j] * (pri * fi_ + pr[j] * fj_ + piv * f)
+            else:
+                fac = m[j] * pij * f
             a0 -= fac * d0
             a1 -= fac * d1
             a2 -= fac * d2
@@ -740,7 +885,17 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
                         ddr = ddr if ids[j] < nf else 0.0
                     dr += ddr
             if ENERGY:
-                de += 0.5 * fac * udotr
+                if ENERGY_ASYMMETRIC and GRAD_SOLVE:
+                    de += m[j] * (pri * fi_ + 0.5 * piv * f) * udotr
+                elif ENERGY_ASYMMETRIC:
+                    de += m[j] * (pri + 0.5 * piv) * f * udotr
+                else:
+                    de += 0.5 * fac * udotr
+                if CONDUCTION:
+                    de += conduction(m[j], alpha_u, Ei, Ep[j], rhoi, rhoj, pi_, p[j], udotr, r,
+                                     f, CONDUCTIVITY == CONDUCTIVITY_PRESSURE)
+            if SWITCHED_AV:
+                dv += m[j] * f * udotr
             if TRANSPORT:
                 abi_r = ab[i, 0] * d0 + (ab[i, 1] * d1 if DIM >= 2 else 0.0) + (ab[i, 2] * d2 if DIM >= 3 else 0.0)
                 abj_r = ab[j, 0] * d0 + (ab[j, 1] * d1 if DIM >= 2 else 0.0) + (ab[j, 2] * d2 if DIM >= 3 else 0.0)
@@ -850,6 +1005,9 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, ns, nb, a, drho, dE, nnb, ab, 
             drho[i] = dr
         if ENERGY:
             dE[i] = de
+        if SWITCHED_AV:
+            hi_ = hk[i, 3] if ADAPTIVE_H else h
+            dal[i] = alpha_rate(ali, a_min, alpha, dv / rhoi, hi_, a_decay * ci)
         nnb[i] = cnt
 
 
@@ -859,23 +1017,28 @@ def _evaluate(S, K, G, X, ns, nb, prm, counters, t, dt):
 
     dt is the step that led to t (0 at the start: the predictor is the identity).
     """
-    _predict(S.v, S.rho, S.E, S.a, S.drho, S.dE, K.vp, K.rhop, K.Ep, K.p, K.c, K.pr, prm, dt)
+    _predict(S.v, S.rho, S.E, S.a, S.drho, S.dE, K.vp, K.rhop, K.Ep, K.p, K.c, K.pr, S.al, S.dal, prm, dt)
     if ADAPTIVE_H:
-        _smoothing_lengths(S.m, S.rho, K.hk, prm)
+        if GRAD_SOLVE:
+            capped = _grad_h_density(S.x, S.m, S.rho, K.rhop, K.hk, K.om, ns, nb, prm)
+        else:
+            capped = _smoothing_lengths(S.m, S.rho, K.hk, prm)
+        counters[C_HCAPPED] += capped
         counters[C_HMIN] = np.min(K.hk[:, 3])
     if SUMMATION:
-        _summation_density(S.x, S.m, K.rhop, K.hk, ns, nb, prm)
+        if not GRAD_SOLVE:
+            _summation_density(S.x, S.m, K.rhop, K.hk, ns, nb, prm)
         S.rho[:] = K.rhop
     if not EOS_IN_PREDICT:
-        _equation_of_state(K.rhop, K.Ep, K.p, K.c, K.pr, prm)
+        _equation_of_state(K.rhop, K.Ep, K.p, K.c, K.pr, K.om, prm)
     if TRANSPORT:
         _transport(S.x, K.rhop, S.m, ns, nb, K.ab, prm)
     if BOUNDARY_PARTICLES:
         _boundary_pressure(S.x, K.vp, K.rhop, S.m, S.ids, K.p, K.c, K.pr, K.bn, K.inwall, ns, nb, prm)
     if DENSITY_DIFFUSION == DIFFUSION_ANTUONO:
         _density_gradient(S.x, K.rhop, S.m, S.ids, ns, nb, K.gr, prm)
-    _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb, K.ab,
-           K.gr, K.ds, K.bn,
+    _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.p, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb, K.ab,
+           K.gr, K.ds, K.bn, S.al, S.dal,
            X.lo, X.hi, X.t_start, X.t_end, X.acceleration, prm, t, dt)
 
 
@@ -909,6 +1072,7 @@ def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, inwall, part, lo, hi, prm):
         bad_dom = -1
         bad_rho = -1
         bad_wall = -1
+        bad_pos = -1
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
             u2 = 0.0
             aa = 0.0
@@ -925,6 +1089,8 @@ def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, inwall, part, lo, hi, prm):
                 et += mi * E[i]
                 if bad_nf < 0 and not math.isfinite(E[i]):
                     bad_nf = i
+                if EOS == IDEAL_GAS and bad_pos < 0 and E[i] <= 0.0:  # then p = (gamma - 1) rho E <= 0
+                    bad_pos = i
             elif EOS == TAIT and not (BOUNDARY_PARTICLES and ids[i] >= prm.n_fluid):
                 if rho[i] > 0.0:
                     et += mi * tait_energy(rho[i], rho0, p0, gam)
@@ -963,6 +1129,7 @@ def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, inwall, part, lo, hi, prm):
         part[b, 12] = bad_dom
         part[b, 13] = bad_rho
         part[b, 14] = bad_wall
+        part[b, 15] = bad_pos
 
 
 @njit(cache=True)
@@ -970,7 +1137,8 @@ def observe(S, K, G, prm, obs, row):
     """Fill obs[row] (all but time, dt, limit, CFL); return (status, particle, |a|max).
 
     Checks, in order: non-finite values, particles outside the domain, density
-    out of bounds, fluid particles inside a wall (boundary particles).  The CFL check is done by the caller, which knows dt.
+    out of bounds, fluid particles inside a wall (boundary particles), a non-positive thermal
+    energy (ideal gas).  The CFL check is done by the caller, which knows dt.
     """
     part = K.part
     _reduce_blocks(S.x, S.v, S.rho, S.E, S.m, S.ids, S.a, K.c, K.nnb, K.inwall, part, G.lo, G.hi, prm)
@@ -1000,7 +1168,7 @@ def observe(S, K, G, prm, obs, row):
         nsum += part[b, 10]
     status = S_OK
     bad = -1
-    for code, col in ((S_NONFINITE, 11), (S_DOMAIN, 12), (S_DENSITY, 13), (S_WALL, 14)):
+    for code, col in ((S_NONFINITE, 11), (S_DOMAIN, 12), (S_DENSITY, 13), (S_WALL, 14), (S_POSITIVITY, 15)):
         if status == S_OK:
             for b in range(nblk):
                 if part[b, col] >= 0:

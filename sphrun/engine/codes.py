@@ -27,13 +27,14 @@ N_OBS = len(OBS_COLUMNS)
 OBS_NAMES = {k: name for k, name in enumerate(OBS_COLUMNS) if not name.startswith("momentum")}
 
 # ---- counters: the values the engine updates during a run
-COUNTERS = ("time", "dt_next", "limit_next", "energy0", "energy_scale", "h_min")
+COUNTERS = ("time", "dt_next", "limit_next", "energy0", "energy_scale", "h_min", "h_capped")
 (C_TIME,
  C_DT_NEXT,       # the step the next call to advance takes
  C_LIMIT_NEXT,    # its limiting criterion
  C_E0,            # initial total energy (set after initialize)
  C_E_SCALE,       # energy scale: max(|E0|, largest kinetic energy seen)
  C_HMIN,          # adaptive h: smallest h of the last evaluation (time-step limits)
+ C_HCAPPED,       # adaptive h: particle-evaluations whose h was held at kernel.h_max
  ) = range(len(COUNTERS))
 N_COUNTERS = len(COUNTERS)
 
@@ -43,8 +44,10 @@ LIMIT_CONVECTIVE, LIMIT_FORCE, LIMIT_VISCOUS, LIMIT_FIXED, LIMIT_END, LIMIT_MAX 
 
 # ---- step status
 STATUS_NAMES = ("ok", "non-finite value", "CFL number above its bound", "particle left the domain",
-                "density out of bounds", "energy grew beyond its bound", "fluid particle inside a wall")
-S_OK, S_NONFINITE, S_CFL, S_DOMAIN, S_DENSITY, S_ENERGY, S_WALL = range(len(STATUS_NAMES))
+                "density out of bounds", "energy grew beyond its bound", "fluid particle inside a wall",
+                "non-positive thermal energy (ideal gas)")
+S_OK, S_NONFINITE, S_CFL, S_DOMAIN, S_DENSITY, S_ENERGY, S_WALL, S_POSITIVITY = range(len(STATUS_NAMES))
 N_STATUS = len(STATUS_NAMES)
 #: checks a scene may set to warn instead of stop (checks.warn), by status code
-CHECK_KEYS = {"cfl": S_CFL, "domain": S_DOMAIN, "density": S_DENSITY, "energy": S_ENERGY, "wall": S_WALL}
+CHECK_KEYS = {"cfl": S_CFL, "domain": S_DOMAIN, "density": S_DENSITY, "energy": S_ENERGY, "wall": S_WALL,
+              "positivity": S_POSITIVITY}

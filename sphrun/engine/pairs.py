@@ -111,3 +111,36 @@ def transport_stress(Vi2, mj, rhoj, mi, dt, abi_r, abj_r, f, rhoi):
     gi = abi_r * f * rhoi
     gj = abj_r * f * rhoj
     return 0.25 * dt * (Vi2 + (mj / rhoj) ** 2) / mi, gi, gj
+
+
+@njit(cache=True, inline="always")
+def conduction(mj, alpha_u, Ei, Ej, rhoi, rhoj, pi, pj, udotr, r, f, pressure_signal):
+    """Artificial conductivity of thermal energy (Price 2008, J. Comput. Phys. 227, eq. 28):
+
+        dE_i/dt += m_j alpha_u v_sig (E_i - E_j) / rhobar_ij  r^_ij . grad_i W_ij,
+        v_sig = sqrt(|p_i - p_j| / rhobar_ij)   (pressure_signal; Price 2008)
+              = |u_ij . r^_ij|                  (else; Wadsley et al. 2008, for flows with gravity),
+
+    with r^_ij . grad_i W_ij = f r (negative: energy flows from the hotter
+    particle).  The pair's term is antisymmetric in i and j, so sum_i m_i dE_i
+    gets nothing from it: the total energy is kept."""
+    rbar = 0.5 * (rhoi + rhoj)
+    if pressure_signal:
+        vsig = (abs(pi - pj) / rbar) ** 0.5
+    else:
+        vsig = abs(udotr) / max(r, 1e-300)  # coincident particles: udotr = 0
+    return mj * alpha_u * vsig * (Ei - Ej) / rbar * f * r
+
+
+@njit(cache=True, inline="always")
+def alpha_rate(alpha_i, alpha_min, alpha_max, sum_mu_grad, h_i, decay_c):
+    """Rate of a particle's artificial-viscosity alpha (Morris & Monaghan 1997,
+    J. Comput. Phys. 136, their eq. 9, with the source factor of Rosswog et al. 2000):
+
+        d alpha_i/dt = -(alpha_i - alpha_min) / tau_i + max(-div u_i, 0) (alpha_max - alpha_i),
+        tau_i = h_i / (C c_i),  div u_i = -1/rho_i sum_j m_j u_ij . grad_i W_ij.
+
+    ``sum_mu_grad`` is -div u_i = 1/rho_i sum_j m_j u_ij . grad_i W_ij and
+    ``decay_c`` is C c_i: alpha decays to alpha_min over a few sound-crossing
+    times of a smoothing length and rises where the flow converges."""
+    return -(alpha_i - alpha_min) * decay_c / h_i + max(sum_mu_grad, 0.0) * (alpha_max - alpha_i)

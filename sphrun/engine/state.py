@@ -28,6 +28,8 @@ class State(NamedTuple):
     drho: np.ndarray   # (N,) density rate (continuity)
     dE: np.ndarray     # (N,) energy rate (energy equation)
     cell: np.ndarray   # (N,) int64 linear cell index
+    al: np.ndarray     # (N,) artificial-viscosity alpha (viscosity switch)
+    dal: np.ndarray    # (N,) its rate
 
 
 class Scratch(NamedTuple):
@@ -48,6 +50,7 @@ class Scratch(NamedTuple):
     bn: np.ndarray     # (N, D) unit normal of each boundary particle, towards the fluid (0 for fluid)
     inwall: np.ndarray  # (N,) int32: per boundary particle, 1 + a fluid particle behind its face (0: none)
     hk: np.ndarray     # (N, 4) adaptive h: 1/h, sigma/h^D, sigma/h^(D+1), h
+    om: np.ndarray     # (N,) grad-h correction Omega (smoothing lengths solved with the density)
 
 
 class GridArrays(NamedTuple):

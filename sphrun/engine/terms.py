@@ -42,6 +42,11 @@ DIFFUSION_MOLTENI = 1
 DIFFUSION_ANTUONO = 2
 DIFFUSION_FOURTAKAS = 3
 DIFFUSION_KINDS = {"molteni": DIFFUSION_MOLTENI, "antuono": DIFFUSION_ANTUONO, "fourtakas": DIFFUSION_FOURTAKAS}
+# artificial conductivity's signal velocity, the values of the conductivity switch
+CONDUCTIVITY_NONE = 0
+CONDUCTIVITY_PRESSURE = 1
+CONDUCTIVITY_VELOCITY = 2
+CONDUCTIVITY_SIGNALS = {"pressure": CONDUCTIVITY_PRESSURE, "velocity": CONDUCTIVITY_VELOCITY}
 
 
 def _present(value) -> bool:
@@ -153,6 +158,8 @@ ARRAYS = (
     Array("E", "state", label="internal_energy"),
     Array("dE", "state", label="internal_energy rate"),
     Array("T", "state", label="temperature"),
+    Array("al", "state", label="artificial-viscosity alpha"),
+    Array("dal", "state", label="alpha rate"),
     Array("xo", "scratch", "D", label="position before the drift (walls)"),
     Array("vp", "scratch", "D", label="predicted velocity"),
     Array("ab", "scratch", "D", label="transport-velocity acceleration", carried=True),
@@ -168,6 +175,7 @@ ARRAYS = (
     Array("order", "scratch", dtype="int64", always=True),   # the grid's sort order
     Array("Ep", "scratch"),
     Array("hk", "scratch", 4),
+    Array("om", "scratch", label="grad-h correction Omega"),
     Array("xref", "list", "D", always=True),                 # positions of the list's build
     Array("ns", "list", dtype="int64", always=True),         # list offsets
 )
@@ -181,6 +189,13 @@ ENERGY = Switch("energy", "physics.energy_equation", doc="thermal energy equatio
 EOS = Switch("eos", "material.eos.kind", TAIT, lambda v: IDEAL_GAS if v == "ideal_gas" else TAIT,
              doc="equation of state (IDEAL_GAS or TAIT)")
 AV = Switch("av", "physics.artificial_viscosity", of=_present, doc="Monaghan artificial viscosity")
+AV_SWITCH = Switch("av_switch", "physics.artificial_viscosity.switch", of=_present,
+                   doc="per-particle artificial-viscosity alpha (Morris & Monaghan 1997)")
+CONDUCTIVITY = Switch("conductivity", "physics.artificial_conductivity.signal", CONDUCTIVITY_NONE,
+                      lambda v: CONDUCTIVITY_SIGNALS.get(v, CONDUCTIVITY_NONE),
+                      doc="artificial conductivity's signal velocity (0: off)")
+ENERGY_ASYMMETRIC = Switch("energy_asymmetric", "physics.energy_form", of=lambda v: v == "asymmetric",
+                           doc="energy equation from the particle's own pressure (else eq. 16's average)")
 VISC = Switch("visc", "physics.viscosity", of=_present, doc="physical viscosity")
 DIFFUSION = Switch("density_diffusion", "physics.density_diffusion.kind", DIFFUSION_NONE,
                    lambda v: DIFFUSION_KINDS.get(v, DIFFUSION_NONE), doc="density diffusion kind (delta-SPH)")
@@ -190,6 +205,7 @@ EXTERNAL = Switch("external", "physics.external_forces", of=_present, runtime=Tr
                   doc="scripted pushes (a loop over none where off)")
 WALLS = Switch("walls", "boundaries", of=_present, doc="wall collisions")
 ADAPTIVE_H = Switch("adaptive_h", "kernel.adaptive", doc="adaptive smoothing lengths")
+GRAD_H = Switch("grad_h", "kernel.grad_h", doc="smoothing lengths solved with the density, grad-h terms")
 BOUNDARY_PARTICLES = Switch("boundary_particles", "particles.blocks", of=lambda blocks: any(b.boundary for b in blocks),
                             doc="fixed boundary particles")
 SHIFTING = Switch("shifting", "physics.shifting", of=_present, doc="particle shifting")
@@ -296,9 +312,38 @@ TERMS = (
                    "physics.artificial_viscosity.eta", default=0.1, lo=0.0, hi=1.0, open=True),
              Param("eta2", "(eta h)^2", derive=lambda v: (v["eta"] * v["h"]) ** 2),
          )),
-    Term("energy", "thermal energy equation", "eq. 16",
-         "dE_i/dt = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) u_ij . grad_i W_ij",
+    Term("energy", lambda s: "thermal energy equation" + (": asymmetric" if s.energy_asymmetric else ""),
+         lambda s: "Monaghan 1992, eq. 2.23" if s.energy_asymmetric else "eq. 16",
+         lambda s: ("dE_i/dt = sum_j m_j (p_i/rho_i^2 + Pi_ij/2) u_ij . grad_i W_ij" if s.energy_asymmetric else
+                    "dE_i/dt = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) u_ij . grad_i W_ij"),
+         "Monaghan 1992, Annu. Rev. Astron. Astrophys. 30 (asymmetric form)",
          switch=ENERGY, arrays=("E", "dE", "Ep", "vp")),
+    Term("energy_form", "energy equation's form", "-", "", switch=ENERGY_ASYMMETRIC, active=lambda s: False),
+    Term("viscosity_switch", "artificial viscosity: Morris & Monaghan switch", "their eq. 9",
+         "d alpha_i/dt = -(alpha_i - alpha_min) / tau_i + max(-div u_i, 0) (alpha - alpha_i), "
+         "tau_i = h_i / (C c_i), div u_i = -1/rho_i sum_j m_j u_ij . grad_i W_ij; "
+         "Pi_ij with alpha_ij = (alpha_i + alpha_j)/2, beta_ij = beta alpha_ij / alpha",
+         "Morris & Monaghan 1997, J. Comput. Phys. 136; Rosswog, Davies, Thielemann & Piran 2000, "
+         "Astron. Astrophys. 360 (the source's factor alpha - alpha_i)", switch=AV_SWITCH,
+         active=lambda s: s.av and s.av_switch, arrays=("al", "dal"), params=(
+             Param("alpha_min", "floor of the per-particle alpha", "physics.artificial_viscosity.switch.alpha_min",
+                   default=0.1, lo=0.0),
+             Param("av_decay", "C of the decay time h / (C c)", "physics.artificial_viscosity.switch.decay",
+                   default=0.1, lo=0.0, hi=1.0, open=True),
+             Param("beta_per_alpha", "beta / alpha, the quadratic term's share",
+                   derive=lambda v: v["beta"] / v["alpha"] if v["alpha"] > 0.0 else 0.0),
+         )),
+    Term("conductivity", lambda s: "artificial conductivity: " + (
+        "Price 2008" if s.conductivity == CONDUCTIVITY_PRESSURE else "Wadsley et al. 2008 signal"),
+         "Price 2008, eq. 28",
+         lambda s: "dE_i/dt += sum_j m_j alpha_u v_sig (E_i - E_j) / rhobar_ij r^_ij . grad_i W_ij, v_sig = " + (
+             "sqrt(|p_i - p_j| / rhobar_ij)" if s.conductivity == CONDUCTIVITY_PRESSURE else "|u_ij . r^_ij|"),
+         "Price 2008, J. Comput. Phys. 227; Wadsley, Veeravalli & Couchman 2008, Mon. Not. R. Astron. Soc. 387 "
+         "(velocity signal)", switch=CONDUCTIVITY, active=lambda s: s.energy and s.conductivity != CONDUCTIVITY_NONE,
+         params=(
+             Param("alpha_u", "alpha_u, the conductivity's coefficient", "physics.artificial_conductivity.alpha_u",
+                   default=1.0, lo=0.0, hi=10.0, open=True),
+         )),
     Term("viscosity", "viscosity: Morris et al. 1997", "eq. 19",
          "du_i/dt += sum_j m_j (mu_i + mu_j)/(rho_i rho_j) r_ij.grad_i W_ij/(r^2 + eta^2) u_ij",
          "Morris, Fox & Zhu 1997, J. Comput. Phys. 136", switch=VISC, arrays=("vp",), params=(
@@ -351,7 +396,15 @@ TERMS = (
          switch=WALLS, arrays=("xo",)),
     Term("adaptive_h", "adaptive smoothing length", "Monaghan 1992; Price 2012",
          "h_i = hdx (m_i/rho_i)^(1/D) from the last step's density; W_ij = (W(h_i) + W(h_j))/2",
-         "Price 2012, J. Comput. Phys. 231", switch=ADAPTIVE_H, arrays=("hk",)),
+         "Price 2012, J. Comput. Phys. 231", switch=ADAPTIVE_H, active=lambda s: s.adaptive_h and not s.grad_h,
+         arrays=("hk",)),
+    Term("grad_h", "smoothing length from the density, grad-h terms", "Springel & Hernquist 2002, eqs. 5-8",
+         "rho_i = sum_j m_j W(r_ij, h_i) = m_i (hdx / h_i)^D solved for h_i (Newton-Raphson, |dh|/h < 1e-6); "
+         "Omega_i = 1 + h_i / (D rho_i) sum_j m_j dW(h_i)/dh; "
+         "du_i/dt = -sum_j m_j (p_i/(Omega_i rho_i^2) grad W(h_i) + p_j/(Omega_j rho_j^2) grad W(h_j) "
+         "+ Pi_ij (grad W(h_i) + grad W(h_j))/2); dE_i/dt from the same p/(Omega rho^2) terms",
+         "Springel & Hernquist 2002, Mon. Not. R. Astron. Soc. 333; Monaghan 2002; Price 2012, J. Comput. Phys. 231",
+         switch=GRAD_H, active=lambda s: s.adaptive_h and s.grad_h, arrays=("hk", "om")),
     Term("boundary_particles", "boundary particles: Adami, Hu & Adams 2012", "their eq. 27",
          "fixed; p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf, u_w = 0; "
          "normal n_w along -sum_b grad_w W_wb V_b; a fluid particle within dx of w and behind its normal "
@@ -482,9 +535,10 @@ def variant(spec) -> "EngineSpec":
 
 def general_spec(dim: int = 3, **overrides) -> "EngineSpec":
     """The general build of a dimension: every term on (the body's default switches)."""
-    on = dict(dim=dim, summation=False, energy=True, eos=TAIT, av=True, visc=True,
+    on = dict(dim=dim, summation=False, energy=True, eos=TAIT, av=True, av_switch=True,
+              conductivity=CONDUCTIVITY_PRESSURE, energy_asymmetric=False, visc=True,
               density_diffusion=DIFFUSION_MOLTENI, gravity=True, buoyancy=True, external=True, walls=True,
-              adaptive_h=False, boundary_particles=True, shifting=True, free_slip=True, transport=True, periodic=(True, True, True),
+              adaptive_h=False, grad_h=False, boundary_particles=True, shifting=True, free_slip=True, transport=True, periodic=(True, True, True),
               kernel=WENDLAND_C2, float32=False)
     on.update(overrides)
     return EngineSpec(**on)

@@ -1,0 +1,39 @@
+# Sedov-Taylor point blast in 2D (Sedov 1959; Taylor 1950): ideal gas, gamma = 1.4, at t = 0.1.
+#
+# A unit energy E = 1 is put into a uniform gas (rho = 1, p = 1e-5) as a narrow
+# Gaussian of the thermal energy per unit mass, e = 2.5e-5 + E / (rho pi s^2)
+# exp(-r^2 / s^2), s = 0.02 (two spacings at 100 x 100 particles), in a
+# periodic unit box (no walls, so the total energy is kept).  The similarity
+# solution: a cylindrical shock at R = xi0 (E t^2 / rho)^(1/4), xi0 = 1.00402,
+# 0.3175 at t = 0.1, behind it the density jump (gamma + 1)/(gamma - 1) = 6
+# falling to 0 at the centre.  What to look at: the ring's radius and the
+# azimuthally averaged peak density against the exact ones (sphrun.validation).
+# Measured here: radius -0.8 %, peak 73 % of exact at 100 x 100 (-2.4 %, 60 %
+# at 50 x 50) with this scheme (lagged h, the asymmetric energy equation,
+# constant alpha); eq. 16's symmetric form drives a particle's energy below 0
+# at 50 x 50; grad-h terms give 66 %, with conductivity and the viscosity switch
+# 60 %.  The centre empties: h is held at kernel.h_max there (warned of).
+name: sedov_2d
+description: "2D Sedov-Taylor point blast, ideal gas, t = 0.1"
+dimension: 2
+seed: 0
+domain: {lo: [-0.5, -0.5], hi: [0.5, 0.5], periodic: [true, true]}
+particles:
+  spacing: 0.01              # 100 x 100 particles
+  blocks:
+    - kind: lattice
+      lo: [-0.5, -0.5]
+      hi: [0.5, 0.5]
+      density: 1.0
+      fields: {energy: "2.5e-5 + 795.7747154594767 * exp(-(x**2 + y**2) / 0.0004)"}
+kernel: {kind: cubic_spline, hdx: 1.2, adaptive: true}
+material:
+  rho0: 1.0
+  eos: {kind: ideal_gas, gamma: 1.4}
+physics:
+  density: summation
+  energy_equation: true
+  energy_form: asymmetric
+  artificial_viscosity: {alpha: 1.0, beta: 2.0}
+time: {end: 0.1, cfl: 0.25}
+output: {frames: 10}
