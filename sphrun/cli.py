@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import List, Optional
 
 import typer
-import yaml
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
@@ -19,6 +18,7 @@ from . import __version__
 from .config import SceneConfig
 from .errors import SphrunError
 from .loading import load_config
+from .safe_yaml import YamlRefused, parse as parse_yaml
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="sphrun: batch SPH experiments (gas / stiff gas) with H5MD output.")
@@ -32,16 +32,23 @@ def _fail(exc: SphrunError) -> "typer.Exit":
 
 
 def _overrides(items: List[str]) -> dict:
+    """``--set KEY=VALUE`` items as {key: value}, each value read as YAML by the
+    strict parser (:mod:`sphrun.safe_yaml`)."""
     result = {}
     for item in items:
         if "=" not in item:
-            raise SphrunError(f"--set {item}: expected KEY=VALUE, e.g. time.end=0.5")
+            raise SphrunError(f"--set {_cut(item)}: expected KEY=VALUE, e.g. time.end=0.5")
         k, v = item.split("=", 1)
         try:
-            result[k.strip()] = yaml.safe_load(v)
-        except yaml.YAMLError:
-            raise SphrunError(f"--set {item}: value is not valid YAML") from None
+            result[k.strip()] = parse_yaml(v)
+        except YamlRefused as exc:
+            inner = f"{exc.path}: " if exc.path else ""
+            raise SphrunError(f"--set {_cut(k.strip())}: value refused: {inner}{exc.message}") from None
     return result
+
+
+def _cut(text: str, width: int = 80) -> str:
+    return text if len(text) <= width else text[:width - 3] + "..."
 
 
 def _load(path: Path, sets: List[str]) -> SceneConfig:

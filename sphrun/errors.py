@@ -4,13 +4,16 @@ rejected by its pydantic schema) as such a line."""
 
 from __future__ import annotations
 
+import os
+import stat
 import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
-import yaml
 from pydantic import BaseModel, ValidationError
+
+from .safe_yaml import MAX_BYTES, YamlRefused, parse
 
 
 def one_line(text: str) -> str:
@@ -44,25 +47,65 @@ class OutputError(SphrunError):
 
 
 # ----------------------------------------------------------------------- YAML files
-def read_yaml(path: str | Path) -> Any:
-    """The parsed content of a YAML file (None for an empty one).
+_KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISSOCK, "a socket"))
 
-    A missing or unreadable file and a YAML syntax error are ConfigErrors naming
-    the file, e.g. ``x.yaml: not valid YAML: line 2: expected ',' or ']'``."""
+
+def _kind(mode: int) -> str:
+    return next((name for test, name in _KINDS if test(mode)), "not a regular file")
+
+
+def read_text(path: str | Path, limit: int) -> str:
+    """The UTF-8 text of a regular file of at most ``limit`` bytes, else a ConfigError
+    naming the file.  A FIFO, device or directory is refused from its ``stat``,
+    before it is opened; the file is then opened without blocking and checked
+    again, so one swapped in meanwhile cannot hang the read either."""
     source = str(path)
     try:
-        text = Path(path).read_text()
+        st = os.stat(path)
     except FileNotFoundError:
         raise ConfigError(source, None, "file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except OSError as exc:
         raise ConfigError(source, None, f"cannot read: {exc.__class__.__name__}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ConfigError(source, None, "cannot read: IsADirectoryError")
+    if not stat.S_ISREG(st.st_mode):
+        raise ConfigError(source, None, f"cannot read: {_kind(st.st_mode)}, not a regular file")
+    if st.st_size > limit:
+        raise ConfigError(source, None, f"cannot read: {st.st_size:,} bytes, larger than the "
+                                        f"{limit // 2**20} MiB a config may have")
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark is not None else ""
-        problem = getattr(exc, "problem", None) or "syntax error"
-        raise ConfigError(source, None, f"not valid YAML: {where}{problem}") from None
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+        with os.fdopen(fd, "rb") as f:
+            st = os.fstat(f.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise ConfigError(source, None, f"cannot read: {_kind(st.st_mode)}, not a regular file")
+            data = f.read(limit + 1)
+    except FileNotFoundError:
+        raise ConfigError(source, None, "file not found") from None
+    except OSError as exc:
+        raise ConfigError(source, None, f"cannot read: {exc.__class__.__name__}") from None
+    if len(data) > limit:
+        raise ConfigError(source, None, f"cannot read: larger than the {limit // 2**20} MiB a config may have")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(source, None, "cannot read: UnicodeDecodeError") from None
+
+
+def read_yaml(path: str | Path) -> Any:
+    """The parsed content of a YAML file (None for an empty one), read by
+    :func:`sphrun.safe_yaml.parse` (bounded, no duplicate keys).
+
+    A missing or unreadable file, a YAML syntax error and a refused document are
+    ConfigErrors naming the file (and the key where one applies), e.g.
+    ``x.yaml: not valid YAML: line 2: expected ',' or ']'`` or
+    ``x.yaml: time.end: duplicate key (line 9; first at line 4)``."""
+    text = read_text(path, MAX_BYTES)
+    try:
+        return parse(text)
+    except YamlRefused as exc:
+        raise ConfigError(str(path), exc.path, exc.message) from None
 
 
 @dataclass(frozen=True)

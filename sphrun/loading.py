@@ -10,6 +10,7 @@ initial-field formulas (:mod:`sphrun.expressions`) and builds the walls once
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any, Optional
 
@@ -29,10 +30,15 @@ def load_config(path: str | Path, overrides: Optional[dict[str, Any]] = None) ->
     data = read_yaml(path)
     if data is None:
         raise ConfigError(source, None, "file is empty")
-    if isinstance(data, dict) and data.get("name") is None:
+    if not isinstance(data, dict):
+        raise ConfigError(source, "(top level)", f"must be a mapping of keys, got {type(data).__name__}")
+    if data.get("name") is None:
         data["name"] = path.stem
     for key, value in (overrides or {}).items():
-        set_dotted(data, key, value)
+        try:
+            set_dotted(data, key, value)
+        except KeyPathError as exc:
+            raise ConfigError(source, key, f"cannot set: {exc}") from None
     return parse_config(data, source)
 
 
@@ -68,20 +74,42 @@ def check_formulas(cfg: C.SceneConfig) -> None:
                 raise C.RuleError(f"particles.blocks.{i}.fields.{key}", str(exc)) from None
 
 
+class KeyPathError(ValueError):
+    """A dotted key that cannot be set: through a value that is not a mapping or a
+    list, or with an index a list does not have."""
+
+
+_INDEX = re.compile(r"[0-9]{1,9}")
+
+
 def set_dotted(data: dict, key: str, value: Any) -> None:
-    """Set ``data['a']['b'][0]['c'] = value`` for key ``a.b.0.c``, creating mappings."""
+    """Set ``data['a']['b'][0]['c'] = value`` for key ``a.b.0.c``, creating mappings
+    (a missing or null value on the way becomes one).  A list takes only an index
+    it has; raise :class:`KeyPathError` for a key that cannot be set."""
     parts = key.split(".")
     node: Any = data
-    for part in parts[:-1]:
+    for depth, part in enumerate(parts):
+        where = ".".join(parts[:depth]) or "the top level"
+        last = depth == len(parts) - 1
         if isinstance(node, list):
-            node = node[int(part)]
+            if not _INDEX.fullmatch(part):
+                raise KeyPathError(f"{where} is a list: {part!r} is not an index (0 to {len(node) - 1})")
+            if int(part) >= len(node):
+                entries = f"{len(node)} entr{'y' if len(node) == 1 else 'ies'}"
+                raise KeyPathError(f"{where} has {entries}: no index {int(part)}")
+            part = int(part)
+        elif not isinstance(node, dict):
+            kind = "a number" if isinstance(node, (int, float)) and not isinstance(node, bool) else \
+                f"a {type(node).__name__}"
+            shown = repr(node)
+            raise KeyPathError(f"{where} is {kind} ({shown[:40] + '...' if len(shown) > 40 else shown}): "
+                               f"it has no key {part!r}")
+        if last:
+            node[part] = value
         else:
-            node = node.setdefault(part, {})
-    last = parts[-1]
-    if isinstance(node, list):
-        node[int(last)] = value
-    else:
-        node[last] = value
+            if (node.get(part) if isinstance(node, dict) else node[part]) is None:
+                node[part] = {}
+            node = node[part]
 
 
 def dump_config(cfg: C.SceneConfig) -> str:

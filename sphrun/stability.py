@@ -18,12 +18,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Callable, Optional
 
-import yaml
-
 from .config import load_config
 from .errors import SphrunError
 from .plotting import pyplot
 from .runner import run
+from .safe_yaml import YamlRefused, parse as parse_yaml
 from .verdict import checks, failures, is_stable
 
 
@@ -49,9 +48,9 @@ def parse_vary(items: list[str]) -> dict[str, list[Any]]:
             raise SphrunError(f"--vary {item}: expected KEY=V1,V2,... e.g. time.cfl=0.1,0.5,1")
         key, vals = item.split("=", 1)
         try:
-            values = [yaml.safe_load(v) for v in vals.split(",") if v.strip()]
-        except yaml.YAMLError:
-            raise SphrunError(f"--vary {item}: values are not valid YAML") from None
+            values = [parse_yaml(v) for v in vals.split(",") if v.strip()]
+        except YamlRefused as exc:
+            raise SphrunError(f"--vary {item}: value refused: {exc.message}") from None
         if not values:
             raise SphrunError(f"--vary {item}: no values")
         out[key.strip()] = values

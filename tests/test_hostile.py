@@ -131,3 +131,120 @@ def test_full_disk_is_a_clean_error_and_the_file_says_failed(tmp_path, monkeypat
     tr = sphrun.load(tmp_path / "full")
     assert tr.status == "failed" and "No space left" in tr.status_reason
     assert len(tr.time) == 2
+
+
+# ------------------------------------------------------------------- YAML, strictly
+def _refused(result, *words):
+    """Exit 2, no traceback, one line that holds every word."""
+    _clean(result, {2})
+    lines = [l for l in result.output.splitlines() if l.strip()]
+    assert len(lines) == 1, result.output
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
+
+
+def _scene_text(**overrides):
+    return yaml.safe_dump(scene(2, **overrides), sort_keys=False)
+
+
+def _bomb(levels=9, width=10):
+    lines = [f"l0: &l0 [{', '.join(['lol'] * width)}]"]
+    lines += [f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * width)}]" for i in range(1, levels)]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("text, words", [
+    (_bomb(), "expands to more than 1,000,000 nodes"),
+    ("a: &a [*a]\n", "a cycle"),
+    ("description: " + "[" * 100_000 + "]" * 100_000 + "\n", "nested more than 64 levels deep"),
+    ("".join(" " * i + f"k{i}:\n" for i in range(500)), "nested more than 64 levels deep"),
+    ("".join(f"a{i}: &a{i} 1\n" for i in range(1001)) + "x: [" + ", ".join(f"*a{i}" for i in range(1001)) + "]\n",
+     "more than 1000 aliases"),
+])
+def test_alias_bombs_and_deep_nesting_are_refused_while_parsing(tmp_path, text, words):
+    f = tmp_path / "bomb.yaml"
+    f.write_text(_scene_text() + text if not text.startswith("l0") else text)
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]), str(f), words)
+    assert not (tmp_path / "out").exists()
+
+
+def test_alias_bomb_in_a_sweep_file_is_refused(tmp_path):
+    f = tmp_path / "sw.yaml"
+    f.write_text("base: b.yaml\n" + _bomb() + "grid: {time.cfl: *l8}\n")
+    _refused(runner.invoke(app, ["sweep", str(f), "--dry-run"]), str(f), "expands to more than")
+
+
+def test_duplicate_key_is_an_error_naming_the_key(tmp_path):
+    f = tmp_path / "dup.yaml"
+    f.write_text(_scene_text().replace("  end: 0.05\n", "  end: 0.05\n  end: 1000000.0\n"))
+    line = _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]),
+                    f"{f}: time.end: duplicate key")
+    assert "first at line" in line
+    assert not (tmp_path / "out").exists()
+    f.write_text(_scene_text() + "time: {end: 1.0e6}\n")
+    _refused(runner.invoke(app, ["check", str(f)]), f"{f}: time: duplicate key")
+
+
+def test_oversized_config_is_refused_before_parsing(tmp_path):
+    f = tmp_path / "big.yaml"
+    f.write_text(_scene_text() + ("# " + "x" * 1000 + "\n") * 3000)
+    _refused(runner.invoke(app, ["check", str(f)]), str(f), "larger than the 2 MiB")
+
+
+def test_huge_integer_is_one_line(tmp_path):
+    f = tmp_path / "int.yaml"
+    f.write_text(_scene_text().replace("seed: 3", "seed: " + "7" * 5000))
+    _refused(runner.invoke(app, ["check", str(f)]), str(f), "an integer of 5000 digits")
+    _refused(runner.invoke(app, ["check", str(f.with_name("ok.yaml")), "--set", "time.end=" + "9" * 5000]),
+             "--set time.end: value refused: an integer of 5000 digits")
+
+
+@pytest.mark.parametrize("kind", ["fifo", "directory", "device"])
+def test_config_that_is_not_a_regular_file_is_refused_at_once(tmp_path, kind):
+    """Through a real process with a timeout: a FIFO opened for reading would block."""
+    import os
+    import subprocess
+    import sys
+
+    path = {"fifo": tmp_path / "pipe.yaml", "directory": tmp_path, "device": "/dev/zero"}[kind]
+    if kind == "fifo":
+        os.mkfifo(path)
+    p = subprocess.run([sys.executable, "-m", "sphrun.cli", "run", str(path), "-o", str(tmp_path / "out"), "-q"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+    assert f"error: {path}: cannot read: " in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert {"fifo": "a FIFO", "directory": "IsADirectoryError", "device": "a character device"}[kind] in p.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("item, words", [
+    ("particles.blocks.9.lo=1", "particles.blocks.9.lo: cannot set: particles.blocks has 1 entry: no index 9"),
+    ("particles.spacing.x=1", "particles.spacing.x: cannot set: particles.spacing is a number (0.1)"),
+    ("particles.blocks.x.lo=1", "particles.blocks.x.lo: cannot set: particles.blocks is a list: 'x' is not an index"),
+    ("particles.blocks.-1.lo=1", "particles.blocks.-1.lo: cannot set: particles.blocks is a list"),
+    ("particles.blocks." + "9" * 5000 + ".lo=1", "cannot set: particles.blocks is a list"),
+    ("name.x=1", "name.x: cannot set: name is a str ('test')"),
+])
+def test_set_paths_that_cannot_be_set_are_one_line(tmp_path, item, words):
+    f = write_yaml(tmp_path / "s.yaml", scene(2))
+    for cmd in (["check", str(f)], ["run", str(f), "-o", str(tmp_path / "out"), "-q"]):
+        _refused(runner.invoke(app, [*cmd, "--set", item]), f"{f}: ", words)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("value, words", [
+    ("{a: 1, a: 2}", "value refused: a: duplicate key"),
+    ("&x [*x]", "value refused: an alias refers to a node that holds it"),
+    ("[1", "value refused: not valid YAML"),
+])
+def test_set_values_are_parsed_strictly(tmp_path, value, words):
+    f = write_yaml(tmp_path / "s.yaml", scene(2))
+    _refused(runner.invoke(app, ["check", str(f), "--set", f"output.frames={value}"]), "--set output.frames: ", words)
+
+
+def test_null_on_a_set_path_becomes_a_mapping(tmp_path):
+    f = write_yaml(tmp_path / "s.yaml", scene(2, physics={"viscosity": None}))
+    r = runner.invoke(app, ["check", str(f), "--set", "physics.viscosity.nu=1e-6"])
+    assert r.exit_code == 0, r.output
+    assert "viscosity" in r.output.lower()
