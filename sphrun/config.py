@@ -28,9 +28,11 @@ Vec = list[float]
 
 
 class _Strict(BaseModel):
-    """Base model: unknown keys are errors, numbers must be finite."""
+    """Base model: unknown keys are errors, numbers must be finite, and nothing is
+    coerced (strict mode): ``true`` is not a count, ``'0.05'`` is not a time and
+    ``1`` is not ``true``.  A float field takes an integer (``end: 1``)."""
 
-    model_config = ConfigDict(extra="forbid", validate_default=True)
+    model_config = ConfigDict(extra="forbid", validate_default=True, strict=True)
 
     @field_validator("*", mode="after")
     @classmethod
@@ -458,6 +460,13 @@ class SceneConfig(_Strict):
     checks: Checks = Checks()
     run: Run = Run()
     probes: list[Probe] = Field([], description="probes sampled during the run")
+
+    @field_validator("dimension", mode="before")
+    @classmethod
+    def _dimension_is_an_integer(cls, value: Any) -> Any:
+        if type(value) is not int:  # Literal[1, 2, 3] alone takes true as 1 and 2.0 as 2
+            raise ValueError("must be 1, 2 or 3")
+        return value
 
 
 def grid_reach(cfg: "SceneConfig") -> int:

@@ -220,7 +220,7 @@ def test_configs_link_points_into_the_package():
     ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nrepeat: 0\n", "repeat: must be greater than or equal to 1, got 0"),
     ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nfixed: 3\n", "set: must be a valid dictionary, got 3"),
     ("base: b.yaml\ngrid: {time.cfl: [0.1]}\nrepeat: " + "x" * 90 + "\n",
-     "repeat: must be a valid integer, unable to parse string as an integer, got '" + "x" * 73),
+     "repeat: must be a valid integer, got '" + "x" * 73),
     ("base: b.yaml\ngrid: {a: 3}\n", "grid.a: must be a valid list, got 3"),
     ("grid: {time.cfl: [0.1]}\n", "base: missing required key"),
     ("base: [1\n  grid: {", "not valid YAML: line 2: expected ',' or ']', but got ':'"),
@@ -251,7 +251,7 @@ def test_unreadable_file_is_one_line(tmp_path):
     ({"material__eos__stiffness": 3}, "material.eos.stiffness: unknown key (valid keys: c0, gamma, kind)"),
     ({"particles__blocks__0__colour": 1}, "particles.blocks.0.colour: unknown key (valid keys: boundary, density, "
      "energy, fields, hi, hydrostatic, kind, lo, perturb, pressure, spacing, spacing_factor, temperature, velocity)"),
-    ({"time__end": "y" * 80}, "time.end: must be a valid number, unable to parse string as a number, got '"
+    ({"time__end": "y" * 80}, "time.end: must be a valid number, got '"
      + "y" * 56 + "..."),
     ({"material__eos__gamma": 0.5}, "material.eos.gamma: must be >= 1, got 0.5"),
 ])

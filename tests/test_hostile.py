@@ -248,3 +248,45 @@ def test_null_on_a_set_path_becomes_a_mapping(tmp_path):
     r = runner.invoke(app, ["check", str(f), "--set", "physics.viscosity.nu=1e-6"])
     assert r.exit_code == 0, r.output
     assert "viscosity" in r.output.lower()
+
+
+# -------------------------------------------------------------------- no coercion
+@pytest.mark.parametrize("key, value, words", [
+    ("output__frames", True, "output.frames: must be a valid integer, got True"),
+    ("time__end", "0.05", "time.end: must be a valid number, got '0.05'"),
+    ("time__end", True, "time.end: must be a valid number, got True"),
+    ("seed", 3.0, "seed: must be a valid integer, got 3.0"),
+    ("dimension", True, "dimension: must be 1, 2 or 3, got True"),
+    ("dimension", 2.0, "dimension: must be 1, 2 or 3, got 2.0"),
+    ("particles__blocks__0__boundary", 1, "particles.blocks.0.boundary: must be a valid boolean, got 1"),
+    ("domain__lo", [-1.0, "0"], "domain.lo.1: must be a valid number, got '0'"),
+])
+def test_no_coercion_of_booleans_and_strings_into_numbers(tmp_path, key, value, words):
+    f = write_yaml(tmp_path / "c.yaml", scene(2, **{key: value}))
+    _refused(runner.invoke(app, ["check", str(f)]), f"{f}: {words}")
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]), words)
+    assert not (tmp_path / "out").exists()
+
+
+def test_set_value_in_quotes_is_a_string_not_a_number(tmp_path):
+    f = write_yaml(tmp_path / "c.yaml", scene(2))
+    _refused(runner.invoke(app, ["check", str(f), "--set", "time.end='0.05'"]), "time.end: must be a valid number")
+
+
+def test_integers_and_exponent_forms_are_numbers(tmp_path):
+    f = tmp_path / "c.yaml"
+    f.write_text(_scene_text().replace("end: 0.05", "end: 1").replace("spacing: 0.1", "spacing: 1e-1")
+                 + "physics: {viscosity: {nu: 1E-6}}\n")
+    r = runner.invoke(app, ["check", str(f), "--set", "kernel.hdx=13e-1"])
+    assert r.exit_code == 0, r.output
+    from sphrun.loading import load_config
+
+    cfg = load_config(f, {"kernel.hdx": 1.3})
+    assert cfg.time.end == 1.0 and cfg.particles.spacing == 0.1 and cfg.physics.viscosity.nu == 1e-6
+
+
+def test_sweep_file_numbers_are_not_coerced(tmp_path):
+    write_yaml(tmp_path / "b.yaml", scene(2))
+    f = tmp_path / "sw.yaml"
+    f.write_text("base: b.yaml\ngrid: {time.cfl: [0.1]}\nrepeat: true\n")
+    _refused(runner.invoke(app, ["sweep", str(f), "--dry-run"]), f"{f}: repeat: must be a valid integer")

@@ -21,9 +21,9 @@ from .points import digest, expand, point_slugs, resolve_config
 
 
 class SweepFile(BaseModel):
-    """The sweep file's schema; unknown keys are errors."""
+    """The sweep file's schema; unknown keys are errors, nothing is coerced (``repeat: true`` is not 1)."""
 
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, strict=True)
 
     name: Optional[str] = Field(None, description="sweep folder name; default: the file name")
     description: str = ""
