@@ -73,9 +73,15 @@ def test_grid_points_and_repeat_expand_with_stable_unique_slugs(tmp_path):
     assert [r.particles for r in sw.runs[::4]] == [25, 100, 400]
 
     pts = S.load_sweep(make_sweep(tmp_path, "p", points=[{"time.cfl": 0.1}, {"time.cfl": 0.2, "kernel.hdx": 1.5},
-                                                          {"time.cfl": "0.1"}], set={"output.frames": 3}))
+                                                          {"time.cfl": 0.3}], set={"output.frames": 3}))
     assert len(pts.runs) == 3 and pts.keys == ["time.cfl", "kernel.hdx"]
-    assert len({r.slug for r in pts.runs}) == 3  # 0.1 and "0.1" print alike: a digest tells them apart
+    assert len({r.slug for r in pts.runs}) == 3
+    from sphrun.sweep.points import point_slugs
+
+    slugs = point_slugs([{"time.cfl": 0.1}, {"time.cfl": "0.1"}])
+    assert len(set(slugs)) == 2  # 0.1 and "0.1" print alike: a digest tells them apart
+    with pytest.raises(ConfigError, match=r"points\.1\.time\.cfl: .*must be a valid number, got '0\.1'"):
+        S.load_sweep(make_sweep(tmp_path, "q", points=[{"time.cfl": 0.1}, {"time.cfl": "0.1"}]))  # not coerced
     assert pts.runs[1].config["output"]["frames"] == 3
     assert all(r.slug.replace(",", "").replace("=", "").replace(".", "").replace("-", "").replace("_", "").isalnum()
                for r in pts.runs)
