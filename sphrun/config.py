@@ -19,6 +19,7 @@ too and forward to it.
 from __future__ import annotations
 
 import math
+import re
 import typing
 from typing import Annotated, Any, Literal, Optional, Union
 
@@ -445,7 +446,8 @@ class Probe(_Strict):
 class SceneConfig(_Strict):
     """A complete sphrun scene."""
 
-    name: Optional[str] = Field(None, pattern=r"^[A-Za-z0-9_.\-]+$")
+    name: Optional[str] = Field(None, description="the run's folder name under --results; default: the file "
+                                                 "name, made a valid folder name")
     description: str = ""
     dimension: Literal[1, 2, 3]
     seed: int = Field(0, ge=0)
@@ -467,6 +469,37 @@ class SceneConfig(_Strict):
         if type(value) is not int:  # Literal[1, 2, 3] alone takes true as 1 and 2.0 as 2
             raise ValueError("must be 1, 2 or 3")
         return value
+
+    @field_validator("name")
+    @classmethod
+    def _folder(cls, value: Optional[str]) -> Optional[str]:
+        if value is not None:
+            check_folder_name(value)
+        return value
+
+
+NAME_MAX = 200
+
+
+def check_folder_name(name: str) -> None:
+    """Raise ValueError unless ``name`` is a single folder name: letters, digits,
+    ``_ . -``, at most NAME_MAX characters, not ``.`` or ``..``."""
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
+        raise ValueError("must be a single folder name (letters, digits, _ . -)")
+    if name in (".", ".."):
+        raise ValueError("must be a single folder name, not '.' or '..'")
+    if len(name) > NAME_MAX:
+        raise ValueError(f"must be a folder name of at most {NAME_MAX} characters, got {len(name)}")
+
+
+def folder_name(text: str) -> str:
+    """A valid scene name made from any text (a file name): every character other
+    than letters, digits, ``_ . -`` becomes ``_`` (``my scene`` -> ``my_scene``),
+    a name of dots only becomes underscores, an empty one ``run``."""
+    name = re.sub(r"[^A-Za-z0-9_.\-]", "_", text)[:NAME_MAX]
+    if name and not name.strip("."):
+        name = "_" * len(name)
+    return name or "run"
 
 
 def grid_reach(cfg: "SceneConfig") -> int:

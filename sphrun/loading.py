@@ -33,7 +33,7 @@ def load_config(path: str | Path, overrides: Optional[dict[str, Any]] = None) ->
     if not isinstance(data, dict):
         raise ConfigError(source, "(top level)", f"must be a mapping of keys, got {type(data).__name__}")
     if data.get("name") is None:
-        data["name"] = path.stem
+        data["name"] = C.folder_name(path.stem)
     for key, value in (overrides or {}).items():
         try:
             set_dotted(data, key, value)

@@ -290,3 +290,37 @@ def test_sweep_file_numbers_are_not_coerced(tmp_path):
     f = tmp_path / "sw.yaml"
     f.write_text("base: b.yaml\ngrid: {time.cfl: [0.1]}\nrepeat: true\n")
     _refused(runner.invoke(app, ["sweep", str(f), "--dry-run"]), f"{f}: repeat: must be a valid integer")
+
+
+# -------------------------------------------------------------------- scene names
+@pytest.mark.parametrize("name", ["..", ".", "a/b", "../x", "a\x00b", "a\\b", "n" * 201])
+def test_scene_name_must_be_a_single_folder_name(tmp_path, name):
+    res = tmp_path / "top" / "results"
+    res.mkdir(parents=True)
+    f = write_yaml(tmp_path / "c.yaml", scene(2, name=name))
+    _refused(runner.invoke(app, ["run", str(f), "--results", str(res), "-q"]), f"{f}: name: must be a ")
+    assert list((tmp_path / "top").iterdir()) == [res] and list(res.iterdir()) == []
+    _refused(runner.invoke(app, ["check", str(tmp_path / "c.yaml"), "--set", "name=x", "--set", f"name={name!r}"])
+             if "\x00" not in name else runner.invoke(app, ["check", str(f)]), "name: must be a ")
+
+
+def test_default_name_from_a_file_name_with_spaces_is_made_valid(tmp_path):
+    from sphrun.loading import load_config
+
+    data = {k: v for k, v in scene(2, time__end=0.001).items() if k != "name"}
+    f = write_yaml(tmp_path / "my scene (v2).yaml", data)
+    assert load_config(f).name == "my_scene__v2_"
+    assert load_config(write_yaml(tmp_path / "...yaml", data)).name == "__"
+    r = runner.invoke(app, ["run", str(f), "--results", str(tmp_path / "res"), "-q", "--max-steps", "1"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "res" / "my_scene__v2_" / "trajectory.h5").is_file()
+    assert [p.name for p in (tmp_path / "res").iterdir()] == ["my_scene__v2_"]
+
+
+@pytest.mark.parametrize("name", ["..", "."])
+def test_sweep_name_must_be_a_single_folder_name(tmp_path, name):
+    write_yaml(tmp_path / "b.yaml", scene(2))
+    f = tmp_path / "sw.yaml"
+    f.write_text(f"name: '{name}'\nbase: b.yaml\ngrid: {{time.cfl: [0.1]}}\n")
+    _refused(runner.invoke(app, ["sweep", str(f), "--dry-run", "--results", str(tmp_path / "r")]),
+             f"{f}: name: must be a single folder name")

@@ -16,6 +16,7 @@ from typing import Any, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from ..config import NAME_MAX, folder_name
 from ..errors import SWEEP_WORDING, ConfigError, read_yaml, schema_error
 from .points import digest, expand, point_slugs, resolve_config
 
@@ -38,8 +39,9 @@ class SweepFile(BaseModel):
     @field_validator("name")
     @classmethod
     def _name(cls, v):
-        if v is not None and not re.fullmatch(r"[A-Za-z0-9_.\-]+", v):
-            raise ValueError(f"must be a folder name (letters, digits, _ . -), got {v!r}")
+        if v is not None and (not re.fullmatch(r"[A-Za-z0-9_.\-]+", v) or v in (".", "..")
+                              or len(v) > NAME_MAX):
+            raise ValueError(f"must be a single folder name (letters, digits, _ . -; not . or ..), got {v!r}")
         return v
 
     @field_validator("grid", "points")
@@ -128,4 +130,4 @@ def load_sweep(path: str | Path) -> Sweep:
             runs.append(SweepRun(index=len(runs), point=i, rep=rep, values=values, slug=slugs[i], base=base,
                                  overrides=overrides, config=cfg_dict, key=key,
                                  particles=count_particles(cfg), dimension=cfg.dimension))
-    return Sweep(path=path, name=spec.name or path.stem, spec=spec, keys=keys, runs=runs)
+    return Sweep(path=path, name=spec.name or folder_name(path.stem), spec=spec, keys=keys, runs=runs)
