@@ -14,13 +14,13 @@ import re
 from pathlib import Path
 from typing import Any, Optional
 
-import yaml
 from pydantic import ValidationError
 
 from . import config as C
 from .boundaries import build_walls
 from .errors import ConfigError, read_yaml, schema_error
 from .expressions import check as check_formula
+from .safe_yaml import dump as dump_yaml
 
 
 def load_config(path: str | Path, overrides: Optional[dict[str, Any]] = None) -> C.SceneConfig:
@@ -114,4 +114,4 @@ def set_dotted(data: dict, key: str, value: Any) -> None:
 
 def dump_config(cfg: C.SceneConfig) -> str:
     """The resolved config (all defaults filled in) as YAML text."""
-    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
+    return dump_yaml(cfg.model_dump(mode="json"))

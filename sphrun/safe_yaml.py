@@ -74,12 +74,19 @@ class StrictLoader(yaml.SafeLoader):
         return super().construct_yaml_int(node)
 
 
+class StrictDumper(yaml.SafeDumper):
+    """SafeDumper that quotes the strings :class:`StrictLoader` would read as numbers (``'1e-3'``)."""
+
+
+_EXPONENT_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
 StrictLoader.add_constructor("tag:yaml.org,2002:int", StrictLoader.construct_yaml_int)
-StrictLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
-    list("-+.0123456789"),
-)
+for _cls in (StrictLoader, StrictDumper):
+    _cls.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT_FLOAT, list("-+.0123456789"))
+
+
+def dump(data: Any) -> str:
+    """YAML text of ``data`` (keys in their order) that :func:`parse` reads back as it was."""
+    return yaml.dump(data, Dumper=StrictDumper, sort_keys=False)
 
 
 def _line(node: Node) -> int:
