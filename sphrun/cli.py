@@ -160,13 +160,19 @@ def check(
     configs: List[Path] = typer.Argument(..., help="scene YAML file(s)"),
     sets: List[str] = typer.Option([], "--set", help="override a config key: KEY=VALUE"),
 ):
-    """Validate scene(s) without running them; print what each would run."""
+    """Validate scene(s) without running them; print what each would run.
+
+    The initial particles are built as ``run`` builds them (after the same
+    memory check), so every formula is evaluated at every particle."""
     from .runner import plan
+    from .scenes import build_particles, check_memory
 
     for path in configs:
         try:
             cfg = _load(path, sets)
             pl = plan(cfg, str(path))
+            check_memory(pl.particles, pl.bytes_per_particle + 64, str(path))
+            build_particles(cfg, str(path))
         except SphrunError as exc:
             raise _fail(exc)
         h = cfg.kernel.hdx * cfg.particles.spacing

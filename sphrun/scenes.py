@@ -100,9 +100,18 @@ def check_memory(n: int, bytes_per_particle: int, source: str) -> None:
 
 
 def _formula(text: str, x: np.ndarray, dim: int, source: str, key: str) -> np.ndarray:
-    value = compile_formula(text, dim)(x)
-    if not np.all(np.isfinite(value)):
-        raise ConfigError(source, key, f"'{text}' is not finite at every particle")
+    """A formula's value at every particle; a formula that cannot be evaluated or
+    is not finite somewhere (overflow, division by zero) is a ConfigError naming ``key``."""
+    shown = text.strip() if len(text.strip()) <= 60 else text.strip()[:57] + "..."
+    try:
+        value = compile_formula(text, dim)(x)
+    except ValueError as exc:
+        raise ConfigError(source, key, str(exc)) from None
+    bad = np.flatnonzero(~np.isfinite(value))
+    if bad.size:
+        k = int(bad[0])
+        raise ConfigError(source, key, f"'{shown}' is not finite at {bad.size:,} of {value.size:,} particles "
+                                       f"(overflow or division by zero?), e.g. {value[k]} at {x[k].tolist()}")
     return value
 
 

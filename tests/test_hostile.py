@@ -324,3 +324,125 @@ def test_sweep_name_must_be_a_single_folder_name(tmp_path, name):
     f.write_text(f"name: '{name}'\nbase: b.yaml\ngrid: {{time.cfl: [0.1]}}\n")
     _refused(runner.invoke(app, ["sweep", str(f), "--dry-run", "--results", str(tmp_path / "r")]),
              f"{f}: name: must be a single folder name")
+
+
+# ----------------------------------------------------------------------- formulas
+def _formula_scene(tmp_path, formula, field="velocity"):
+    data = scene(2)
+    fields = {"velocity": [formula, "0"]} if field == "velocity" else {field: formula}
+    data["particles"]["blocks"][0]["fields"] = fields
+    return write_yaml(tmp_path / "f.yaml", data)
+
+
+FORMULA_KEY = "particles.blocks.0.fields.velocity.0: "
+
+
+def _balanced(depth):
+    """A sum of 2**depth x's as a balanced tree: many terms, little nesting."""
+    return "x" if depth == 0 else f"({_balanced(depth - 1)}+{_balanced(depth - 1)})"
+
+
+@pytest.mark.parametrize("formula, words", [
+    ("minimum(x, 0, x)", "minimum() takes 2 arguments, got 3"),   # the third would be numpy's out
+    ("sin(x, x)", "sin() takes 1 argument, got 2"),
+    ("sin(x, out=x)", "keyword arguments are not allowed"),
+    ("maximum(*[x, y])", "'*' arguments are not allowed"),
+    ("where(x > 0.5)", "where() takes 3 arguments, got 1"),
+    ("minimum(x)", "minimum() takes 2 arguments, got 1"),
+    ("x[0]", "indexing is not allowed"),
+    ("x.real", "attributes are not allowed"),
+    ("1 if x > 0.5 else 0", "'a if c else b' is not allowed in a formula; use where(c, a, b)"),
+    ("0.1 < x < 0.5", "chained comparisons (a < x < b) are not allowed"),
+    ("x > 0 and y > 0", "'and' / 'or' are not allowed"),
+    ("sin", "'sin' is a function"),
+    ("True", "only numbers are allowed as constants"),
+    ("x ** 5000", "exponent 5000 is larger than 1000"),
+    ("x ** -5000", "exponent -5000 is larger than 1000"),
+    ("12345678901234567890 * x", "integer literal larger than"),
+    ("-" * 100_000 + "x", "longer than 2000 characters"),
+    ("+".join(["x"] * 200_000), "longer than 2000 characters"),
+    ("-" * 1500 + "x", "nested more than 64 levels deep"),
+    ("(" * 300 + "x" + ")" * 300, "not a formula"),
+    ("*".join(["x"] * 100), "nested more than 64 levels deep"),
+    (_balanced(8), "more than 500 terms"),
+    ("x\x00", "not a formula"),
+])
+def test_formula_refused_before_evaluation(tmp_path, formula, words):
+    f = _formula_scene(tmp_path, formula)
+    _refused(runner.invoke(app, ["check", str(f)]), f"{f}: {FORMULA_KEY}", words)
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]), FORMULA_KEY, words)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("formula, field", [
+    ("9**9**9", "velocity"), ("(x + 1) ** 9 ** 9", "velocity"), ("1 / 0 * x", "velocity"), ("1 // 0", "velocity"),
+    ("0.0 ** -1", "velocity"), ("x % 0", "velocity"), ("exp(1000 * x)", "velocity"), ("10 ** 400", "velocity"),
+    ("log(x - 5)", "velocity"), ("1000 / (x - 0.05)", "pressure"), ("sqrt(-1 - y)", "density"),
+])
+def test_formula_overflow_or_division_by_zero_is_one_line_in_check_and_run(tmp_path, formula, field):
+    """``check`` evaluates every formula at every particle, as ``run`` does: both refuse."""
+    f = _formula_scene(tmp_path, formula, field)
+    key = FORMULA_KEY if field == "velocity" else f"particles.blocks.0.fields.{field}: "
+    _refused(runner.invoke(app, ["check", str(f)]), f"{f}: {key}", "is not finite at")
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]), key, "is not finite at")
+    assert not (tmp_path / "out").exists()
+
+
+def test_exponent_tower_does_not_hang_run(tmp_path):
+    import subprocess
+    import sys
+
+    f = _formula_scene(tmp_path, "9**9**9**9")
+    p = subprocess.run([sys.executable, "-m", "sphrun.cli", "run", str(f), "-o", str(tmp_path / "out"), "-q"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+    assert FORMULA_KEY in p.stderr and "is not finite" in p.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_valid_formulas_still_pass_and_never_write_the_positions(tmp_path):
+    import numpy as np
+
+    from sphrun.expressions import compile_formula
+
+    for formula in ("-cos(2*pi*x) * sin(2*pi*y)", "where(x > 0.5, 1, 2) * y", "(x > 0.2) * (x < 0.8)",
+                    "minimum(x, y) + maximum(x, 0.5) - abs(-x) + arctan2(y, x + 1)", "x ** 2 // 0.1 % 3", "7"):
+        f = _formula_scene(tmp_path, formula)
+        r = runner.invoke(app, ["check", str(f)])
+        assert r.exit_code == 0, (formula, r.output)
+        x = np.random.default_rng(1).random((50, 2))
+        before = x.copy()
+        value = compile_formula(formula, 2)(x)
+        assert value.shape == (50,) and value.dtype == np.float64 and np.all(np.isfinite(value))
+        assert np.array_equal(x, before)
+    assert compile_formula("where(x > 0.5, 1, 2)", 2)(np.array([[0.2, 0.0], [0.7, 0.0]])).tolist() == [2.0, 1.0]
+    assert compile_formula("(x > 0.2) * (x < 0.8)", 1)(np.array([[0.1], [0.5], [0.9]])).tolist() == [0.0, 1.0, 0.0]
+
+
+_TOKENS = ["x", "y", "z", "pi", "e", "1", "0", "2.5", "1e308", "9", "+", "-", "*", "/", "**", "%", "//", "(", ")",
+           ",", "<", "==", "sin(", "where(", "minimum(", "log(", "sqrt(", " if ", " else ", "[", "]", ".", "=",
+           "out", "lambda", "__class__", "'", "not "]
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(tokens=st.lists(st.sampled_from(_TOKENS), min_size=1, max_size=25))
+def test_random_formulas_are_ok_or_one_line(tmp_path, tokens):
+    f = _formula_scene(tmp_path, "".join(tokens))
+    r = runner.invoke(app, ["check", str(f)])
+    _clean(r, {0, 2})
+    if r.exit_code == 2:
+        assert len([l for l in r.output.splitlines() if l.strip()]) == 1
+        assert FORMULA_KEY in r.output or "not valid YAML" in r.output or "must be a valid string" in r.output
+
+
+def test_formula_out_of_memory_is_one_line(tmp_path, monkeypatch):
+    import ast
+
+    from sphrun import expressions
+
+    def no_memory(a, b):
+        raise MemoryError
+
+    monkeypatch.setitem(expressions._BINOPS, ast.Mult, no_memory)
+    f = _formula_scene(tmp_path, "2 * x")
+    _refused(runner.invoke(app, ["check", str(f)]), f"{f}: {FORMULA_KEY}needs more memory than is available")
