@@ -17,10 +17,12 @@ from __future__ import annotations
 import getpass
 import json
 import math
+import os
 import platform
 import signal
 import subprocess
 import sys
+import tempfile
 import time as _time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -142,6 +144,7 @@ def prepare_outdir(outdir: Path, overwrite: bool) -> None:
     outdir = Path(outdir)
     if outdir.exists() and not outdir.is_dir():
         raise OutputError(f"{outdir}: exists and is not a folder")
+    refuse_links(outdir)
     existing = [f for f in OUTPUT_FILES if (outdir / f).exists()]
     if existing and not overwrite:
         raise OutputError(f"{outdir}: holds an earlier run ({', '.join(existing)}); "
@@ -150,11 +153,22 @@ def prepare_outdir(outdir: Path, overwrite: bool) -> None:
         outdir.mkdir(parents=True, exist_ok=True)
         for f in existing:
             (outdir / f).unlink()
-        probe = outdir / ".sphrun-write-test"
-        probe.touch()
-        probe.unlink()
+        fd, probe = tempfile.mkstemp(prefix=".sphrun-write-test-", dir=outdir)  # a new file of its own
+        os.close(fd)
+        os.unlink(probe)
     except OSError as exc:
         raise OutputError(f"{outdir}: cannot write here ({exc.strerror or exc})") from None
+
+
+def refuse_links(outdir: Path) -> None:
+    """Refuse a run folder where one of sphrun's file names is a symbolic link
+    (dangling or not): writing that file would write through the link, outside
+    the folder."""
+    for f in OUTPUT_FILES:
+        p = Path(outdir) / f
+        if p.is_symlink():
+            raise OutputError(f"{p}: is a symbolic link; sphrun does not write through links "
+                              "(remove it or choose another folder with -o)")
 
 
 class _StopFlag:
@@ -298,6 +312,7 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
     t_wall0 = _time.perf_counter()
     run_dir = Path(run_dir)
     path = run_dir / "trajectory.h5"
+    refuse_links(run_dir)
     if not path.exists():
         raise OutputError(f"{run_dir}: no trajectory.h5 to resume")
     try:

@@ -446,3 +446,54 @@ def test_formula_out_of_memory_is_one_line(tmp_path, monkeypatch):
     monkeypatch.setitem(expressions._BINOPS, ast.Mult, no_memory)
     f = _formula_scene(tmp_path, "2 * x")
     _refused(runner.invoke(app, ["check", str(f)]), f"{f}: {FORMULA_KEY}needs more memory than is available")
+
+
+# ------------------------------------------------------------ links in the output
+@pytest.mark.parametrize("name", ["trajectory.h5", "config.yaml", "summary.json", "trajectory.xmf"])
+@pytest.mark.parametrize("overwrite", [False, True])
+def test_a_link_named_like_an_output_file_is_never_written_through(tmp_path, name, overwrite):
+    f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.001))
+    out = tmp_path / "out"
+    out.mkdir()
+    target = tmp_path / "elsewhere" / "victim"
+    target.parent.mkdir()
+    (out / name).symlink_to(target)  # dangling: writing through it would create the victim
+    r = runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--max-steps", "1"]
+                      + (["--overwrite"] if overwrite else []))
+    _refused(r, f"{out / name}: is a symbolic link")
+    assert not target.exists() and (out / name).is_symlink()
+    assert sorted(p.name for p in out.iterdir()) == [name]
+    target.write_text("mine\n")  # a live link: the file it points to stays as it is
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--overwrite"]), "is a symbolic link")
+    assert target.read_text() == "mine\n"
+
+
+def test_resume_refuses_a_link_in_the_run_folder(tmp_path):
+    f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.01))
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--max-steps", "2"])
+    assert r.exit_code == 0 and (out / "trajectory.h5").is_file(), r.output
+    (out / "summary.json").unlink()
+    victim = tmp_path / "victim.json"
+    (out / "summary.json").symlink_to(victim)
+    _refused(runner.invoke(app, ["resume", str(out), "-q"]), f"{out / 'summary.json'}: is a symbolic link")
+    assert not victim.exists()
+
+
+def test_user_files_named_like_sphruns_temporary_files_are_left_alone(tmp_path):
+    f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.001))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "trajectory.xmf.tmp").write_text("user notes\n")
+    (out / ".sphrun-write-test").write_text("user probe\n")
+    victim = tmp_path / "victim"
+    (out / ".sphrun-write-test-link").symlink_to(victim)
+    r = runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--max-steps", "1"])
+    assert r.exit_code == 0, r.output
+    assert (out / "trajectory.xmf.tmp").read_text() == "user notes\n"
+    assert (out / ".sphrun-write-test").read_text() == "user probe\n"
+    assert not victim.exists()
+    assert (out / "trajectory.xmf").read_text().startswith("<?xml")
+    assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp") and p.name != "trajectory.xmf.tmp"]
+    mode = (out / "trajectory.xmf").stat().st_mode & 0o777
+    assert mode == (out / "config.yaml").stat().st_mode & 0o777  # as plainly created files, not 0600
