@@ -427,12 +427,28 @@ _TOKENS = ["x", "y", "z", "pi", "e", "1", "0", "2.5", "1e308", "9", "+", "-", "*
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(tokens=st.lists(st.sampled_from(_TOKENS), min_size=1, max_size=25))
 def test_random_formulas_are_ok_or_one_line(tmp_path, tokens):
-    f = _formula_scene(tmp_path, "".join(tokens))
+    """Through check, and through the evaluator itself: a value per particle or a
+    FormulaError, never another exception and never a write into the positions."""
+    import numpy as np
+
+    from sphrun.expressions import FormulaError, compile_formula
+
+    text = "".join(tokens)
+    f = _formula_scene(tmp_path, text)
     r = runner.invoke(app, ["check", str(f)])
     _clean(r, {0, 2})
     if r.exit_code == 2:
         assert len([l for l in r.output.splitlines() if l.strip()]) == 1
         assert FORMULA_KEY in r.output or "not valid YAML" in r.output or "must be a valid string" in r.output
+    x = np.random.default_rng(0).random((20, 3))
+    before = x.copy()
+    try:
+        value = compile_formula(text, 3)(x)
+    except FormulaError as exc:
+        assert "\n" not in str(exc)
+    else:
+        assert value.shape == (20,) and value.dtype == np.float64
+    assert np.array_equal(x, before)
 
 
 def test_formula_out_of_memory_is_one_line(tmp_path, monkeypatch):
