@@ -94,27 +94,33 @@ def _line(node: Node) -> int:
 
 
 def _check_nodes(root: Node) -> None:
-    """Duplicate keys (with their path) and the expanded size of the node graph."""
-    size: dict[int, int] = {}
+    """Duplicate keys (with their path), and the size and depth of the node graph
+    with its aliases followed (an alias is the same node object again: memoised)."""
+    size: dict[int, tuple[int, int]] = {}  # id -> (nodes, depth), both capped
     open_: set[int] = set()
 
-    def expanded(node: Node) -> int:  # memoised: an alias is the same node object again
+    def expanded(node: Node) -> tuple[int, int]:
         key = id(node)
         if key in open_:
             raise YamlRefused(f"an alias refers to a node that holds it (a cycle, line {_line(node)})")
         if key not in size:
             open_.add(key)
             if isinstance(node, SequenceNode):
-                n = 1 + sum(expanded(c) for c in node.value)
+                children = [expanded(c) for c in node.value]
             elif isinstance(node, MappingNode):
-                n = 1 + sum(expanded(k) + expanded(v) for k, v in node.value)
+                children = [expanded(c) for kv in node.value for c in kv]
             else:
-                n = 1
-            size[key] = min(n, MAX_NODES + 1)
+                children = []
+            n = 1 + sum(c[0] for c in children)
+            depth = 1 + max((c[1] for c in children), default=0)
+            if depth > MAX_DEPTH:
+                raise YamlRefused(f"nested more than {MAX_DEPTH} levels deep once its aliases are followed "
+                                  f"(line {_line(node)})")
+            size[key] = (min(n, MAX_NODES + 1), depth)
             open_.discard(key)
         return size[key]
 
-    if expanded(root) > MAX_NODES:
+    if expanded(root)[0] > MAX_NODES:
         raise YamlRefused(f"expands to more than {MAX_NODES:,} nodes once its aliases are followed")
 
     seen: set[int] = set()

@@ -157,6 +157,9 @@ def _bomb(levels=9, width=10):
 @pytest.mark.parametrize("text, words", [
     (_bomb(), "expands to more than 1,000,000 nodes"),
     ("a: &a [*a]\n", "a cycle"),
+    ("a0: &a0 " + "[" * 50 + "1" + "]" * 50 + "\n"
+     + "".join(f"a{i}: &a{i} " + "[" * 50 + f"*a{i - 1}" + "]" * 50 + "\n" for i in range(1, 30)),
+     "nested more than 64 levels deep once its aliases are followed"),
     ("description: " + "[" * 100_000 + "]" * 100_000 + "\n", "nested more than 64 levels deep"),
     ("".join(" " * i + f"k{i}:\n" for i in range(500)), "nested more than 64 levels deep"),
     ("".join(f"a{i}: &a{i} 1\n" for i in range(1001)) + "x: [" + ", ".join(f"*a{i}" for i in range(1001)) + "]\n",
