@@ -516,3 +516,10 @@ def test_user_files_named_like_sphruns_temporary_files_are_left_alone(tmp_path):
     assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp") and p.name != "trajectory.xmf.tmp"]
     mode = (out / "trajectory.xmf").stat().st_mode & 0o777
     assert mode == (out / "config.yaml").stat().st_mode & 0o777  # as plainly created files, not 0600
+
+
+def test_vary_values_are_parsed_strictly(tmp_path):
+    f = write_yaml(tmp_path / "s.yaml", scene(2))
+    r = runner.invoke(app, ["stability", str(f), "--vary", "time.cfl=&a [*a]", "--results", str(tmp_path / "st")])
+    _refused(r, "--vary time.cfl=&a [*a]: value refused: an alias refers to a node that holds it")
+    assert not (tmp_path / "st").exists()
