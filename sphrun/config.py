@@ -19,6 +19,7 @@ too and forward to it.
 from __future__ import annotations
 
 import math
+import re
 import typing
 from typing import Annotated, Any, Literal, Optional, Union
 
@@ -28,9 +29,11 @@ Vec = list[float]
 
 
 class _Strict(BaseModel):
-    """Base model: unknown keys are errors, numbers must be finite."""
+    """Base model: unknown keys are errors, numbers must be finite, and nothing is
+    coerced (strict mode): ``true`` is not a count, ``'0.05'`` is not a time and
+    ``1`` is not ``true``.  A float field takes an integer (``end: 1``)."""
 
-    model_config = ConfigDict(extra="forbid", validate_default=True)
+    model_config = ConfigDict(extra="forbid", validate_default=True, strict=True)
 
     @field_validator("*", mode="after")
     @classmethod
@@ -488,7 +491,8 @@ class Probe(_Strict):
 class SceneConfig(_Strict):
     """A complete sphrun scene."""
 
-    name: Optional[str] = Field(None, pattern=r"^[A-Za-z0-9_.\-]+$")
+    name: Optional[str] = Field(None, description="the run's folder name under --results; default: the file "
+                                                 "name, made a valid folder name")
     description: str = ""
     dimension: Literal[1, 2, 3]
     seed: int = Field(0, ge=0)
@@ -503,6 +507,44 @@ class SceneConfig(_Strict):
     checks: Checks = Checks()
     run: Run = Run()
     probes: list[Probe] = Field([], description="probes sampled during the run")
+
+    @field_validator("dimension", mode="before")
+    @classmethod
+    def _dimension_is_an_integer(cls, value: Any) -> Any:
+        if type(value) is not int:  # Literal[1, 2, 3] alone takes true as 1 and 2.0 as 2
+            raise ValueError("must be 1, 2 or 3")
+        return value
+
+    @field_validator("name")
+    @classmethod
+    def _folder(cls, value: Optional[str]) -> Optional[str]:
+        if value is not None:
+            check_folder_name(value)
+        return value
+
+
+NAME_MAX = 200
+
+
+def check_folder_name(name: str) -> None:
+    """Raise ValueError unless ``name`` is a single folder name: letters, digits,
+    ``_ . -``, at most NAME_MAX characters, not ``.`` or ``..``."""
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
+        raise ValueError("must be a single folder name (letters, digits, _ . -)")
+    if name in (".", ".."):
+        raise ValueError("must be a single folder name, not '.' or '..'")
+    if len(name) > NAME_MAX:
+        raise ValueError(f"must be a folder name of at most {NAME_MAX} characters, got {len(name)}")
+
+
+def folder_name(text: str) -> str:
+    """A valid scene name made from any text (a file name): every character other
+    than letters, digits, ``_ . -`` becomes ``_`` (``my scene`` -> ``my_scene``),
+    a name of dots only becomes underscores, an empty one ``run``."""
+    name = re.sub(r"[^A-Za-z0-9_.\-]", "_", text)[:NAME_MAX]
+    if name and not name.strip("."):
+        name = "_" * len(name)
+    return name or "run"
 
 
 def grid_reach(cfg: "SceneConfig") -> int:

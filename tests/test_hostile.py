@@ -131,3 +131,395 @@ def test_full_disk_is_a_clean_error_and_the_file_says_failed(tmp_path, monkeypat
     tr = sphrun.load(tmp_path / "full")
     assert tr.status == "failed" and "No space left" in tr.status_reason
     assert len(tr.time) == 2
+
+
+# ------------------------------------------------------------------- YAML, strictly
+def _refused(result, *words):
+    """Exit 2, no traceback, one line that holds every word."""
+    _clean(result, {2})
+    lines = [l for l in result.output.splitlines() if l.strip()]
+    assert len(lines) == 1, result.output
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
+
+
+def _scene_text(**overrides):
+    return yaml.safe_dump(scene(2, **overrides), sort_keys=False)
+
+
+def _bomb(levels=9, width=10):
+    lines = [f"l0: &l0 [{', '.join(['lol'] * width)}]"]
+    lines += [f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * width)}]" for i in range(1, levels)]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("text, words", [
+    (_bomb(), "expands to more than 1,000,000 nodes"),
+    ("a: &a [*a]\n", "a cycle"),
+    ("a0: &a0 " + "[" * 50 + "1" + "]" * 50 + "\n"
+     + "".join(f"a{i}: &a{i} " + "[" * 50 + f"*a{i - 1}" + "]" * 50 + "\n" for i in range(1, 30)),
+     "nested more than 64 levels deep once its aliases are followed"),
+    ("description: " + "[" * 100_000 + "]" * 100_000 + "\n", "nested more than 64 levels deep"),
+    ("".join(" " * i + f"k{i}:\n" for i in range(500)), "nested more than 64 levels deep"),
+    ("".join(f"a{i}: &a{i} 1\n" for i in range(1001)) + "x: [" + ", ".join(f"*a{i}" for i in range(1001)) + "]\n",
+     "more than 1000 aliases"),
+])
+def test_alias_bombs_and_deep_nesting_are_refused_while_parsing(tmp_path, text, words):
+    f = tmp_path / "bomb.yaml"
+    f.write_text(_scene_text() + text if not text.startswith("l0") else text)
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]), str(f), words)
+    assert not (tmp_path / "out").exists()
+
+
+def test_alias_bomb_in_a_sweep_file_is_refused(tmp_path):
+    f = tmp_path / "sw.yaml"
+    f.write_text("base: b.yaml\n" + _bomb() + "grid: {time.cfl: *l8}\n")
+    _refused(runner.invoke(app, ["sweep", str(f), "--dry-run"]), str(f), "expands to more than")
+
+
+def test_duplicate_key_is_an_error_naming_the_key(tmp_path):
+    f = tmp_path / "dup.yaml"
+    f.write_text(_scene_text().replace("  end: 0.05\n", "  end: 0.05\n  end: 1000000.0\n"))
+    line = _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]),
+                    f"{f}: time.end: duplicate key")
+    assert "first at line" in line
+    assert not (tmp_path / "out").exists()
+    f.write_text(_scene_text() + "time: {end: 1.0e6}\n")
+    _refused(runner.invoke(app, ["check", str(f)]), f"{f}: time: duplicate key")
+
+
+def test_oversized_config_is_refused_before_parsing(tmp_path):
+    f = tmp_path / "big.yaml"
+    f.write_text(_scene_text() + ("# " + "x" * 1000 + "\n") * 3000)
+    _refused(runner.invoke(app, ["check", str(f)]), str(f), "larger than the 2 MiB")
+
+
+def test_huge_integer_is_one_line(tmp_path):
+    f = tmp_path / "int.yaml"
+    f.write_text(_scene_text().replace("seed: 3", "seed: " + "7" * 5000))
+    _refused(runner.invoke(app, ["check", str(f)]), str(f), "an integer of 5000 digits")
+    _refused(runner.invoke(app, ["check", str(f.with_name("ok.yaml")), "--set", "time.end=" + "9" * 5000]),
+             "--set time.end: value refused: an integer of 5000 digits")
+
+
+@pytest.mark.parametrize("kind", ["fifo", "directory", "device"])
+def test_config_that_is_not_a_regular_file_is_refused_at_once(tmp_path, kind):
+    """Through a real process with a timeout: a FIFO opened for reading would block."""
+    import os
+    import subprocess
+    import sys
+
+    path = {"fifo": tmp_path / "pipe.yaml", "directory": tmp_path, "device": "/dev/zero"}[kind]
+    if kind == "fifo":
+        os.mkfifo(path)
+    p = subprocess.run([sys.executable, "-m", "sphrun.cli", "run", str(path), "-o", str(tmp_path / "out"), "-q"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+    assert f"error: {path}: cannot read: " in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert {"fifo": "a FIFO", "directory": "IsADirectoryError", "device": "a character device"}[kind] in p.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("item, words", [
+    ("particles.blocks.9.lo=1", "particles.blocks.9.lo: cannot set: particles.blocks has 1 entry: no index 9"),
+    ("particles.spacing.x=1", "particles.spacing.x: cannot set: particles.spacing is a number (0.1)"),
+    ("particles.blocks.x.lo=1", "particles.blocks.x.lo: cannot set: particles.blocks is a list: 'x' is not an index"),
+    ("particles.blocks.-1.lo=1", "particles.blocks.-1.lo: cannot set: particles.blocks is a list"),
+    ("particles.blocks." + "9" * 5000 + ".lo=1", "cannot set: particles.blocks is a list"),
+    ("name.x=1", "name.x: cannot set: name is a str ('test')"),
+])
+def test_set_paths_that_cannot_be_set_are_one_line(tmp_path, item, words):
+    f = write_yaml(tmp_path / "s.yaml", scene(2))
+    for cmd in (["check", str(f)], ["run", str(f), "-o", str(tmp_path / "out"), "-q"]):
+        _refused(runner.invoke(app, [*cmd, "--set", item]), f"{f}: ", words)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("value, words", [
+    ("{a: 1, a: 2}", "value refused: a: duplicate key"),
+    ("&x [*x]", "value refused: an alias refers to a node that holds it"),
+    ("[1", "value refused: not valid YAML"),
+])
+def test_set_values_are_parsed_strictly(tmp_path, value, words):
+    f = write_yaml(tmp_path / "s.yaml", scene(2))
+    _refused(runner.invoke(app, ["check", str(f), "--set", f"output.frames={value}"]), "--set output.frames: ", words)
+
+
+def test_null_on_a_set_path_becomes_a_mapping(tmp_path):
+    f = write_yaml(tmp_path / "s.yaml", scene(2, physics={"viscosity": None}))
+    r = runner.invoke(app, ["check", str(f), "--set", "physics.viscosity.nu=1e-6"])
+    assert r.exit_code == 0, r.output
+    assert "viscosity" in r.output.lower()
+
+
+# -------------------------------------------------------------------- no coercion
+@pytest.mark.parametrize("key, value, words", [
+    ("output__frames", True, "output.frames: must be a valid integer, got True"),
+    ("time__end", "0.05", "time.end: must be a valid number, got '0.05'"),
+    ("time__end", True, "time.end: must be a valid number, got True"),
+    ("seed", 3.0, "seed: must be a valid integer, got 3.0"),
+    ("dimension", True, "dimension: must be 1, 2 or 3, got True"),
+    ("dimension", 2.0, "dimension: must be 1, 2 or 3, got 2.0"),
+    ("particles__blocks__0__boundary", 1, "particles.blocks.0.boundary: must be a valid boolean, got 1"),
+    ("domain__lo", [-1.0, "0"], "domain.lo.1: must be a valid number, got '0'"),
+])
+def test_no_coercion_of_booleans_and_strings_into_numbers(tmp_path, key, value, words):
+    f = write_yaml(tmp_path / "c.yaml", scene(2, **{key: value}))
+    _refused(runner.invoke(app, ["check", str(f)]), f"{f}: {words}")
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]), words)
+    assert not (tmp_path / "out").exists()
+
+
+def test_set_value_in_quotes_is_a_string_not_a_number(tmp_path):
+    f = write_yaml(tmp_path / "c.yaml", scene(2))
+    _refused(runner.invoke(app, ["check", str(f), "--set", "time.end='0.05'"]), "time.end: must be a valid number")
+
+
+def test_integers_and_exponent_forms_are_numbers(tmp_path):
+    f = tmp_path / "c.yaml"
+    f.write_text(_scene_text().replace("end: 0.05", "end: 1").replace("spacing: 0.1", "spacing: 1e-1")
+                 + "physics: {viscosity: {nu: 1E-6}}\n")
+    r = runner.invoke(app, ["check", str(f), "--set", "kernel.hdx=13e-1"])
+    assert r.exit_code == 0, r.output
+    from sphrun.loading import load_config
+
+    cfg = load_config(f, {"kernel.hdx": 1.3})
+    assert cfg.time.end == 1.0 and cfg.particles.spacing == 0.1 and cfg.physics.viscosity.nu == 1e-6
+
+
+def test_sweep_file_numbers_are_not_coerced(tmp_path):
+    write_yaml(tmp_path / "b.yaml", scene(2))
+    f = tmp_path / "sw.yaml"
+    f.write_text("base: b.yaml\ngrid: {time.cfl: [0.1]}\nrepeat: true\n")
+    _refused(runner.invoke(app, ["sweep", str(f), "--dry-run"]), f"{f}: repeat: must be a valid integer")
+
+
+# -------------------------------------------------------------------- scene names
+@pytest.mark.parametrize("name", ["..", ".", "a/b", "../x", "a\x00b", "a\\b", "n" * 201])
+def test_scene_name_must_be_a_single_folder_name(tmp_path, name):
+    res = tmp_path / "top" / "results"
+    res.mkdir(parents=True)
+    f = write_yaml(tmp_path / "c.yaml", scene(2, name=name))
+    _refused(runner.invoke(app, ["run", str(f), "--results", str(res), "-q"]), f"{f}: name: must be a ")
+    assert list((tmp_path / "top").iterdir()) == [res] and list(res.iterdir()) == []
+    _refused(runner.invoke(app, ["check", str(tmp_path / "c.yaml"), "--set", "name=x", "--set", f"name={name!r}"])
+             if "\x00" not in name else runner.invoke(app, ["check", str(f)]), "name: must be a ")
+
+
+def test_default_name_from_a_file_name_with_spaces_is_made_valid(tmp_path):
+    from sphrun.loading import load_config
+
+    data = {k: v for k, v in scene(2, time__end=0.001).items() if k != "name"}
+    f = write_yaml(tmp_path / "my scene (v2).yaml", data)
+    assert load_config(f).name == "my_scene__v2_"
+    assert load_config(write_yaml(tmp_path / "...yaml", data)).name == "__"
+    r = runner.invoke(app, ["run", str(f), "--results", str(tmp_path / "res"), "-q", "--max-steps", "1"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "res" / "my_scene__v2_" / "trajectory.h5").is_file()
+    assert [p.name for p in (tmp_path / "res").iterdir()] == ["my_scene__v2_"]
+
+
+@pytest.mark.parametrize("name", ["..", "."])
+def test_sweep_name_must_be_a_single_folder_name(tmp_path, name):
+    write_yaml(tmp_path / "b.yaml", scene(2))
+    f = tmp_path / "sw.yaml"
+    f.write_text(f"name: '{name}'\nbase: b.yaml\ngrid: {{time.cfl: [0.1]}}\n")
+    _refused(runner.invoke(app, ["sweep", str(f), "--dry-run", "--results", str(tmp_path / "r")]),
+             f"{f}: name: must be a single folder name")
+
+
+# ----------------------------------------------------------------------- formulas
+def _formula_scene(tmp_path, formula, field="velocity"):
+    data = scene(2)
+    fields = {"velocity": [formula, "0"]} if field == "velocity" else {field: formula}
+    data["particles"]["blocks"][0]["fields"] = fields
+    return write_yaml(tmp_path / "f.yaml", data)
+
+
+FORMULA_KEY = "particles.blocks.0.fields.velocity.0: "
+
+
+def _balanced(depth):
+    """A sum of 2**depth x's as a balanced tree: many terms, little nesting."""
+    return "x" if depth == 0 else f"({_balanced(depth - 1)}+{_balanced(depth - 1)})"
+
+
+@pytest.mark.parametrize("formula, words", [
+    ("minimum(x, 0, x)", "minimum() takes 2 arguments, got 3"),   # the third would be numpy's out
+    ("sin(x, x)", "sin() takes 1 argument, got 2"),
+    ("sin(x, out=x)", "keyword arguments are not allowed"),
+    ("maximum(*[x, y])", "'*' arguments are not allowed"),
+    ("where(x > 0.5)", "where() takes 3 arguments, got 1"),
+    ("minimum(x)", "minimum() takes 2 arguments, got 1"),
+    ("x[0]", "indexing is not allowed"),
+    ("x.real", "attributes are not allowed"),
+    ("1 if x > 0.5 else 0", "'a if c else b' is not allowed in a formula; use where(c, a, b)"),
+    ("0.1 < x < 0.5", "chained comparisons (a < x < b) are not allowed"),
+    ("x > 0 and y > 0", "'and' / 'or' are not allowed"),
+    ("sin", "'sin' is a function"),
+    ("True", "only numbers are allowed as constants"),
+    ("x ** 5000", "exponent 5000 is larger than 1000"),
+    ("x ** -5000", "exponent -5000 is larger than 1000"),
+    ("12345678901234567890 * x", "integer literal larger than"),
+    ("-" * 100_000 + "x", "longer than 2000 characters"),
+    ("+".join(["x"] * 200_000), "longer than 2000 characters"),
+    ("-" * 1500 + "x", "nested more than 64 levels deep"),
+    ("(" * 300 + "x" + ")" * 300, "not a formula"),
+    ("*".join(["x"] * 100), "nested more than 64 levels deep"),
+    (_balanced(8), "more than 500 terms"),
+    ("x\x00", "not a formula"),
+])
+def test_formula_refused_before_evaluation(tmp_path, formula, words):
+    f = _formula_scene(tmp_path, formula)
+    _refused(runner.invoke(app, ["check", str(f)]), f"{f}: {FORMULA_KEY}", words)
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]), FORMULA_KEY, words)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("formula, field", [
+    ("9**9**9", "velocity"), ("(x + 1) ** 9 ** 9", "velocity"), ("1 / 0 * x", "velocity"), ("1 // 0", "velocity"),
+    ("0.0 ** -1", "velocity"), ("x % 0", "velocity"), ("exp(1000 * x)", "velocity"), ("10 ** 400", "velocity"),
+    ("log(x - 5)", "velocity"), ("1000 / (x - 0.05)", "pressure"), ("sqrt(-1 - y)", "density"),
+])
+def test_formula_overflow_or_division_by_zero_is_one_line_in_check_and_run(tmp_path, formula, field):
+    """``check`` evaluates every formula at every particle, as ``run`` does: both refuse."""
+    f = _formula_scene(tmp_path, formula, field)
+    key = FORMULA_KEY if field == "velocity" else f"particles.blocks.0.fields.{field}: "
+    _refused(runner.invoke(app, ["check", str(f)]), f"{f}: {key}", "is not finite at")
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]), key, "is not finite at")
+    assert not (tmp_path / "out").exists()
+
+
+def test_exponent_tower_does_not_hang_run(tmp_path):
+    import subprocess
+    import sys
+
+    f = _formula_scene(tmp_path, "9**9**9**9")
+    p = subprocess.run([sys.executable, "-m", "sphrun.cli", "run", str(f), "-o", str(tmp_path / "out"), "-q"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+    assert FORMULA_KEY in p.stderr and "is not finite" in p.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_valid_formulas_still_pass_and_never_write_the_positions(tmp_path):
+    import numpy as np
+
+    from sphrun.expressions import compile_formula
+
+    for formula in ("-cos(2*pi*x) * sin(2*pi*y)", "where(x > 0.5, 1, 2) * y", "(x > 0.2) * (x < 0.8)",
+                    "minimum(x, y) + maximum(x, 0.5) - abs(-x) + arctan2(y, x + 1)", "x ** 2 // 0.1 % 3", "7"):
+        f = _formula_scene(tmp_path, formula)
+        r = runner.invoke(app, ["check", str(f)])
+        assert r.exit_code == 0, (formula, r.output)
+        x = np.random.default_rng(1).random((50, 2))
+        before = x.copy()
+        value = compile_formula(formula, 2)(x)
+        assert value.shape == (50,) and value.dtype == np.float64 and np.all(np.isfinite(value))
+        assert np.array_equal(x, before)
+    assert compile_formula("where(x > 0.5, 1, 2)", 2)(np.array([[0.2, 0.0], [0.7, 0.0]])).tolist() == [2.0, 1.0]
+    assert compile_formula("(x > 0.2) * (x < 0.8)", 1)(np.array([[0.1], [0.5], [0.9]])).tolist() == [0.0, 1.0, 0.0]
+
+
+_TOKENS = ["x", "y", "z", "pi", "e", "1", "0", "2.5", "1e308", "9", "+", "-", "*", "/", "**", "%", "//", "(", ")",
+           ",", "<", "==", "sin(", "where(", "minimum(", "log(", "sqrt(", " if ", " else ", "[", "]", ".", "=",
+           "out", "lambda", "__class__", "'", "not "]
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(tokens=st.lists(st.sampled_from(_TOKENS), min_size=1, max_size=25))
+def test_random_formulas_are_ok_or_one_line(tmp_path, tokens):
+    """Through check, and through the evaluator itself: a value per particle or a
+    FormulaError, never another exception and never a write into the positions."""
+    import numpy as np
+
+    from sphrun.expressions import FormulaError, compile_formula
+
+    text = "".join(tokens)
+    f = _formula_scene(tmp_path, text)
+    r = runner.invoke(app, ["check", str(f)])
+    _clean(r, {0, 2})
+    if r.exit_code == 2:
+        assert len([l for l in r.output.splitlines() if l.strip()]) == 1
+        assert FORMULA_KEY in r.output or "not valid YAML" in r.output or "must be a valid string" in r.output
+    x = np.random.default_rng(0).random((20, 3))
+    before = x.copy()
+    try:
+        value = compile_formula(text, 3)(x)
+    except FormulaError as exc:
+        assert "\n" not in str(exc)
+    else:
+        assert value.shape == (20,) and value.dtype == np.float64
+    assert np.array_equal(x, before)
+
+
+def test_formula_out_of_memory_is_one_line(tmp_path, monkeypatch):
+    import ast
+
+    from sphrun import expressions
+
+    def no_memory(a, b):
+        raise MemoryError
+
+    monkeypatch.setitem(expressions._BINOPS, ast.Mult, no_memory)
+    f = _formula_scene(tmp_path, "2 * x")
+    _refused(runner.invoke(app, ["check", str(f)]), f"{f}: {FORMULA_KEY}needs more memory than is available")
+
+
+# ------------------------------------------------------------ links in the output
+@pytest.mark.parametrize("name", ["trajectory.h5", "config.yaml", "summary.json", "trajectory.xmf"])
+@pytest.mark.parametrize("overwrite", [False, True])
+def test_a_link_named_like_an_output_file_is_never_written_through(tmp_path, name, overwrite):
+    f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.001))
+    out = tmp_path / "out"
+    out.mkdir()
+    target = tmp_path / "elsewhere" / "victim"
+    target.parent.mkdir()
+    (out / name).symlink_to(target)  # dangling: writing through it would create the victim
+    r = runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--max-steps", "1"]
+                      + (["--overwrite"] if overwrite else []))
+    _refused(r, f"{out / name}: is a symbolic link")
+    assert not target.exists() and (out / name).is_symlink()
+    assert sorted(p.name for p in out.iterdir()) == [name]
+    target.write_text("mine\n")  # a live link: the file it points to stays as it is
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--overwrite"]), "is a symbolic link")
+    assert target.read_text() == "mine\n"
+
+
+def test_resume_refuses_a_link_in_the_run_folder(tmp_path):
+    f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.01))
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--max-steps", "2"])
+    assert r.exit_code == 0 and (out / "trajectory.h5").is_file(), r.output
+    (out / "summary.json").unlink()
+    victim = tmp_path / "victim.json"
+    (out / "summary.json").symlink_to(victim)
+    _refused(runner.invoke(app, ["resume", str(out), "-q"]), f"{out / 'summary.json'}: is a symbolic link")
+    assert not victim.exists()
+
+
+def test_user_files_named_like_sphruns_temporary_files_are_left_alone(tmp_path):
+    f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.001))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "trajectory.xmf.tmp").write_text("user notes\n")
+    (out / ".sphrun-write-test").write_text("user probe\n")
+    victim = tmp_path / "victim"
+    (out / ".sphrun-write-test-link").symlink_to(victim)
+    r = runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--max-steps", "1"])
+    assert r.exit_code == 0, r.output
+    assert (out / "trajectory.xmf.tmp").read_text() == "user notes\n"
+    assert (out / ".sphrun-write-test").read_text() == "user probe\n"
+    assert not victim.exists()
+    assert (out / "trajectory.xmf").read_text().startswith("<?xml")
+    assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp") and p.name != "trajectory.xmf.tmp"]
+    mode = (out / "trajectory.xmf").stat().st_mode & 0o777
+    assert mode == (out / "config.yaml").stat().st_mode & 0o777  # as plainly created files, not 0600
+
+
+def test_vary_values_are_parsed_strictly(tmp_path):
+    f = write_yaml(tmp_path / "s.yaml", scene(2))
+    r = runner.invoke(app, ["stability", str(f), "--vary", "time.cfl=&a [*a]", "--results", str(tmp_path / "st")])
+    _refused(r, "--vary time.cfl=&a [*a]: value refused: an alias refers to a node that holds it")
+    assert not (tmp_path / "st").exists()
