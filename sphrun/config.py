@@ -142,8 +142,10 @@ class Particles(_Strict):
 
 # --------------------------------------------------------------------------- kernel
 class Kernel(_Strict):
-    kind: Literal["cubic_spline", "wendland_c2"] = Field(
-        "cubic_spline", description="cubic B-spline (the paper's) or Wendland C2 (no pairing instability)")
+    kind: Literal["cubic_spline", "wendland_c2", "quintic_spline", "wendland_c4", "wendland_c6"] = Field(
+        "cubic_spline", description="cubic B-spline (the paper's), Wendland C2 (no pairing instability), the quintic "
+                                    "spline (Morris 1996) scaled to the support 2h, Wendland C4 or C6 (Dehnen & Aly "
+                                    "2012: more neighbours, less noise; use hdx ~2-2.5)")
     hdx: float = Field(1.3, gt=0.5, le=4.0, description="smoothing length h in units of the spacing")
     adaptive: bool = Field(False, description="per-particle h_i = hdx (m_i/rho_i)^(1/D), following the density "
                                               "(blocks of different spacing, strong compression)")

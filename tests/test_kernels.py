@@ -1,4 +1,5 @@
-"""Smoothing kernels (cubic B-spline, paper eqs. 3-4; Wendland C2), every kernel in every dimension:
+"""Smoothing kernels (cubic B-spline, paper eqs. 3-4; Wendland C2, C4, C6; the quintic spline),
+every kernel in every dimension:
 normalisation, gradient, compact support, lattice sums, compiled = reference."""
 
 import math
@@ -9,7 +10,7 @@ import pytest
 from sphrun import kernels as K
 
 
-KINDS = {"cubic_spline": K.CUBIC_SPLINE, "wendland_c2": K.WENDLAND_C2}
+KINDS = dict(K.KERNELS)
 KERNEL_DIM = pytest.mark.parametrize("kind, dim", [(k, d) for k in KINDS.values() for d in (1, 2, 3)],
                                      ids=[f"{n}-{d}D" for n in KINDS for d in (1, 2, 3)])
 
@@ -82,10 +83,12 @@ def test_compiled_kernel_matches_reference(kind, dim):
             assert K.cubic_dwdr(q, gn) == pytest.approx(dw_ref, rel=1e-14, abs=1e-300)
             if q < 2.0:
                 assert K.cubic_dwdr_over_r_select(q, 1.0 / r, gn, hinv) * r == pytest.approx(dw_ref, rel=1e-13)
-        else:
+        elif kind == K.WENDLAND_C2:
             w, fr = K.wendland_w(q, wn, dim), K.wendland_dwdr_over_r(q, r, gn, hinv, dim)
             if q < 2.0:
                 assert K.wendland_dwdr_over_r_in_support(q, gn, hinv, dim) * r == pytest.approx(dw_ref, rel=1e-13)
+        else:  # the engine's dispatch for the other kernels
+            w, fr = K.kernel_w(q, wn, dim, kind), K.kernel_dwdr_over_r(q, r, gn, hinv, dim, kind)
         assert w == pytest.approx(w_ref, rel=1e-14, abs=1e-300)
         assert fr * r == pytest.approx(dw_ref, rel=1e-13, abs=1e-300)
 
@@ -95,5 +98,9 @@ def test_sigma_values():
     assert K.sigma(2) == pytest.approx(10 / (7 * math.pi))
     assert K.sigma(3) == pytest.approx(1 / math.pi)
     assert K.sigma(2, K.WENDLAND_C2) == pytest.approx(7 / (4 * math.pi))
+    # Dehnen & Aly 2012's norms for the support H = 2h, over 2^D; Morris 1996's quintic times 1.5^D
+    assert K.sigma(3, K.WENDLAND_C4) * 8 == pytest.approx(495 / (32 * math.pi))
+    assert K.sigma(2, K.WENDLAND_C6) * 4 == pytest.approx(78 / (7 * math.pi))
+    assert K.sigma(3, K.QUINTIC_SPLINE) / 1.5**3 == pytest.approx(1 / (120 * math.pi))
     with pytest.raises(ValueError):
         K.sigma(4)

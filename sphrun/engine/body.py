@@ -41,7 +41,8 @@ from sphrun.engine.collide import collide_particle, touches_no_wall
 from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
                                tait_pressure_and_sound_speed)
 from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
-from sphrun.engine.kernels import (WENDLAND_C2, cubic_dwdr_over_r, cubic_dwdr_over_r_select, cubic_w,
+from sphrun.engine.kernels import (CUBIC_SPLINE, WENDLAND_C2, cubic_dwdr_over_r, cubic_dwdr_over_r_select, cubic_w,
+                                   kernel_dwdr_over_r, kernel_w,
                                    wendland_dwdr_over_r, wendland_dwdr_over_r_in_support, wendland_w)
 from sphrun.engine.pairs import (alpha_rate, antuono_correction, conduction, continuity, density_diffusion,
                                  hydrostatic_difference, monaghan_pi, morris_viscosity, shifting_weight,
@@ -81,7 +82,9 @@ def _kernel_w(q, wn):
     """W at q = r/h for this variant's kernel (sphrun.kernels)."""
     if KERNEL == WENDLAND_C2:
         return wendland_w(q, wn, DIM)
-    return cubic_w(q, wn)
+    if KERNEL == CUBIC_SPLINE:
+        return cubic_w(q, wn)
+    return kernel_w(q, wn, DIM, KERNEL)
 
 
 @njit(cache=True, inline="always")
@@ -89,7 +92,9 @@ def _kernel_f(q, r, gn, hinv):
     """(dW/dr) / r for this variant's kernel: grad_i W_ij = f r_ij."""
     if KERNEL == WENDLAND_C2:
         return wendland_dwdr_over_r(q, r, gn, hinv, DIM)
-    return cubic_dwdr_over_r(q, r, gn, hinv)
+    if KERNEL == CUBIC_SPLINE:
+        return cubic_dwdr_over_r(q, r, gn, hinv)
+    return kernel_dwdr_over_r(q, r, gn, hinv, DIM, KERNEL)
 
 
 @njit(cache=True, inline="always")
@@ -843,8 +848,10 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
                 hij = h
                 if KERNEL == WENDLAND_C2:  # grad_i W_ij = f * r_ij
                     f = wendland_dwdr_over_r_in_support(r * hinv, gn, hinv, DIM)
-                else:  # both pieces computed and one selected
+                elif KERNEL == CUBIC_SPLINE:  # both pieces computed and one selected
                     f = cubic_dwdr_over_r_select(r * hinv, 1.0 / r, gn, hinv)
+                else:
+                    f = _kernel_f(r * hinv, r, gn, hinv)
                 f = f if inside else 0.0
                 fi_ = f
                 fj_ = f

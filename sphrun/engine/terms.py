@@ -34,7 +34,8 @@ from typing import Any, Callable, Optional
 
 from .codes import CHECK_KEYS
 from .eos import IDEAL_GAS, TAIT
-from .kernels import CUBIC_SPLINE, KERNELS, SUPPORT, WENDLAND_C2, kernel_shape, sigma
+from .kernels import (CUBIC_SPLINE, KERNELS, QUINTIC_SPLINE, SUPPORT, WENDLAND_C2, WENDLAND_C4, WENDLAND_C6,
+                      kernel_shape, sigma)
 
 # density diffusion (delta-SPH) kinds, the values of the density_diffusion switch
 DIFFUSION_NONE = 0
@@ -220,14 +221,20 @@ FLOAT32 = Switch("float32", "run.precision", of=lambda v: v == "float32", runtim
 
 
 def _kernel_title(s) -> str:
-    return "kernel: cubic B-spline" if s.kernel == CUBIC_SPLINE else "kernel: Wendland C2"
+    return "kernel: " + {CUBIC_SPLINE: "cubic B-spline", WENDLAND_C2: "Wendland C2", QUINTIC_SPLINE: "quintic spline",
+                         WENDLAND_C4: "Wendland C4", WENDLAND_C6: "Wendland C6"}[s.kernel]
 
 
 def _kernel_formula(s) -> str:
     if s.kernel == CUBIC_SPLINE:
         return f"W = sigma/h^{s.dim} {{1 - 3/2 s^2 + 3/4 s^3 | 1/4 (2 - s)^3}}, s = r/h, support 2h"
-    return (f"W = sigma/h^{s.dim} " + ("t^3 (3/2 q + 1)" if s.dim == 1 else "t^4 (2 q + 1)")
-            + ", t = 1 - q/2, q = r/h, support 2h")
+    if s.kernel == QUINTIC_SPLINE:
+        return (f"W = sigma/h^{s.dim} ((3 - s)^5 - 6 (2 - s)^5 + 15 (1 - s)^5), each term where positive, "
+                "s = 3r/(2h), support 2h")
+    shape = {WENDLAND_C2: ("t^3 (3/2 q + 1)", "t^4 (2 q + 1)"),
+             WENDLAND_C4: ("t^5 (1 + 5u + 8u^2)", "t^6 (1 + 6u + 35/3 u^2)"),
+             WENDLAND_C6: ("t^7 (1 + 7u + 19u^2 + 21u^3)", "t^8 (1 + 8u + 25u^2 + 32u^3)")}[s.kernel]
+    return f"W = sigma/h^{s.dim} " + shape[0 if s.dim == 1 else 1] + ", u = q/2, t = 1 - u, q = r/h, support 2h"
 
 
 def _diffusion_title(s) -> str:
@@ -266,9 +273,10 @@ def _skin(v: dict) -> float:
 #: every term, in the order ``explain`` and output files list them
 TERMS = (
     Term("dimension", "dimension", "-", "", switch=DIM, active=lambda s: False),
-    Term("kernel", _kernel_title, lambda s: "eqs. 3-4" if s.kernel == CUBIC_SPLINE else "Dehnen & Aly 2012",
-         _kernel_formula,
-         "Monaghan & Lattanzio 1985 (cubic spline); Wendland 1995, Dehnen & Aly 2012 (Wendland C2)",
+    Term("kernel", _kernel_title, lambda s: {CUBIC_SPLINE: "eqs. 3-4", QUINTIC_SPLINE: "Morris 1996"}.get(
+        s.kernel, "Dehnen & Aly 2012"), _kernel_formula,
+         "Monaghan & Lattanzio 1985 (cubic spline); Morris 1996, J. Comput. Phys. 127 (quintic spline); "
+         "Wendland 1995, Dehnen & Aly 2012, Mon. Not. R. Astron. Soc. 425 (Wendland C2, C4, C6)",
          switch=KERNEL, active=lambda s: True, params=(
              Param("hdx", "h in units of the spacing", "kernel.hdx", lo=0.5, hi=4.0, open=True),
              Param("dx", "particle spacing (the paper's CFL number)", "particles.spacing", lo=0.0, open=True,
