@@ -47,7 +47,7 @@ class SweepPoint:
     runs: int
     completed: int
     statuses: list[str]
-    wall_time: float            # mean over completed runs [s]
+    wall_time: float            # mean over completed runs [s], the engine's compile excluded
     wall_std: float
     error: float                # mean over completed runs (NaN: none, or no metric)
     tolerance: float
@@ -91,6 +91,12 @@ class SweepReport:
 
 
 # ----------------------------------------------------------------------------- analysis
+def _compile_time(row: dict[str, str]) -> float:
+    """The compile time a run reported (0 where the table has none)."""
+    t = _num(row.get("compile_time", ""))
+    return t if math.isfinite(t) and t > 0 else 0.0
+
+
 def pareto_front(cost, error) -> np.ndarray:
     """Mask of the non-dominated points: no other point has cost <= and error <= with one strictly less.
 
@@ -143,7 +149,9 @@ def load_points(folder: Path) -> tuple[list[str], list[SweepPoint]]:
     points = []
     for p, rs in sorted(by.items()):
         done = [r for r in rs if r["status"] == "completed"]
-        walls = [_num(r["wall_time"]) for r in done]
+        # a run's cost: its wall time without the engine's compile (each variant compiles once and
+        # then loads from the cache, so the first run of a variant would otherwise look slow)
+        walls = [_num(r["wall_time"]) - _compile_time(r) for r in done]
         errs = [e for e in (_num(r["error"]) for r in done) if math.isfinite(e)]
         psps = [_num(r["particle_steps_per_second"]) for r in done]
         psps = [x for x in psps if math.isfinite(x) and x > 0]
@@ -214,7 +222,7 @@ def plot_error_wall(points: list[SweepPoint], front: list[SweepPoint], path: Pat
             label="Pareto front")
     for p in ps:
         ax.annotate(p.label, (p.wall_time, p.error), textcoords="offset points", xytext=(4, 4), fontsize=6)
-    _finish(plt, fig, ax, path, title, "wall time [s] (mean over repeats)", "error")
+    _finish(plt, fig, ax, path, title, "run time [s] (compile excluded, mean over repeats)", "error")
 
 
 def plot_convergence(points: list[SweepPoint], keys: list[str], x_key: str, fits: list[ConvergenceFit],
@@ -257,8 +265,8 @@ def _status(p: SweepPoint) -> str:
     return ", ".join(f"{p.statuses.count(s)} {s}" for s in kinds) if len(kinds) > 1 or p.runs > 1 else kinds[0]
 
 
-POINT_COLUMNS = ("settings", "runs", "status", "particles", "steps", "wall [s]", "us/particle-step", "error")
-PARETO_COLUMNS = ("settings", "wall [s]", "error", "particles", "steps")
+POINT_COLUMNS = ("settings", "runs", "status", "particles", "steps", "run [s]", "us/particle-step", "error")
+PARETO_COLUMNS = ("settings", "run [s]", "error", "particles", "steps")
 
 
 def _point_row(p: SweepPoint) -> list[str]:
@@ -312,7 +320,7 @@ def report_sweep(folder: str | Path, tolerance: Optional[float] = None) -> Sweep
         if pos:
             path = folder / "sweep_error_wall.png"
             plot_error_wall(points, front, path, f"{name}: error vs wall time")
-            figures.append(("Error vs wall time (Pareto front in red)", path))
+            figures.append(("Error vs run time, compile excluded (Pareto front in red)", path))
         else:
             notes.append("Error vs wall time skipped: no positive errors to plot on log axes.")
         x_key, rep.fits = convergence_fits(keys, points)

@@ -324,6 +324,8 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
 
         Omega_i = 1 - (dh_i/drho_i) sum_j m_j dW_ij(h_i)/dh_i = 1 + h_i / (D rho_i) sum_j m_j dW/dh,
 
+    and Omega_i = 1 where h_i is held at h_max (there dh_i/drho_i = 0).
+
     hk[i] = (1/h_i, sigma/h_i^D, sigma/h_i^(D+1), h_i).  Returns the number of
     particles held at h_max."""
     hdx = prm.hdx
@@ -386,7 +388,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
         if DIM >= 3:
             wn *= hinv
         rhop[i] = s
-        om[i] = 1.0 + h / (DIM * s) * dsw
+        om[i] = 1.0 + h / (DIM * s) * dsw if held == 0 else 1.0  # held at h_max: h does not follow rho
         hk[i, 0] = hinv
         hk[i, 1] = wn
         hk[i, 2] = wn * hinv

@@ -11,7 +11,7 @@
 # Measured here: radius -0.8 %, peak 73 % of exact at 100 x 100 (-2.4 %, 60 %
 # at 50 x 50) with this scheme (lagged h, the asymmetric energy equation,
 # constant alpha); eq. 16's symmetric form drives a particle's energy below 0
-# at 50 x 50; grad-h terms give 66 %, with conductivity and the viscosity switch
+# at 50 x 50; grad-h terms give 63 %, with conductivity and the viscosity switch
 # 60 %.  The centre empties: h is held at kernel.h_max there (warned of).
 name: sedov_2d
 description: "2D Sedov-Taylor point blast, ideal gas, t = 0.1"
