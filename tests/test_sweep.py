@@ -287,3 +287,16 @@ def test_report_without_a_metric_skips_error_figures_with_a_note(tmp_path):
     assert "No setting meets" in res.output and "no metric" in res.output
     assert (tmp_path / "c" / "sweep_cost.png").exists() and not (tmp_path / "c" / "sweep_error_wall.png").exists()
     assert "Error figures skipped: this sweep has no metric." in (tmp_path / "c" / "sweep.md").read_text()
+
+
+def test_report_ranks_runs_without_the_engine_compile(tmp_path):
+    """The first run of an engine variant pays its compile, later ones load it from the
+    cache: a run's cost in the report is its wall time less the compile it reported, so
+    the Pareto front compares methods, not which run happened to compile first."""
+    full = _synthetic(tmp_path / "sw", [((0.002, 0.1), 30.0, 1e-4, "completed"),
+                                        ((0.001, 0.1), 3.0, 5e-5, "completed")])
+    full[0]["compile_time"] = 29.0  # the first run compiled: 1 s of stepping
+    S.write_csv(tmp_path / "sw" / "sweep.csv", ["particles.spacing", "time.cfl"], full)
+    rep = R.report_sweep(tmp_path / "sw")
+    assert [p.wall_time for p in rep.points] == pytest.approx([1.0, 3.0])
+    assert [p.label for p in rep.pareto] == ["spacing=0.002, cfl=0.1", "spacing=0.001, cfl=0.1"]
