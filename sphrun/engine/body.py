@@ -278,6 +278,23 @@ def _summation_density(x, m, rhop, hk, ns, nb, prm):
         rhop[i] = s
 
 
+@njit(cache=True, inline="always")
+def _h_of_volume(vol, hdx):
+    """h = hdx V^(1/D): the smoothing length of a particle of volume V = m / rho."""
+    return hdx * (vol if DIM == 1 else (math.sqrt(vol) if DIM == 2 else vol ** (1.0 / 3.0)))
+
+
+@njit(cache=True, inline="always")
+def _w_norm(hinv, sig):
+    """sigma / h^D from 1/h."""
+    wn = sig * hinv
+    if DIM >= 2:
+        wn *= hinv
+    if DIM >= 3:
+        wn *= hinv
+    return wn
+
+
 @njit(cache=True, parallel=True)
 def _smoothing_lengths(m, rho, hk, prm):
     """Adaptive smoothing lengths from the density of the last step (lagged, no
@@ -290,17 +307,12 @@ def _smoothing_lengths(m, rho, hk, prm):
     sig = prm.sigma
     capped = 0
     for i in prange(m.shape[0]):
-        vol = m[i] / rho[i]
-        hi = hdx * (vol if DIM == 1 else (math.sqrt(vol) if DIM == 2 else vol ** (1.0 / 3.0)))
+        hi = _h_of_volume(m[i] / rho[i], hdx)
         if not hi <= hmax:
             hi = hmax
             capped += 1
         hinv = 1.0 / hi
-        wn = sig * hinv
-        if DIM >= 2:
-            wn *= hinv
-        if DIM >= 3:
-            wn *= hinv
+        wn = _w_norm(hinv, sig)
         hk[i, 0] = hinv
         hk[i, 1] = wn
         hk[i, 2] = wn * hinv
@@ -338,8 +350,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
     for i in prange(x.shape[0]):
         xi0, xi1, xi2 = _position(x, i)
         mi = m[i]
-        vol = mi / rho[i]
-        h = hdx * (vol if DIM == 1 else (math.sqrt(vol) if DIM == 2 else vol ** (1.0 / 3.0)))
+        h = _h_of_volume(mi / rho[i], hdx)
         if not h <= hmax:
             h = hmax
         s = 0.0
@@ -347,11 +358,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
         held = 0
         for it in range(NEWTON_MAX):
             hinv = 1.0 / h
-            wn = sig * hinv
-            if DIM >= 2:
-                wn *= hinv
-            if DIM >= 3:
-                wn *= hinv
+            wn = _w_norm(hinv, sig)
             gn = wn * hinv
             s = mi * _kernel_w(0.0, wn)
             dsw = -DIM * s * hinv  # dW/dh at r = 0: -D W(0) / h
@@ -369,8 +376,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
             dfdh = dsw + DIM * rho_h * hinv
             hn = h - (s - rho_h) / dfdh
             if not (dfdh > 0.0 and hn > 0.5 * h and hn < 2.0 * h):  # fixed-point step instead
-                v = mi / s
-                hn = hdx * (v if DIM == 1 else (math.sqrt(v) if DIM == 2 else v ** (1.0 / 3.0)))
+                hn = _h_of_volume(mi / s, hdx)
             if hn > hmax:
                 hn = hmax
                 if h == hmax:
@@ -382,11 +388,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
                 h = hn
         capped += held
         hinv = 1.0 / h
-        wn = sig * hinv
-        if DIM >= 2:
-            wn *= hinv
-        if DIM >= 3:
-            wn *= hinv
+        wn = _w_norm(hinv, sig)
         rhop[i] = s
         om[i] = 1.0 + h / (DIM * s) * dsw if held == 0 else 1.0  # held at h_max: h does not follow rho
         hk[i, 0] = hinv
