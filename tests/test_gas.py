@@ -194,7 +194,7 @@ def test_grad_h_density_rate_is_the_time_derivative_of_the_solved_density():
     """With h solved together with rho (rho_i = m_i (hdx/h_i)^D) the density is a
     function of the positions alone, and the grad-h energy equation's rate
     dE_i/dt = p_i/(Omega_i rho_i^2) sum_j m_j u_ij . grad W_ij(h_i) is p_i/rho_i^2 times
-    its exact time derivative (Springel & Hernquist 2002, eq. 8).  Checked against
+    its exact time derivative (Springel & Hernquist 2002).  Checked against
     a centred finite difference of the solved density along the velocity field
     (relative error of the FD O(eps^2) ~ 1e-7; the Newton tolerance 1e-6 on h gives
     1e-6 in rho): within 1e-4 of the largest rate; the same sum without 1/Omega, off by

@@ -323,7 +323,7 @@ def _smoothing_lengths(m, rho, hk, prm):
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
 def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
     """Smoothing length and density solved together (Springel & Hernquist 2002,
-    Mon. Not. R. Astron. Soc. 333, eqs. 5-8; Price 2012, J. Comput. Phys. 231, sec. 3):
+    Mon. Not. R. Astron. Soc. 333; Price 2012, J. Comput. Phys. 231):
 
         rho_i = sum_j m_j W(r_ij, h_i) = m_i (hdx / h_i)^D   (self included, own h only)
 

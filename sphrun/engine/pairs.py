@@ -115,7 +115,7 @@ def transport_stress(Vi2, mj, rhoj, mi, dt, abi_r, abj_r, f, rhoi):
 
 @njit(cache=True, inline="always")
 def conduction(mj, alpha_u, Ei, Ej, rhoi, rhoj, pi, pj, udotr, r, f, pressure_signal):
-    """Artificial conductivity of thermal energy (Price 2008, J. Comput. Phys. 227, eq. 28):
+    """Artificial conductivity of thermal energy (Price 2008, J. Comput. Phys. 227):
 
         dE_i/dt += m_j alpha_u v_sig (E_i - E_j) / rhobar_ij  r^_ij . grad_i W_ij,
         v_sig = sqrt(|p_i - p_j| / rhobar_ij)   (pressure_signal; Price 2008)
@@ -135,7 +135,7 @@ def conduction(mj, alpha_u, Ei, Ej, rhoi, rhoj, pi, pj, udotr, r, f, pressure_si
 @njit(cache=True, inline="always")
 def alpha_rate(alpha_i, alpha_min, alpha_max, sum_mu_grad, h_i, decay_c):
     """Rate of a particle's artificial-viscosity alpha (Morris & Monaghan 1997,
-    J. Comput. Phys. 136, their eq. 9, with the source factor of Rosswog et al. 2000):
+    J. Comput. Phys. 136, with the source factor of Rosswog et al. 2000):
 
         d alpha_i/dt = -(alpha_i - alpha_min) / tau_i + max(-div u_i, 0) (alpha_max - alpha_i),
         tau_i = h_i / (C c_i),  div u_i = -1/rho_i sum_j m_j u_ij . grad_i W_ij.

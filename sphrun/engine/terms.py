@@ -321,13 +321,13 @@ TERMS = (
              Param("eta2", "(eta h)^2", derive=lambda v: (v["eta"] * v["h"]) ** 2),
          )),
     Term("energy", lambda s: "thermal energy equation" + (": asymmetric" if s.energy_asymmetric else ""),
-         lambda s: "Monaghan 1992, eq. 2.23" if s.energy_asymmetric else "eq. 16",
+         lambda s: "Monaghan 1992" if s.energy_asymmetric else "eq. 16",
          lambda s: ("dE_i/dt = sum_j m_j (p_i/rho_i^2 + Pi_ij/2) u_ij . grad_i W_ij" if s.energy_asymmetric else
                     "dE_i/dt = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) u_ij . grad_i W_ij"),
          "Monaghan 1992, Annu. Rev. Astron. Astrophys. 30 (asymmetric form)",
          switch=ENERGY, arrays=("E", "dE", "Ep", "vp")),
     Term("energy_form", "energy equation's form", "-", "", switch=ENERGY_ASYMMETRIC, active=lambda s: False),
-    Term("viscosity_switch", "artificial viscosity: Morris & Monaghan switch", "their eq. 9",
+    Term("viscosity_switch", "artificial viscosity: Morris & Monaghan switch", "Morris & Monaghan 1997",
          "d alpha_i/dt = -(alpha_i - alpha_min) / tau_i + max(-div u_i, 0) (alpha - alpha_i), "
          "tau_i = h_i / (C c_i), div u_i = -1/rho_i sum_j m_j u_ij . grad_i W_ij; "
          "Pi_ij with alpha_ij = (alpha_i + alpha_j)/2, beta_ij = beta alpha_ij / alpha",
@@ -343,7 +343,7 @@ TERMS = (
          )),
     Term("conductivity", lambda s: "artificial conductivity: " + (
         "Price 2008" if s.conductivity == CONDUCTIVITY_PRESSURE else "Wadsley et al. 2008 signal"),
-         "Price 2008, eq. 28",
+         "Price 2008",
          lambda s: "dE_i/dt += sum_j m_j alpha_u v_sig (E_i - E_j) / rhobar_ij r^_ij . grad_i W_ij, v_sig = " + (
              "sqrt(|p_i - p_j| / rhobar_ij)" if s.conductivity == CONDUCTIVITY_PRESSURE else "|u_ij . r^_ij|"),
          "Price 2008, J. Comput. Phys. 227; Wadsley, Veeravalli & Couchman 2008, Mon. Not. R. Astron. Soc. 387 "
@@ -406,7 +406,7 @@ TERMS = (
          "h_i = hdx (m_i/rho_i)^(1/D) from the last step's density; W_ij = (W(h_i) + W(h_j))/2",
          "Price 2012, J. Comput. Phys. 231", switch=ADAPTIVE_H, active=lambda s: s.adaptive_h and not s.grad_h,
          arrays=("hk",)),
-    Term("grad_h", "smoothing length from the density, grad-h terms", "Springel & Hernquist 2002, eqs. 5-8",
+    Term("grad_h", "smoothing length from the density, grad-h terms", "Springel & Hernquist 2002",
          "rho_i = sum_j m_j W(r_ij, h_i) = m_i (hdx / h_i)^D solved for h_i (Newton-Raphson, |dh|/h < 1e-6); "
          "Omega_i = 1 + h_i / (D rho_i) sum_j m_j dW(h_i)/dh; "
          "du_i/dt = -sum_j m_j (p_i/(Omega_i rho_i^2) grad W(h_i) + p_j/(Omega_j rho_j^2) grad W(h_j) "
