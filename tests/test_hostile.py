@@ -523,3 +523,28 @@ def test_vary_values_are_parsed_strictly(tmp_path):
     r = runner.invoke(app, ["stability", str(f), "--vary", "time.cfl=&a [*a]", "--results", str(tmp_path / "st")])
     _refused(r, "--vary time.cfl=&a [*a]: value refused: an alias refers to a node that holds it")
     assert not (tmp_path / "st").exists()
+
+
+@pytest.mark.parametrize("change", [
+    {"physics": {"gravity": [0.0, -1e308]}},                      # force limit: dt ~ 1e-155 s
+    {"particles.blocks.0.pressure": 1e300, "material.eos.c0": 3e8},   # sound speed: dt ~ 1e-160 s
+])
+def test_a_time_step_that_cannot_reach_the_end_stops_the_run(tmp_path, change):
+    """A scene whose time step falls to 1e-155 s would take ~1e153 steps to its end
+    (and ran for ever at t = 0): the run stops as unstable at once, exit 3, and says why."""
+    data = scene(2)
+    for key, value in change.items():
+        if "." in key:
+            node = data
+            *path, last = key.split(".")
+            for p in path:
+                node = node[int(p)] if p.isdigit() else node[p]
+            node[last] = value
+        else:
+            data[key] = {**data.get(key, {}), **value}
+    cfg = write_yaml(tmp_path / "tiny_dt.yaml", data)
+    r = runner.invoke(app, ["run", str(cfg), "-o", str(tmp_path / "out"), "--max-steps", "100000"])
+    assert r.exit_code == 3, r.output
+    assert "time step too small to reach the end" in r.output
+    tr = sphrun.load(tmp_path / "out")
+    assert tr.status == "unstable" and tr.status_step <= 2

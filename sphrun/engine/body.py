@@ -36,7 +36,8 @@ from sphrun.engine.codes import (C_DT_NEXT, C_E0, C_E_SCALE, C_HCAPPED, C_HMIN, 
                                  LIMIT_END, LIMIT_FIXED, LIMIT_FORCE, LIMIT_MAX, LIMIT_VISCOUS, O_CFL,
                                  O_CMAX, O_COURANT, O_DT, O_EKIN, O_EPOT, O_ETHERM, O_LIMIT, O_MOM,
                                  O_NEIGHBOURS, O_REBUILT, O_RHO_DEV, O_TIME, O_UMAX, S_CFL, S_DENSITY,
-                                 S_DOMAIN, S_ENERGY, S_NONFINITE, S_OK, S_POSITIVITY, S_WALL)
+                                 S_DOMAIN, S_DT, S_ENERGY, S_NONFINITE, S_OK, S_POSITIVITY,
+                                 S_WALL, DT_FLOOR)
 from sphrun.engine.collide import collide_particle, touches_no_wall
 from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
                                tait_pressure_and_sound_speed)
@@ -1349,7 +1350,8 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
          list the checkpointed run had, see _relist)
       4. predict u, rho, E at t + dt (eq. 22); density, EOS, rates at t + dt
       5. kick:    u, rho, E += dt/2 * rates(t + dt)
-      6. observables and stability checks; next dt from the limits
+      6. observables and stability checks; next dt from the limits (a dt below
+         DT_FLOOR of the end time stops the run: it would not get there)
     The counters (time, next dt and its limit, energy scale) are updated in
     place; the state is handed back in S.  A check set to warn (bit ``code`` of
     prm.warn) does not stop the run: wrn[code] counts its violations and keeps
@@ -1423,6 +1425,9 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
         dtn, limn = next_dt(prm, counters, umax, obs[steps, O_CMAX], amax)
         counters[C_DT_NEXT] = dtn
         counters[C_LIMIT_NEXT] = limn
+        if status == S_OK and t < t_end and not dtn > DT_FLOOR * t_end:  # time would not advance: stop
+            status = S_DT
+            bad = -1
         steps += 1
     if flipped:
         _hand_back(cur, buf)

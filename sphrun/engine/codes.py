@@ -45,8 +45,11 @@ LIMIT_CONVECTIVE, LIMIT_FORCE, LIMIT_VISCOUS, LIMIT_FIXED, LIMIT_END, LIMIT_MAX 
 # ---- step status
 STATUS_NAMES = ("ok", "non-finite value", "CFL number above its bound", "particle left the domain",
                 "density out of bounds", "energy grew beyond its bound", "fluid particle inside a wall",
-                "non-positive thermal energy (ideal gas)")
-S_OK, S_NONFINITE, S_CFL, S_DOMAIN, S_DENSITY, S_ENERGY, S_WALL, S_POSITIVITY = range(len(STATUS_NAMES))
+                "non-positive thermal energy (ideal gas)",
+                "time step too small to reach the end (below 1e-12 of time.end)")
+S_OK, S_NONFINITE, S_CFL, S_DOMAIN, S_DENSITY, S_ENERGY, S_WALL, S_POSITIVITY, S_DT = range(len(STATUS_NAMES))
+#: the smallest time step, as a fraction of time.end: below it a run would take 1e12 steps (S_DT)
+DT_FLOOR = 1e-12
 N_STATUS = len(STATUS_NAMES)
 #: checks a scene may set to warn instead of stop (checks.warn), by status code
 CHECK_KEYS = {"cfl": S_CFL, "domain": S_DOMAIN, "density": S_DENSITY, "energy": S_ENERGY, "wall": S_WALL,
