@@ -204,6 +204,15 @@ def star_state(left: State, right: State, gamma: float, tol: float = 1e-12, max_
     return StarState(p=p, u=u, rho_left=rho_l, rho_right=rho_r, left_wave=wave_l, right_wave=wave_r)
 
 
+def shock_speed(state: State, p_star: float, gamma: float, sign: float) -> float:
+    """Speed of the shock into ``state`` (Toro sect. 4.4), sign -1 for the left
+    wave and +1 for the right one:
+        S_K = u_K + sign a_K [(gamma+1)/(2 gamma) p*/p_K + (gamma-1)/(2 gamma)]^(1/2)."""
+    z = (gamma - 1.0) / (2.0 * gamma)
+    a = _sound_speed(state, gamma)
+    return state.u + sign * a * math.sqrt((gamma + 1.0) / (2.0 * gamma) * p_star / state.p + z)
+
+
 def sample(
     left: State, right: State, gamma: float, x: np.ndarray, t: float, x0: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -248,7 +257,7 @@ def sample(
         # sign = -1 for the left wave, +1 for the right one: outward is sign * S
         a = _sound_speed(state, gamma)
         if wave == SHOCK:
-            speed = state.u + sign * a * math.sqrt((gamma + 1.0) / (2.0 * gamma) * star.p / state.p + z)
+            speed = shock_speed(state, star.p, gamma, sign)
             outside = side & (sign * s >= sign * speed)
             fan = np.zeros_like(side)
         else:

@@ -222,7 +222,7 @@ class Simulation:
         }
         if self.spec.energy:
             src["internal_energy"] = S.E
-        if self.spec.av and self.spec.av_switch:
+        if self.spec.carries("al"):
             src["viscosity_alpha"] = S.al
         if name == "temperature" and self.spec.buoyancy:
             return S.E / self.cfg.material.cv if self.spec.energy else S.T
@@ -290,6 +290,6 @@ class Simulation:
             names.append("internal_energy")
         if self.spec.buoyancy:
             names.append("temperature")
-        if self.spec.av and self.spec.av_switch:
+        if self.spec.carries("al"):
             names.append("viscosity_alpha")
         return names

@@ -165,7 +165,7 @@ def blast_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     shell between contact and shock) against the exact rho*_R, the shock's position
     (the last particle whose density is above the mean of shell and pre-shock density), and
     every particle's thermal energy positive (else the case fails)."""
-    from .riemann import sample, star_state
+    from .riemann import shock_speed, star_state
 
     err, d = sod_error(tr, cfg)
     left, right, gamma, x0 = _sod_states(cfg)
@@ -174,9 +174,7 @@ def blast_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     x = tr.position[-1][:, 0]
     rho = tr.density[-1]
     contact = x0 + star.u * t
-    s_speed = right.u + math.sqrt(gamma * right.p / right.rho) * math.sqrt(
-        (gamma + 1) / (2 * gamma) * star.p / right.p + (gamma - 1) / (2 * gamma))
-    shock = x0 + s_speed * t
+    shock = x0 + shock_speed(right, star.p, gamma, 1.0) * t
     shell = (x > contact + 0.25 * (shock - contact)) & (x < contact + 0.75 * (shock - contact))
     mid = 0.5 * (star.rho_right + right.rho)
     order = np.argsort(x)

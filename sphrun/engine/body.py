@@ -42,9 +42,8 @@ from sphrun.engine.collide import collide_particle, touches_no_wall
 from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
                                tait_pressure_and_sound_speed)
 from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
-from sphrun.engine.kernels import (CUBIC_SPLINE, WENDLAND_C2, cubic_dwdr_over_r, cubic_dwdr_over_r_select, cubic_w,
-                                   kernel_dwdr_over_r, kernel_w,
-                                   wendland_dwdr_over_r, wendland_dwdr_over_r_in_support, wendland_w)
+from sphrun.engine.kernels import (CUBIC_SPLINE, WENDLAND_C2, cubic_dwdr_over_r_select, kernel_dwdr_over_r, kernel_w,
+                                   wendland_dwdr_over_r_in_support)
 from sphrun.engine.pairs import (alpha_rate, antuono_correction, conduction, continuity, density_diffusion,
                                  hydrostatic_difference, monaghan_pi, morris_viscosity, shifting_weight,
                                  transport_push, transport_stress)
@@ -80,21 +79,13 @@ NEWTON_TOL = 1e-6
 
 @njit(cache=True, inline="always")
 def _kernel_w(q, wn):
-    """W at q = r/h for this variant's kernel (sphrun.kernels)."""
-    if KERNEL == WENDLAND_C2:
-        return wendland_w(q, wn, DIM)
-    if KERNEL == CUBIC_SPLINE:
-        return cubic_w(q, wn)
+    """W at q = r/h for this variant's kernel (sphrun.engine.kernels.kernel_w)."""
     return kernel_w(q, wn, DIM, KERNEL)
 
 
 @njit(cache=True, inline="always")
 def _kernel_f(q, r, gn, hinv):
     """(dW/dr) / r for this variant's kernel: grad_i W_ij = f r_ij."""
-    if KERNEL == WENDLAND_C2:
-        return wendland_dwdr_over_r(q, r, gn, hinv, DIM)
-    if KERNEL == CUBIC_SPLINE:
-        return cubic_dwdr_over_r(q, r, gn, hinv)
     return kernel_dwdr_over_r(q, r, gn, hinv, DIM, KERNEL)
 
 
@@ -296,6 +287,17 @@ def _w_norm(hinv, sig):
     return wn
 
 
+@njit(cache=True, inline="always")
+def _store_h(hk, i, h, sig):
+    """hk[i] = (1/h, sigma/h^D, sigma/h^(D+1), h)."""
+    hinv = 1.0 / h
+    wn = _w_norm(hinv, sig)
+    hk[i, 0] = hinv
+    hk[i, 1] = wn
+    hk[i, 2] = wn * hinv
+    hk[i, 3] = h
+
+
 @njit(cache=True, parallel=True)
 def _smoothing_lengths(m, rho, hk, prm):
     """Adaptive smoothing lengths from the density of the last step (lagged, no
@@ -312,12 +314,7 @@ def _smoothing_lengths(m, rho, hk, prm):
         if not hi <= hmax:
             hi = hmax
             capped += 1
-        hinv = 1.0 / hi
-        wn = _w_norm(hinv, sig)
-        hk[i, 0] = hinv
-        hk[i, 1] = wn
-        hk[i, 2] = wn * hinv
-        hk[i, 3] = hi
+        _store_h(hk, i, hi, sig)
     return capped
 
 
@@ -388,14 +385,9 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
             if it < NEWTON_MAX - 1:
                 h = hn
         capped += held
-        hinv = 1.0 / h
-        wn = _w_norm(hinv, sig)
-        rhop[i] = s
+        rhop[i] = s  # s, dsw and h are those of the last evaluation
         om[i] = 1.0 + h / (DIM * s) * dsw if held == 0 else 1.0  # held at h_max: h does not follow rho
-        hk[i, 0] = hinv
-        hk[i, 1] = wn
-        hk[i, 2] = wn * hinv
-        hk[i, 3] = h
+        _store_h(hk, i, h, sig)
     return capped
 
 
