@@ -187,15 +187,24 @@ class Material(_Strict):
 
 # -------------------------------------------------------------------------- physics
 class ViscositySwitch(_Strict):
-    """A per-particle alpha that follows the flow (Morris & Monaghan 1997, J. Comput.
-    Phys. 136, with the source term of Rosswog et al. 2000, Astron. Astrophys. 360):
-    d alpha_i/dt = -(alpha_i - alpha_min) / tau_i + max(-div u_i, 0) (alpha - alpha_i),
-    tau_i = h_i / (decay c_i); the pair uses alpha_ij = (alpha_i + alpha_j)/2 and
-    beta alpha_ij / alpha.  alpha starts at its maximum (the viscosity's alpha) and
-    decays where the flow is smooth."""
+    """A per-particle alpha that follows the flow; the pair uses alpha_ij =
+    (alpha_i + alpha_j)/2 and beta alpha_ij / alpha.  alpha decays where the flow
+    is smooth, with the time tau_i = h_i / (decay c_i).
 
-    kind: Literal["morris_monaghan"] = Field("morris_monaghan", description="morris_monaghan (Morris & Monaghan "
-                                                                          "1997)")
+    morris_monaghan (Morris & Monaghan 1997, J. Comput. Phys. 136, with the source
+    term of Rosswog et al. 2000, Astron. Astrophys. 360):
+    d alpha_i/dt = -(alpha_i - alpha_min) / tau_i + max(-div u_i, 0) (alpha - alpha_i);
+    alpha starts at its maximum (the viscosity's alpha), since it rises over some steps.
+
+    cullen_dehnen (Cullen & Dehnen 2010, Mon. Not. R. Astron. Soc. 408): alpha_i is
+    raised at once to alpha h^2 A_i / (h^2 A_i + c_i^2), A_i = xi_i max(-d(div u_i)/dt, 0)
+    with a shear limiter xi_i, where that exceeds it, and decays otherwise: alpha
+    rises as a shock arrives and not in a steady compression, a rotation or behind
+    the shock.  alpha starts at alpha_min, since it rises within a step."""
+
+    kind: Literal["morris_monaghan", "cullen_dehnen"] = Field(
+        "morris_monaghan", description="morris_monaghan (Morris & Monaghan 1997) or cullen_dehnen "
+                                       "(Cullen & Dehnen 2010)")
     alpha_min: float = Field(0.1, ge=0.0, description="the floor alpha decays to in smooth flow")
     decay: float = Field(0.1, gt=0.0, le=1.0, description="C of the decay time tau = h / (C c); "
                                                           "0.1-0.2 (Morris & Monaghan 1997)")

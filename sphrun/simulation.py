@@ -131,8 +131,10 @@ class Simulation:
             st["E"] = particles.energy.astype(f8).copy()
         if sp.carries("T"):
             st["T"] = particles.temperature.astype(f8).copy()
-        if sp.carries("al"):  # the viscosity switch's alpha starts at its maximum
-            st["al"] = np.full(n, cfg.physics.artificial_viscosity.alpha, dtype=f8)
+        if sp.carries("al"):  # Morris & Monaghan's alpha starts at its maximum (it rises over a few
+            av = cfg.physics.artificial_viscosity  # steps); Cullen & Dehnen's at its floor (it rises at once)
+            start = av.switch.alpha_min if av.switch.kind == "cullen_dehnen" else av.alpha
+            st["al"] = np.full(n, start, dtype=f8)
         st["m"] = particles.mass.astype(f8).copy()
         st["ids"] = np.arange(n, dtype=np.int64)
         self.S = State(**st)

@@ -115,6 +115,53 @@ def test_viscosity_switch_decays_in_smooth_flow_and_rises_in_the_shock(tmp_path)
     assert alpha[-1][(x > shock + 0.05) & (x < 0.9)].max() < 0.15
 
 
+def test_cullen_dehnen_switch_sources_only_where_the_flow_starts_to_converge(tmp_path):
+    """Cullen & Dehnen 2010: alpha starts at its floor and has no source in gas at
+    rest or in the rarefaction (div u >= 0, not starting to converge), so it stays
+    there exactly; the Sod shock raises it within a step (the shock region here:
+    0.40), and behind the shock it decays towards alpha_loc = 0 with tau = h/(C c)
+    (measured 0.14 between the contact and 0.08 behind the shock)."""
+    sw = {"kind": "cullen_dehnen", "alpha_min": 0.05, "decay": 0.2}
+    cfg = tube({"density": 1.0, "pressure": 1.0}, {"density": 0.125, "pressure": 0.1}, end=0.2,
+               physics={"artificial_viscosity": {"alpha": 1.0, "beta": 2.0, "switch": sw}})
+    res = sphrun.run(cfg, tmp_path / "sod")
+    assert res.status == "completed"
+    tr = sphrun.load(res.outdir)
+    x, t = tr.position[-1][:, 0], float(tr.time[-1])
+    alpha = _frames(res.outdir, "viscosity_alpha")
+    assert np.all(alpha[0] == 0.05) and np.all((alpha >= 0.05) & (alpha <= 1.0))
+    star = star_state(State(1.0, 0.0, 1.0), State(0.125, 0.0, 0.1), GAMMA)
+    c_r = np.sqrt(GAMMA * 0.1 / 0.125)
+    shock = t * c_r * np.sqrt((GAMMA + 1) / (2 * GAMMA) * star.p / 0.1 + (GAMMA - 1) / (2 * GAMMA))
+    contact = star.u * t
+    rest = ((x > -0.7) & (x < -0.3)) | ((x > shock + 0.05) & (x < 0.9))
+    fan = (x > -0.25) & (x < -0.05)
+    assert np.all(alpha[-1][rest] == 0.05)
+    assert np.all(alpha[-1][fan] == 0.05)
+    assert alpha[-1][np.abs(x - shock) < 0.03].max() > 0.35
+    assert alpha[-1][(x > contact + 0.02) & (x < shock - 0.08)].max() < 0.2
+
+
+def test_cullen_dehnen_alpha_rises_at_once_and_decays_at_its_rate():
+    """The update rule itself (pairs.cullen_dehnen_alpha): a compression that starts
+    raises alpha to alpha_loc in one step; with no source alpha decays as
+    exp(-dt C c / h) towards 0, held at alpha_min; pure rotation (curl >> div)
+    gives no source; a cold particle at rest (c = 0, div = curl = 0) stays put."""
+    h, c, C, dt = 0.01, 1.0, 0.1, 1e-3
+    # div u going from 0 to -10 in dt: A = xi 1e4, xi ~ 1 (no curl)
+    a = pairs.cullen_dehnen_alpha(0.0, 0.0, 1.0, -10.0, 0.0, 0.0, h, c, C, dt)
+    d2 = 100.0
+    xi = d2 / (d2 + 1e-4 * c * c / (h * h))
+    hA = h * h * xi * 1e4
+    assert a == pytest.approx(hA / (hA + c * c), rel=1e-12)
+    a = pairs.cullen_dehnen_alpha(0.5, 0.0, 1.0, -1.0, -1.0, 0.0, h, c, C, dt)   # steady compression
+    assert a == pytest.approx(0.5 * np.exp(-dt * C * c / h), rel=1e-12)
+    assert pairs.cullen_dehnen_alpha(0.5, 0.45, 1.0, 0.0, 0.0, 0.0, h, c, C, 0.5) == 0.45  # 0.5 e^-5 < 0.45
+    a_rot = pairs.cullen_dehnen_alpha(0.0, 0.0, 1.0, -1e-3, 0.0, 50.0, h, c, C, dt)
+    assert a_rot < 1e-8
+    assert pairs.cullen_dehnen_alpha(0.3, 0.0, 1.0, 0.0, 0.0, 0.0, h, 0.0, C, dt) == 0.3
+
+
 # ---------------------------------------------------------------- positivity
 def _blast(tmp_path, name, **physics):
     """Toro's test 3 (p 1000 | 0.01, density 1 | 1) at 100 particles per metre, to t = 0.012."""

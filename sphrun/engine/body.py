@@ -44,12 +44,13 @@ from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_so
 from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
 from sphrun.engine.kernels import (CUBIC_SPLINE, WENDLAND_C2, cubic_dwdr_over_r_select, kernel_dwdr_over_r, kernel_w,
                                    wendland_dwdr_over_r_in_support)
-from sphrun.engine.pairs import (alpha_rate, antuono_correction, conduction, continuity, density_diffusion,
+from sphrun.engine.pairs import (alpha_rate, antuono_correction, conduction, continuity, cullen_dehnen_alpha,
+                                 density_diffusion,
                                  hydrostatic_difference, monaghan_pi, morris_viscosity, shifting_weight,
                                  transport_push, transport_stress)
 from sphrun.engine.switches import *  # noqa: F401,F403  sphrun: variant switches
-from sphrun.engine.terms import (CONDUCTIVITY_NONE, CONDUCTIVITY_PRESSURE, DIFFUSION_ANTUONO, DIFFUSION_FOURTAKAS,
-                                 DIFFUSION_NONE)
+from sphrun.engine.terms import (AV_SWITCH_CD, AV_SWITCH_NONE, CONDUCTIVITY_NONE, CONDUCTIVITY_PRESSURE,
+                                 DIFFUSION_ANTUONO, DIFFUSION_FOURTAKAS, DIFFUSION_NONE)
 
 # The pair loops may reassociate sums, fuse multiply-adds and ignore the sign of
 # zero (LLVM fast-math flags reassoc, contract, nsz), but keep IEEE NaN and
@@ -66,8 +67,10 @@ PERIODIC = PERIODIC_X or PERIODIC_Y or PERIODIC_Z
 # the predicted density is final (no summation, no smoothing lengths from it):
 # the equation of state runs in the predictor's loop
 EOS_IN_PREDICT = not SUMMATION and not ADAPTIVE_H
-# a per-particle alpha of the artificial viscosity (Morris & Monaghan 1997)
-SWITCHED_AV = AV and AV_SWITCH
+# a per-particle alpha of the artificial viscosity (Morris & Monaghan 1997, or Cullen & Dehnen 2010)
+SWITCHED_AV = AV and AV_SWITCH != AV_SWITCH_NONE
+# alpha set each step from the rate of compression (Cullen & Dehnen 2010), not by its rate
+CD_SWITCH = SWITCHED_AV and AV_SWITCH == AV_SWITCH_CD
 # artificial conductivity of thermal energy (Price 2008)
 CONDUCTION = ENERGY and CONDUCTIVITY != CONDUCTIVITY_NONE
 # smoothing lengths solved with the density, and the grad-h terms (Springel & Hernquist 2002)
@@ -396,8 +399,9 @@ def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, p, c, pr, al, dal, prm, dt):
     """Leap-frog predictor, paper eq. (22): velocity, density and energy at the
     new whole step from the half step and the previous rates; then, where the
     density is not summed (EOS_IN_PREDICT), the equation of state in the same loop.
-    The viscosity switch's alpha (SWITCHED_AV) takes a forward Euler step with the
-    last rate, kept in [alpha_min, alpha] (its bounds by definition)."""
+    The Morris & Monaghan switch's alpha takes a forward Euler step with the
+    last rate, kept in [alpha_min, alpha] (its bounds by definition); the Cullen &
+    Dehnen switch sets alpha after the rates instead (_cullen_dehnen)."""
     hdt = 0.5 * dt
     a_lo = prm.alpha_min
     a_hi = prm.alpha
@@ -413,7 +417,7 @@ def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, p, c, pr, al, dal, prm, dt):
             rhop[i] = rho[i] + hdt * drho[i]
         if ENERGY:
             Ep[i] = E[i] + hdt * dE[i]
-        if SWITCHED_AV:
+        if SWITCHED_AV and not CD_SWITCH:
             al[i] = min(max(al[i] + dt * dal[i], a_lo), a_hi)
         if EOS_IN_PREDICT:
             _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0)
@@ -674,7 +678,7 @@ def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn, al, dal,
+def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn, al, dal, dc,
            flo, fhi, ft0, ft1, facc, prm, t, dt):
     """Rates of change by gathering over each particle's neighbours.
 
@@ -692,7 +696,9 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
         v_sig = sqrt(|p_i - p_j|/rhobar_ij) (Price 2008) or |u_ij . r^_ij| (Wadsley et al. 2008).
     Viscosity switch (SWITCHED_AV, Morris & Monaghan 1997): Pi_ij with alpha_ij = (alpha_i + alpha_j)/2,
         beta alpha_ij / alpha, and d alpha_i/dt = -(alpha_i - alpha_min)/tau_i + max(-div u_i, 0)(alpha - alpha_i),
-        tau_i = h_i/(C c_i), div u_i = -1/rho_i sum_j m_j u_ij . grad_i W_ij (pairs.alpha_rate).
+        tau_i = h_i/(C c_i), div u_i = -1/rho_i sum_j m_j u_ij . grad_i W_ij (pairs.alpha_rate);
+        or (CD_SWITCH, Cullen & Dehnen 2010) div u_i and |curl u_i|, curl u_i = -1/rho_i sum_j m_j u_ij x grad_i W_ij,
+        into dc for _cullen_dehnen.
     Viscosity, eq. (19) in the form of Morris, Fox & Zhu 1997 (pairs.morris_viscosity),
         with its dissipation added to dE_i/dt so total energy is kept.
     Transport velocity (Adami, Hu & Adams 2013, pairs.transport_stress): the
@@ -770,8 +776,11 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
             if SHIFTING:
                 for d in range(DIM):
                     ds[i, d] = 0.0
-            if SWITCHED_AV:
+            if SWITCHED_AV and not CD_SWITCH:
                 dal[i] = 0.0
+            if CD_SWITCH:
+                dc[i, 0] = 0.0
+                dc[i, 1] = 0.0
             nnb[i] = 0
             continue
         rhoi = rhop[i]
@@ -806,6 +815,9 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
         gr1 = 0.0
         gr2 = 0.0
         dv = 0.0  # viscosity switch: sum_j m_j u_ij . grad_i W_ij = -rho_i div u_i
+        w0 = 0.0  # Cullen & Dehnen switch: sum_j m_j u_ij x grad_i W_ij = -rho_i curl u_i
+        w1 = 0.0
+        w2 = 0.0
         ali = al[i] if SWITCHED_AV else alpha
         Ei = Ep[i] if ENERGY else 0.0
         pi_ = p[i] if CONDUCTIVITY == CONDUCTIVITY_PRESSURE else 0.0
@@ -900,6 +912,12 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
                                      f, CONDUCTIVITY == CONDUCTIVITY_PRESSURE)
             if SWITCHED_AV:
                 dv += m[j] * f * udotr
+            if CD_SWITCH:
+                mf = m[j] * f
+                w2 += mf * (u0 * d1 - u1 * d0)
+                if DIM >= 3:
+                    w0 += mf * (u1 * d2 - u2 * d1)
+                    w1 += mf * (u2 * d0 - u0 * d2)
             if TRANSPORT:
                 abi_r = ab[i, 0] * d0 + (ab[i, 1] * d1 if DIM >= 2 else 0.0) + (ab[i, 2] * d2 if DIM >= 3 else 0.0)
                 abj_r = ab[j, 0] * d0 + (ab[j, 1] * d1 if DIM >= 2 else 0.0) + (ab[j, 2] * d2 if DIM >= 3 else 0.0)
@@ -1009,10 +1027,34 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
             drho[i] = dr
         if ENERGY:
             dE[i] = de
-        if SWITCHED_AV:
+        if CD_SWITCH:
+            dc[i, 0] = -dv / rhoi
+            dc[i, 1] = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) / rhoi
+        elif SWITCHED_AV:
             hi_ = hk[i, 3] if ADAPTIVE_H else h
             dal[i] = alpha_rate(ali, a_min, alpha, dv / rhoi, hi_, a_decay * ci)
         nnb[i] = cnt
+
+
+@njit(cache=True, parallel=True)
+def _cullen_dehnen(al, dal, dc, c, hk, ids, prm, dt):
+    """The Cullen & Dehnen (2010) switch, after the rates (pairs.cullen_dehnen_alpha):
+    alpha_i from the rate of compression d(div u_i)/dt = (div u_i - dal_i)/dt, where
+    dal_i holds div u_i of the last evaluation; then dal_i <- div u_i.  A loop of its
+    own, so the rates read every neighbour's alpha of the same step.  dt = 0 (the
+    start, a restore) leaves alpha as it is."""
+    a_min = prm.alpha_min
+    a_max = prm.alpha
+    decay = prm.av_decay
+    h = prm.h
+    nf = prm.n_fluid
+    for i in prange(al.shape[0]):
+        if BOUNDARY_PARTICLES and ids[i] >= nf:
+            continue
+        if dt > 0.0:
+            hi_ = hk[i, 3] if ADAPTIVE_H else h
+            al[i] = cullen_dehnen_alpha(al[i], a_min, a_max, dc[i, 0], dal[i], dc[i, 1], hi_, c[i], decay, dt)
+        dal[i] = dc[i, 0]
 
 
 @njit(cache=True)
@@ -1042,8 +1084,10 @@ def _evaluate(S, K, G, X, ns, nb, prm, counters, t, dt):
     if DENSITY_DIFFUSION == DIFFUSION_ANTUONO:
         _density_gradient(S.x, K.rhop, S.m, S.ids, ns, nb, K.gr, prm)
     _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.p, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb, K.ab,
-           K.gr, K.ds, K.bn, S.al, S.dal,
+           K.gr, K.ds, K.bn, S.al, S.dal, K.dc,
            X.lo, X.hi, X.t_start, X.t_end, X.acceleration, prm, t, dt)
+    if CD_SWITCH:
+        _cullen_dehnen(S.al, S.dal, K.dc, K.c, K.hk, S.ids, prm, dt)
 
 
 # ------------------------------------------------------------ observables

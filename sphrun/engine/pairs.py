@@ -12,6 +12,8 @@ The functions are plain arithmetic on scalars (no switches, no arrays), so a
 term's formula reads here as its reference writes it.
 """
 
+import math
+
 from numba import njit
 
 
@@ -144,3 +146,31 @@ def alpha_rate(alpha_i, alpha_min, alpha_max, sum_mu_grad, h_i, decay_c):
     ``decay_c`` is C c_i: alpha decays to alpha_min over a few sound-crossing
     times of a smoothing length and rises where the flow converges."""
     return -(alpha_i - alpha_min) * decay_c / h_i + max(sum_mu_grad, 0.0) * (alpha_max - alpha_i)
+
+
+@njit(cache=True, inline="always")
+def cullen_dehnen_alpha(alpha_i, alpha_min, alpha_max, div, div_last, curl, h_i, c_i, decay, dt):
+    """A particle's artificial-viscosity alpha after a step dt (Cullen & Dehnen 2010,
+    Mon. Not. R. Astron. Soc. 408), with d(div u)/dt as the difference of the last
+    two steps (as in SPHENIX, Borrow et al. 2022) and a shear limiter from the curl:
+
+        A_i = xi_i max(-(div u_i - div u_i^last) / dt, 0),
+        xi_i = (div u_i)^2 / ((div u_i)^2 + |curl u_i|^2 + 1e-4 c_i^2 / h_i^2),
+        alpha_loc = alpha_max h_i^2 A_i / (h_i^2 A_i + c_i^2),
+        alpha_i -> alpha_loc                                        if alpha_loc > alpha_i,
+                   alpha_loc + (alpha_i - alpha_loc) exp(-dt / tau_i) otherwise,
+        tau_i = h_i / (C c_i), and at least alpha_min.
+
+    The source is the rate at which the flow *starts* to converge, so alpha is
+    already high as a shock arrives, and is not raised by a steady compression
+    or behind the shock; the limiter keeps it down in shear (rotation, vortices)."""
+    d2 = div * div
+    den = d2 + curl * curl + 1e-4 * c_i * c_i / (h_i * h_i)
+    xi = d2 / den if den > 0.0 else 0.0      # a particle at rest in a cold gas: no source
+    hA = h_i * h_i * xi * max(-(div - div_last) / dt, 0.0)
+    a_loc = alpha_max * hA / (hA + c_i * c_i) if hA > 0.0 else 0.0
+    if a_loc > alpha_i:
+        new = a_loc
+    else:
+        new = a_loc + (alpha_i - a_loc) * math.exp(-dt * decay * c_i / h_i)
+    return min(max(new, alpha_min), alpha_max)

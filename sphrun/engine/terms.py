@@ -48,6 +48,11 @@ CONDUCTIVITY_NONE = 0
 CONDUCTIVITY_PRESSURE = 1
 CONDUCTIVITY_VELOCITY = 2
 CONDUCTIVITY_SIGNALS = {"pressure": CONDUCTIVITY_PRESSURE, "velocity": CONDUCTIVITY_VELOCITY}
+# artificial-viscosity switch kinds, the values of the av_switch switch
+AV_SWITCH_NONE = 0
+AV_SWITCH_MM = 1
+AV_SWITCH_CD = 2
+AV_SWITCH_KINDS = {"morris_monaghan": AV_SWITCH_MM, "cullen_dehnen": AV_SWITCH_CD}
 
 
 def _present(value) -> bool:
@@ -160,7 +165,7 @@ ARRAYS = (
     Array("dE", "state", label="internal_energy rate"),
     Array("T", "state", label="temperature"),
     Array("al", "state", label="artificial-viscosity alpha"),
-    Array("dal", "state", label="alpha rate"),
+    Array("dal", "state", label="alpha rate (Cullen & Dehnen switch: the last div u)"),
     Array("xo", "scratch", "D", label="position before the drift (walls)"),
     Array("vp", "scratch", "D", label="predicted velocity"),
     Array("ab", "scratch", "D", label="transport-velocity acceleration", carried=True),
@@ -177,6 +182,7 @@ ARRAYS = (
     Array("Ep", "scratch"),
     Array("hk", "scratch", 4),
     Array("om", "scratch", label="grad-h correction Omega"),
+    Array("dc", "scratch", 2, label="velocity divergence and curl (Cullen & Dehnen switch)"),
     Array("xref", "list", "D", always=True),                 # positions of the list's build
     Array("ns", "list", dtype="int64", always=True),         # list offsets
 )
@@ -190,8 +196,10 @@ ENERGY = Switch("energy", "physics.energy_equation", doc="thermal energy equatio
 EOS = Switch("eos", "material.eos.kind", TAIT, lambda v: IDEAL_GAS if v == "ideal_gas" else TAIT,
              doc="equation of state (IDEAL_GAS or TAIT)")
 AV = Switch("av", "physics.artificial_viscosity", of=_present, doc="Monaghan artificial viscosity")
-AV_SWITCH = Switch("av_switch", "physics.artificial_viscosity.switch", of=_present,
-                   doc="per-particle artificial-viscosity alpha (Morris & Monaghan 1997)")
+AV_SWITCH = Switch("av_switch", "physics.artificial_viscosity.switch.kind", AV_SWITCH_NONE,
+                   lambda v: AV_SWITCH_KINDS.get(v, AV_SWITCH_NONE),
+                   doc="per-particle artificial-viscosity alpha: 0 off, 1 Morris & Monaghan 1997, "
+                       "2 Cullen & Dehnen 2010")
 CONDUCTIVITY = Switch("conductivity", "physics.artificial_conductivity.signal", CONDUCTIVITY_NONE,
                       lambda v: CONDUCTIVITY_SIGNALS.get(v, CONDUCTIVITY_NONE),
                       doc="artificial conductivity's signal velocity (0: off)")
@@ -257,6 +265,35 @@ def _diffusion_formula(s) -> str:
                            "L_i = (sum_j r_ji (x) grad_i W_ij V_j)^-1",
         DIFFUSION_FOURTAKAS: ", rho^H_ij = rho0 ((1 + rho0 g . r_ij / p0)^(1/gamma) - 1)",
     }.get(s.density_diffusion, "") + "; between fluid particles"
+
+
+_PAIR_ALPHA = "Pi_ij with alpha_ij = (alpha_i + alpha_j)/2, beta_ij = beta alpha_ij / alpha"
+#: per switch kind: (equation, formula, reference)
+_SWITCH_TEXT = {
+    AV_SWITCH_NONE: ("", "", ""),
+    AV_SWITCH_MM: (
+        "Morris & Monaghan 1997",
+        "d alpha_i/dt = -(alpha_i - alpha_min) / tau_i + max(-div u_i, 0) (alpha - alpha_i), "
+        "tau_i = h_i / (C c_i), div u_i = -1/rho_i sum_j m_j u_ij . grad_i W_ij; " + _PAIR_ALPHA,
+        "Morris & Monaghan 1997, J. Comput. Phys. 136; Rosswog, Davies, Thielemann & Piran 2000, "
+        "Astron. Astrophys. 360 (the source's factor alpha - alpha_i)"),
+    AV_SWITCH_CD: (
+        "Cullen & Dehnen 2010",
+        "A_i = xi_i max(-d(div u_i)/dt, 0), d(div u)/dt from the last two steps; "
+        "xi_i = (div u_i)^2 / ((div u_i)^2 + |curl u_i|^2 + 1e-4 c_i^2/h_i^2); "
+        "alpha_loc = alpha h_i^2 A_i / (h_i^2 A_i + c_i^2); alpha_i -> alpha_loc where alpha_loc > alpha_i, "
+        "else alpha_loc + (alpha_i - alpha_loc) exp(-dt / tau_i), tau_i = h_i / (C c_i), at least alpha_min; "
+        "div u_i = -1/rho_i sum_j m_j u_ij . grad_i W_ij, curl u_i = -1/rho_i sum_j m_j u_ij x grad_i W_ij; "
+        + _PAIR_ALPHA,
+        "Cullen & Dehnen 2010, Mon. Not. R. Astron. Soc. 408; d(div u)/dt by the difference of two steps as in "
+        "Borrow et al. 2022, Mon. Not. R. Astron. Soc. 511 (SPHENIX), with a shear limiter from the curl "
+        "(Balsara 1995, J. Comput. Phys. 121) in place of the traceless shear tensor"),
+}
+
+
+def _switch_title(s) -> str:
+    return "artificial viscosity: " + {AV_SWITCH_MM: "Morris & Monaghan switch",
+                                       AV_SWITCH_CD: "Cullen & Dehnen switch"}.get(s.av_switch, "switch")
 
 
 def _surface_default(dim: int) -> float:
@@ -327,13 +364,10 @@ TERMS = (
          "Monaghan 1992, Annu. Rev. Astron. Astrophys. 30 (asymmetric form)",
          switch=ENERGY, arrays=("E", "dE", "Ep", "vp")),
     Term("energy_form", "energy equation's form", "-", "", switch=ENERGY_ASYMMETRIC, active=lambda s: False),
-    Term("viscosity_switch", "artificial viscosity: Morris & Monaghan switch", "Morris & Monaghan 1997",
-         "d alpha_i/dt = -(alpha_i - alpha_min) / tau_i + max(-div u_i, 0) (alpha - alpha_i), "
-         "tau_i = h_i / (C c_i), div u_i = -1/rho_i sum_j m_j u_ij . grad_i W_ij; "
-         "Pi_ij with alpha_ij = (alpha_i + alpha_j)/2, beta_ij = beta alpha_ij / alpha",
-         "Morris & Monaghan 1997, J. Comput. Phys. 136; Rosswog, Davies, Thielemann & Piran 2000, "
-         "Astron. Astrophys. 360 (the source's factor alpha - alpha_i)", switch=AV_SWITCH,
-         active=lambda s: s.av and s.av_switch, arrays=("al", "dal"), params=(
+    Term("viscosity_switch", _switch_title, lambda s: _SWITCH_TEXT[s.av_switch][0],
+         lambda s: _SWITCH_TEXT[s.av_switch][1], lambda s: _SWITCH_TEXT[s.av_switch][2], switch=AV_SWITCH,
+         active=lambda s: s.av and s.av_switch != AV_SWITCH_NONE,
+         arrays=lambda s: ("al", "dal", "dc") if s.av_switch == AV_SWITCH_CD else ("al", "dal"), params=(
              Param("alpha_min", "floor of the per-particle alpha", "physics.artificial_viscosity.switch.alpha_min",
                    default=0.1, lo=0.0),
              Param("av_decay", "C of the decay time h / (C c)", "physics.artificial_viscosity.switch.decay",
@@ -543,7 +577,7 @@ def variant(spec) -> "EngineSpec":
 
 def general_spec(dim: int = 3, **overrides) -> "EngineSpec":
     """The general build of a dimension: every term on (the body's default switches)."""
-    on = dict(dim=dim, summation=False, energy=True, eos=TAIT, av=True, av_switch=True,
+    on = dict(dim=dim, summation=False, energy=True, eos=TAIT, av=True, av_switch=AV_SWITCH_MM,
               conductivity=CONDUCTIVITY_PRESSURE, energy_asymmetric=False, visc=True,
               density_diffusion=DIFFUSION_MOLTENI, gravity=True, buoyancy=True, external=True, walls=True,
               adaptive_h=False, grad_h=False, boundary_particles=True, shifting=True, free_slip=True, transport=True, periodic=(True, True, True),
