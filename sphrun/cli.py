@@ -362,7 +362,7 @@ def stability(
 @app.command()
 def validate(
     cases: List[str] = typer.Argument(None, help="cases to run (default: all): sod_equal_mass, "
-                                                 "blast_tube, sedov_2d, sod, taylor_green, hydrostatic_tank, "
+                                                 "blast_tube, sedov_2d, sedov_3d, gresho, sod, taylor_green, hydrostatic_tank, "
                                                  "dam_break, dam_break_pressure, ballistic"),
     results: Path = typer.Option(Path("results/validation"), "--results", help="output root"),
     convergence: bool = typer.Option(False, "--convergence", help="also run each case's resolution "

@@ -238,9 +238,23 @@ def sedov_profile(tr: Trajectory, frame: int = -1, width: Optional[float] = None
     return (edges[:-1] + 0.5 * w)[keep[:-1]], (tot[:-1] / np.maximum(cnt[:-1], 1))[keep[:-1]]
 
 
+def _parabola_peak(r, y, k):
+    """Where the parabola through the bins k-1, k, k+1 of a profile peaks (the bin
+    centre r[k] at the ends or where the three do not bend down): the peak to a
+    fraction of the bin width, which at 30 bins a radius would be a 3 % step."""
+    if k == 0 or k == len(r) - 1:
+        return float(r[k])
+    curv = y[k - 1] - 2.0 * y[k] + y[k + 1]
+    if not curv < 0.0:
+        return float(r[k])
+    w = 0.5 * (r[k + 1] - r[k - 1])
+    return float(r[k] + w * 0.5 * (y[k - 1] - y[k + 1]) / curv)
+
+
 def sedov_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     """Relative error of the shock radius (where the azimuthally averaged density
-    peaks) against R = xi0 (E t^2 / rho)^(1/(D+2)), with E the run's initial total
+    peaks, between bins by a parabola through the highest three) against
+    R = xi0 (E t^2 / rho)^(1/(D+2)), with E the run's initial total
     energy; the peak density against (gamma + 1)/(gamma - 1) rho, at least 80 %
     of it (else the case fails); every particle's thermal energy positive."""
     d = cfg.dimension
@@ -257,9 +271,10 @@ def sedov_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     r, rho = sedov_profile(tr)
     k = int(np.argmax(rho))
     peak_exact = (gamma + 1.0) / (gamma - 1.0) * rho0
-    err = abs(r[k] - radius) / radius
+    r_peak = _parabola_peak(r, rho, k)
+    err = abs(r_peak - radius) / radius
     emin = float(np.min(tr.fields["internal_energy"]))
-    details = {"shock_radius": float(r[k]), "shock_radius_exact": radius, "peak_density": float(rho[k]),
+    details = {"shock_radius": float(r_peak), "shock_radius_exact": radius, "peak_density": float(rho[k]),
                "peak_density_exact": peak_exact, "peak_fraction": float(rho[k] / peak_exact),
                "energy": energy, "min_internal_energy": emin, "time": t}
     fails = []
@@ -289,6 +304,85 @@ def sedov_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     fig.colorbar(sc, ax=axs[1], label="density")
     fig.suptitle(f"Sedov-Taylor blast at t = {det['time']:.3g}: R = {det['shock_radius']:.4f} "
                  f"(exact {det['shock_radius_exact']:.4f}), peak {det['peak_fraction']:.0%} of exact")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------- Gresho
+def gresho_velocity(r):
+    """Azimuthal velocity of the Gresho-Chan vortex (Gresho & Chan 1990; Liska &
+    Wendroff 2003): 5r for r < 0.2, 2 - 5r for 0.2 <= r < 0.4, 0 beyond."""
+    r = np.asarray(r, dtype=float)
+    return np.where(r < 0.2, 5.0 * r, np.where(r < 0.4, 2.0 - 5.0 * r, 0.0))
+
+
+def _gresho_vphi(tr: Trajectory, frame: int = -1):
+    x, v = tr.position[frame], tr.velocity[frame]
+    r = np.hypot(x[:, 0], x[:, 1])
+    vphi = np.where(r > 0.0, (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0]) / np.where(r > 0.0, r, 1.0), 0.0)
+    return r, vphi
+
+
+#: the Gresho case's tolerance at 50 x 50 particles and where it comes from
+GRESHO_TOLERANCE = 0.0574
+GRESHO_SOURCE = ("PySPH 1.0b2's best scheme on the same 50 x 50 lattice and metric (benchmarks/pysph_gresho.py): "
+                 "ADKE 0.0574; PSPH 0.0662, TSPH 0.0680, GSPH 0.138, MPM 0.166, MAGMA2 stopped in its first steps")
+#: the Gresho case's radial bins for the profile: 25 rings over r < 0.5
+GRESHO_BINS = np.linspace(0.0, 0.5, 26)
+
+
+def gresho_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
+    """Mean |v_phi - v_exact(r)| over the particles with r < 0.5 at the last frame
+    (the vortex is steady: the exact solution is the start); also the same over
+    25 rings (the profile without the particle noise), the ring of the highest
+    mean v_phi (exact 1 at r = 0.2), the run's relative energy drift and the
+    largest per-particle alpha of a viscosity switch after t = 0.1."""
+    r, vphi = _gresho_vphi(tr)
+    sel = r < 0.5
+    err = float(np.mean(np.abs(vphi - gresho_velocity(r))[sel]))
+    ring = np.digitize(r[sel], GRESHO_BINS) - 1
+    rb = np.array([r[sel][ring == b].mean() for b in range(len(GRESHO_BINS) - 1)])
+    vb = np.array([vphi[sel][ring == b].mean() for b in range(len(GRESHO_BINS) - 1)])
+    obs = tr.observables
+    etot = obs["thermal_energy"] + obs["kinetic_energy"]
+    d = {"L1_rings": float(np.mean(np.abs(vb - gresho_velocity(rb)))), "peak_velocity": float(vb.max()),
+         "peak_radius": float(rb[int(np.argmax(vb))]), "energy_drift": float((etot[-1] - etot[0]) / etot[0]),
+         "time": float(tr.time[-1])}
+    if "viscosity_alpha" in tr.fields:
+        late = np.asarray(tr.time) > 0.1
+        if late.any():
+            d["alpha_max_after_0.1"] = float(np.max(tr.fields["viscosity_alpha"][late]))
+    if "internal_energy" in tr.fields:
+        d["min_internal_energy"] = float(np.min(tr.fields["internal_energy"]))
+    return err, d
+
+
+def gresho_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
+    plt = pyplot()
+    err, det = gresho_error(tr, cfg)
+    r, vphi = _gresho_vphi(tr)
+    r0, v0 = _gresho_vphi(tr, 0)
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    axs[0].plot(r, vphi, ".", ms=1.5, color="0.6", label=f"particles, t = {det['time']:.3g}")
+    rr = np.linspace(0.0, 0.5, 501)
+    axs[0].plot(rr, gresho_velocity(rr), "-", color="k", lw=1, label="exact (steady)")
+    ring = np.digitize(r, GRESHO_BINS) - 1
+    ok = (ring >= 0) & (ring < len(GRESHO_BINS) - 1)
+    rb = [r[ok][ring[ok] == b].mean() for b in range(len(GRESHO_BINS) - 1)]
+    vb = [vphi[ok][ring[ok] == b].mean() for b in range(len(GRESHO_BINS) - 1)]
+    axs[0].plot(rb, vb, "o-", ms=3, color="tab:red", label="ring means")
+    axs[0].set_xlim(0.0, 0.5)
+    axs[0].set_xlabel("r")
+    axs[0].set_ylabel("azimuthal velocity")
+    axs[0].legend(fontsize=8)
+    x = tr.position[-1]
+    sc = axs[1].scatter(x[:, 0], x[:, 1], c=vphi, s=2, cmap="viridis", vmin=0.0, vmax=1.0)
+    axs[1].set_aspect("equal")
+    fig.colorbar(sc, ax=axs[1], label="azimuthal velocity")
+    fig.suptitle(f"Gresho-Chan vortex at t = {det['time']:.3g}: mean |v_phi - v_exact| = {err:.4f}, "
+                 f"peak {det['peak_velocity']:.3f} (exact 1)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -710,6 +804,13 @@ CASES: dict[str, Case] = {c.name: c for c in (
          "the target at 100 x 100 particles; also the azimuthally averaged peak density at least 80 % of "
          "(gamma+1)/(gamma-1) (PySPH 1.0b2's MPM on the same work: 62 %)", sedov_error, sedov_figure,
          spacings=(0.02, 0.01, 0.005), reference="Sedov-Taylor similarity solution"),
+    Case("gresho", "mean |v_phi - v_exact| over r < 0.5 at t = 1", GRESHO_TOLERANCE,
+         GRESHO_SOURCE, gresho_error, gresho_figure, spacings=(0.02, 0.01, 0.005),
+         reference="Gresho-Chan vortex (steady)"),
+    Case("sedov_3d", "relative error of the shock radius", 0.02,
+         "as the 2D case, at 30^3 particles; also the spherically averaged peak density at least 80 % of "
+         "(gamma+1)/(gamma-1)", sedov_error, sedov_figure,
+         spacings=(1.0 / 20.0, 1.0 / 30.0, 1.0 / 40.0), reference="Sedov-Taylor similarity solution"),
     Case("sod", "L1 density error, x in [-0.4, 0.4]", 0.003,
          "target at 400 particles in the left half [-0.5, 0] (dx = 0.00125)",
          sod_error, sod_figure, spacings=(0.005, 0.0025, 0.00125, 0.000625), reference="exact Riemann solution"),

@@ -142,6 +142,23 @@ def test_cullen_dehnen_switch_sources_only_where_the_flow_starts_to_converge(tmp
     assert alpha[-1][(x > contact + 0.02) & (x < shock - 0.08)].max() < 0.2
 
 
+def test_cullen_dehnen_run_stopped_and_resumed_is_bit_for_bit(tmp_path):
+    """The switch keeps alpha and the last div u in the state: a run stopped
+    mid-way (at a checkpoint) and resumed writes the frames of one that never
+    stopped, bit for bit."""
+    from sphrun.runner import resume
+
+    sw = {"kind": "cullen_dehnen", "alpha_min": 0.05, "decay": 0.2}
+    cfg = tube({"density": 1.0, "pressure": 1.0}, {"density": 0.125, "pressure": 0.1}, end=0.1,
+               physics={"artificial_viscosity": {"alpha": 1.0, "beta": 2.0, "switch": sw}})
+    full = sphrun.run(cfg, tmp_path / "full")
+    part = sphrun.run(cfg, tmp_path / "part", max_steps=full.steps // 2)
+    assert full.status == "completed" and part.steps == full.steps // 2
+    assert resume(part.outdir).status == "completed"
+    for name in ("position", "velocity", "density", "internal_energy", "viscosity_alpha"):
+        assert np.array_equal(_frames(full.outdir, name), _frames(part.outdir, name)), name
+
+
 def test_cullen_dehnen_alpha_rises_at_once_and_decays_at_its_rate():
     """The update rule itself (pairs.cullen_dehnen_alpha): a compression that starts
     raises alpha to alpha_loc in one step; with no source alpha decays as

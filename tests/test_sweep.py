@@ -116,7 +116,7 @@ def test_bad_metric_is_caught_before_anything_runs(tmp_path):
     assert not (tmp_path / "res").exists()
 
 
-@pytest.mark.parametrize("name", ["sod_resolution_cfl", "cost_scaling", "dam_break"])
+@pytest.mark.parametrize("name", ["sod_resolution_cfl", "cost_scaling", "dam_break", "gresho_options"])
 def test_shipped_sweeps_expand_and_validate(name):
     sw = S.load_sweep(ROOT / "configs" / "sweeps" / f"{name}.yaml")
     assert sw.runs and len({r.folder for r in sw.runs}) == len(sw.runs)
@@ -125,6 +125,10 @@ def test_shipped_sweeps_expand_and_validate(name):
         S.check_metric(sw)
     elif name == "dam_break":
         assert len(sw.runs) == 12 and sw.metric == "dam_break"
+        S.check_metric(sw)
+    elif name == "gresho_options":
+        assert len(sw.runs) == 12 and sw.metric == "gresho"
+        assert {r.particles for r in sw.runs} == {2500, 10000}
         S.check_metric(sw)
     else:
         n = {d: sorted(r.particles for r in sw.runs if r.dimension == d) for d in (2, 3)}

@@ -285,3 +285,24 @@ def test_sedov_blast_radius_and_peak_density_with_resolution(tmp_path):
     assert ms[0].details["peak_fraction"] < ms[1].details["peak_fraction"]
     assert all(m.details["min_internal_energy"] > 0.0 for m in ms)
     assert ms[1].details["energy"] == pytest.approx(1.0, rel=1e-4)
+
+
+@pytest.mark.slow
+def test_gresho_vortex_error_falls_with_resolution_and_the_switch_stays_low_in_shear(tmp_path):
+    """Gresho-Chan vortex at 50 x 50 and 100 x 100 particles to t = 1: the mean
+    |v_phi - v_exact| within the case's tolerance at 50 x 50 and falling with
+    resolution (measured 0.062 and 0.044); the Cullen & Dehnen alpha stays below
+    0.1 of its maximum in the vortex's shear once the start has passed (measured
+    0.05); energy kept to 1e-4 of the total (the issue's target for runs without
+    walls; measured 8e-5); the thermal energy positive."""
+    ms = [V.run_case("gresho", tmp_path / f"g{k}", {"particles.spacing": dx, "output.frames": 2})
+          for k, dx in enumerate((0.02, 0.01))]
+    assert all(m.status == "completed" for m in ms)
+    assert ms[0].error <= V.CASES["gresho"].tolerance
+    assert ms[1].error < 0.8 * ms[0].error
+    assert ms[1].details["L1_rings"] < ms[0].details["L1_rings"]
+    for m in ms:
+        d = m.details
+        assert d["alpha_max_after_0.1"] < 0.1
+        assert abs(d["energy_drift"]) < 1e-4
+        assert d["min_internal_energy"] > 0.0

@@ -8,7 +8,7 @@
 # 0.3175 at t = 0.1, behind it the density jump (gamma + 1)/(gamma - 1) = 6
 # falling to 0 at the centre.  What to look at: the ring's radius and the
 # azimuthally averaged peak density against the exact ones (sphrun.validation).
-# Measured here: radius -0.8 %, peak 73 % of exact at 100 x 100 (-2.4 %, 60 %
+# Measured here: radius -1.5 %, peak 73 % of exact at 100 x 100 (-1.6 %, 60 %
 # at 50 x 50) with this scheme (lagged h, the asymmetric energy equation,
 # constant alpha); eq. 16's symmetric form drives a particle's energy below 0
 # at 50 x 50; grad-h terms give 63 %, with conductivity and the viscosity switch
