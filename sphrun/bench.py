@@ -172,3 +172,48 @@ def plot_scaling(results: list[BenchResult], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def cores() -> int:
+    from .threads import _cores
+    return _cores()
+
+
+#: the longest a busy process of ``busy_comparison`` lives, whatever happens to sphrun [s]
+BUSY_LIMIT = 900.0
+
+
+def busy_comparison(n_busy: int, quick: bool = False, cell_size: str = "auto",
+                    precision: str = "float64") -> list[BenchResult]:
+    """The standard scenes with ``n_busy`` CPU-bound processes of this benchmark's
+    own on the cores (each ends itself after BUSY_LIMIT seconds, and is killed
+    when the benchmark ends), at three thread counts: all of numba's, one, and
+    the count a run picks for the load (sphrun.threads.ThreadGovernor, after a
+    one-second look).  The scene names carry the mode."""
+    import subprocess
+    import sys
+
+    from .threads import ThreadGovernor
+
+    cap = numba.get_num_threads()
+    spin = f"import time\nt = time.time() + {BUSY_LIMIT}\nwhile time.time() < t:\n    pass\n"
+    procs = [subprocess.Popen([sys.executable, "-c", spin]) for _ in range(n_busy)]
+    out: list[BenchResult] = []
+    try:
+        time.sleep(0.5)
+        gov = ThreadGovernor(interval=0.0)
+        time.sleep(1.0)
+        auto = gov.update(force=True)
+        gov.restore()
+        for label, n in ((f"{cap} threads", cap), ("1 thread", 1), (f"auto: {auto}", auto)):
+            numba.set_num_threads(n)
+            for r in standard(quick, cell_size, precision):
+                r.scene = f"{r.scene} ({label})"
+                out.append(r)
+    finally:
+        numba.set_num_threads(cap)
+        for p in procs:
+            p.kill()
+        for p in procs:
+            p.wait()
+    return out

@@ -107,6 +107,16 @@ def _progress(quiet: bool) -> Progress:
     )
 
 
+def _threads_note(t: dict) -> str:
+    """The thread count of a run, and where other work on the cores lowered it."""
+    if not t:
+        return ""
+    if t["lowest"] < t["cap"]:
+        return (f"   threads {t['cap']}, down to {t['lowest']} while other work held the cores "
+                "(set run.threads to fix the count)")
+    return f"   threads {t['cap']}"
+
+
 def _summary(r) -> None:
     colour = {"completed": "green", "unstable": "red", "interrupted": "yellow"}.get(r.status, "red")
     lines = [
@@ -115,7 +125,7 @@ def _summary(r) -> None:
         f"particles     {r.particles:,}   mean neighbours {r.mean_neighbours:.1f}",
         f"steps         {r.steps:,}   simulated time {r.time:.6g} s",
         f"wall time     {r.wall_time:.2f} s   (engine set-up + first evaluation {r.compile_time:.2f} s)",
-        f"speed         {r.particle_steps_per_second:,.0f} particle-steps/s",
+        f"speed         {r.particle_steps_per_second:,.0f} particle-steps/s" + _threads_note(r.threads),
         f"max CFL       {r.max_cfl:.3g}  (u_max dt / dx, bound {r.cfl_bound:g})",
         "dt limits     " + ", ".join(f"{k} {v}" for k, v in r.limit_counts.items()),
         f"energy drift  {r.energy_drift:+.3e}  (dE = {r.energy_change:+.4g} J)",
@@ -420,6 +430,10 @@ def bench(
                                   help="auto (h in 3D, else 2h), support (2h) or half_support (h)"),
     precision: str = typer.Option("float64", "--precision", help="float64 or float32 particle arrays"),
     csv_path: Path = typer.Option(Path("results/bench/bench.csv"), "--csv", help="where to write the table"),
+    busy: Optional[int] = typer.Option(None, "--busy", min=0, max=64,
+                                       help="start this many CPU-bound processes of its own (0: none) and "
+                                            "compare the thread counts: all threads, one, and the count a "
+                                            "run picks for the load"),
 ):
     """Engine speed: us per particle-step, ns per neighbour pair, bytes per particle."""
     import numba
@@ -433,16 +447,21 @@ def bench(
     if threads:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     out.print(f"machine: {B.machine()}; numba threads {numba.get_num_threads()}; {precision}; cell size {cell_size}")
-    if scaling:
+    if busy is not None and scaling:
+        raise _fail(SphrunError("--busy: compares thread counts on the standard scenes; not with --scaling"))
+    if busy is not None:
+        out.print(f"{busy} busy process(es) of its own on {B.cores()} core(s)")
+        results = B.busy_comparison(busy, quick, cell_size, precision)
+    elif scaling:
         sizes2 = [1000, 10_000, 100_000, 1_000_000] if not quick else [500, 2000]
         sizes3 = [1000, 10_000, 100_000, 300_000] if not quick else [500, 2000]
         results = B.scaling(2, sizes2, cell_size, precision) + B.scaling(3, sizes3, cell_size, precision)
     else:
         results = B.standard(quick, cell_size, precision)
-    out.print(f"{'scene':18s} {'particles':>10s} {'neigh':>6s} {'us/p-step':>10s} {'ns/pair':>8s} "
+    out.print(f"{'scene':30s} {'particles':>10s} {'neigh':>6s} {'us/p-step':>10s} {'ns/pair':>8s} "
               f"{'steps/s':>9s} {'B/particle':>10s} {'rebuilds':>8s}")
     for r in results:
-        out.print(f"{r.scene:18s} {r.particles:10,d} {r.neighbours:6.1f} {r.us_per_particle_step:10.3f} "
+        out.print(f"{r.scene:30s} {r.particles:10,d} {r.neighbours:6.1f} {r.us_per_particle_step:10.3f} "
                   f"{r.ns_per_pair:8.2f} {r.steps_per_second:9.1f} {r.bytes_per_particle:10d} "
                   f"{r.list_rebuilds:8.0%}")
     B.write_csv(results, csv_path)

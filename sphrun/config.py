@@ -465,7 +465,8 @@ class Checks(_Strict):
 
 
 class Run(_Strict):
-    threads: Optional[int] = Field(None, ge=1, description="numba threads; default all cores")
+    threads: Optional[int] = Field(None, ge=1, description="numba threads; default the cores other work "
+                                                           "leaves free, looked at while the run goes on")
     precision: Literal["float64", "float32"] = Field(
         "float64", description="particle arrays in float64 or float32 (half the memory traffic; sums, "
                                "parameters and observables stay float64)")

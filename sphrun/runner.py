@@ -40,6 +40,7 @@ from .errors import OutputError, SphrunError
 from .io import TrajectoryWriter
 from .probes import ProbeSampler, Schedule, check_probes
 from .scenes import build_particles, check_memory, count_particles
+from .threads import ThreadGovernor
 from .verdict import energy_drift
 
 EXIT_CODES = {"completed": 0, "unstable": 3, "interrupted": 130, "failed": 1}
@@ -84,6 +85,7 @@ class RunResult:
     compile_time: float = 0.0   # wall time of engine set-up and the first rate evaluation
     warnings: list[str] = field(default_factory=list)
     probes: dict[str, int] = field(default_factory=dict)  # samples of each probe in the file
+    threads: dict = field(default_factory=dict)  # numba threads: cap, lowest used, changes (sphrun.threads)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -238,8 +240,6 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
         on_warning: Optional[Callable[[str], None]] = None,
         chunk_seconds: float = 0.2) -> RunResult:
     """Run a scene and write its results into ``outdir``."""
-    import numba
-
     t_wall0 = _time.perf_counter()
     outdir = Path(outdir)
     pl = plan(cfg, source)
@@ -247,8 +247,7 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
     check_memory(pl.particles, pl.bytes_per_particle + 64, source)
     particles = build_particles(cfg, source)
     prepare_outdir(outdir, overwrite)
-    if cfg.run.threads is not None:
-        numba.set_num_threads(min(cfg.run.threads, numba.config.NUMBA_NUM_THREADS))
+    governor = ThreadGovernor(cfg.run.threads)  # run.threads, or the free cores; its first look spans the set-up
     cfg_text = C.dump_config(cfg)
     (outdir / "config.yaml").write_text(cfg_text)
 
@@ -298,7 +297,7 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
         initial = ("unstable", f"initial state: {L.STATUS_NAMES[rep.status]}",
                    {"step": 0, "time": 0.0, "particles": [int(sim.ids[rep.particle])]})
     return _drive(cfg, sim, writer, outdir, rep.obs, t_wall0, compile_time, max_steps, on_progress,
-                  chunk_seconds, initial, warnings, sampler)
+                  chunk_seconds, initial, warnings, sampler, governor)
 
 
 def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
@@ -327,6 +326,7 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
     source = str(run_dir / "config.yaml")
     try:
         cfg = C.parse_config(yaml.safe_load(cfg_text), source)
+        governor = ThreadGovernor(cfg.run.threads)
         sim = Simulation(cfg, build_particles(cfg, source), source=source)
         t0 = _time.perf_counter()
         sim.initialize()
@@ -343,17 +343,22 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
         raise
     writer.set_status("running", f"resumed at step {sim.step}, t = {sim.time:.6g} s")
     return _drive(cfg, sim, writer, run_dir, obs_before, t_wall0, compile_time, max_steps, on_progress,
-                  chunk_seconds, None, [], sampler)
+                  chunk_seconds, None, [], sampler, governor)
 
 
 def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_before: np.ndarray,
            t_wall0: float, compile_time: float, max_steps, on_progress, chunk_seconds, initial,
-           warnings: list[str], sampler: Optional[ProbeSampler] = None) -> RunResult:
+           warnings: list[str], sampler: Optional[ProbeSampler] = None,
+           governor: Optional[ThreadGovernor] = None) -> RunResult:
     """The run loop: chunks of compiled steps between frames, checks, signals, summary.
 
     Each chunk stops at the next frame time or the next probe time, whichever
     comes first (the engine stops at the first step at or past it: the steps are
-    the same with or without probes)."""
+    the same with or without probes).  Before each chunk the governor may change
+    the thread count to the cores other work leaves free (sphrun.threads); the
+    steps are the same with any count."""
+    if governor is None:
+        governor = ThreadGovernor(cfg.run.threads)
     t_end = cfg.time.end
     step_limit = min(x for x in (max_steps, cfg.time.max_steps, 2**62) if x is not None)
     frame_times = [t_end * k / cfg.output.frames for k in range(1, cfg.output.frames + 1)]
@@ -383,6 +388,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
                     fi += 1
                 good = sim.frame()
                 good_step, good_time = sim.step, sim.time
+                governor.update(force=sim.step == step0)
                 tc = _time.perf_counter()
                 rep = sim.advance(min(frame_times[fi], schedule.next_time()), min(chunk, step_limit - sim.step))
                 elapsed = _time.perf_counter() - tc
@@ -431,6 +437,8 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     except BaseException as exc:
         _mark_failed(writer, exc, sim)
         raise
+    finally:
+        governor.restore()
     obs = np.concatenate(obs_all)
     drift, de, dp, rdev = _energy_metrics(obs)
     counts = np.bincount(obs[1:, L.O_LIMIT].astype(int), minlength=len(L.LIMIT_NAMES)) if len(obs) > 1 \
@@ -456,7 +464,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
         mean_neighbours=float(np.mean(obs[:, L.O_NEIGHBOURS])),
         limit_counts={L.LIMIT_NAMES[k]: int(c) for k, c in enumerate(counts) if c},
         failed_step=failed["step"], failed_time=failed["time"], failed_particles=failed["particles"],
-        compile_time=compile_time, warnings=warnings, probes=writer.probe_counts(),
+        compile_time=compile_time, warnings=warnings, probes=writer.probe_counts(), threads=governor.summary(),
     )
     writer.set_status(status, reason, failed["step"] if failed["step"] is not None else sim.step,
                       failed["time"] if failed["time"] is not None else sim.time,
