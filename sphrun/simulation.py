@@ -24,6 +24,7 @@ from .engine.build import engine_module
 from .engine.kernels import SUPPORT
 from .engine.state import GridArrays, Pushes, Scratch, State
 from .engine.terms import ARRAY, EngineSpec, Params, _lookup, pack_params, switches_of
+from .errors import ConfigError
 from .neighbours import make_grid
 from .scenes import ParticleSet
 
@@ -108,6 +109,29 @@ class StepReport:
     obs: np.ndarray  # (steps, N_OBS)
 
 
+def _grid(cfg: C.SceneConfig, prm, n: int, source: str):
+    """The neighbour search's cell grid (sphrun.neighbours.make_grid): cells of the
+    largest support 2 h_max plus the list's skin.  A periodic axis needs three
+    cells (five with cells of h) so no particle meets two images of another."""
+    reach = C.grid_reach(cfg)
+    radius = SUPPORT * prm.h_max + prm.skin
+    try:
+        return make_grid(cfg.domain.lo, cfg.domain.hi, radius, max_cells=max(8 * n, 1 << 16) * reach ** cfg.dimension,
+                         reach=reach, periodic=cfg.domain.periodic)
+    except ValueError as exc:
+        need = (2 * reach + 1) * radius / reach
+        axis = next((k for k, per in enumerate(cfg.domain.periodic or []) if per and
+                     cfg.domain.hi[k] - cfg.domain.lo[k] < need), None)
+        if axis is None:  # the grid was coarsened to bound its memory
+            raise ConfigError(source, "domain.periodic", f"{exc} (the grid was coarsened to bound its memory: "
+                              "a smaller domain or fewer cells along the other axes)") from None
+        raise ConfigError(source, "domain.periodic",
+                          f"periodic axis {'xyz'[axis]} is {cfg.domain.hi[axis] - cfg.domain.lo[axis]:g} m long; "
+                          f"the neighbour search needs at least {need:.4g} m ({2 * reach + 1} cells of "
+                          f"2 h_max + skin = {radius:.4g} m{' / 2' if reach == 2 else ''}): lengthen the "
+                          "domain or lower kernel.hdx / kernel.h_max") from None
+
+
 class Simulation:
     """State and compiled engine of one run."""
 
@@ -116,6 +140,7 @@ class Simulation:
         self.cfg = cfg
         self.walls = walls if walls is not None else build_walls(cfg, source)
         self.spec, self.params, self.X = engine_inputs(cfg, particles)
+        self.grid = _grid(cfg, self.params, particles.n, source)  # before the compile: a bad scene fails at once
         self.engine = engine_module(self.spec)
         sp = self.spec
         d = cfg.dimension
@@ -148,10 +173,6 @@ class Simulation:
         self.h = prm.h
         self.h_max = prm.h_max
         self.skin = prm.skin
-        reach = C.grid_reach(cfg)
-        self.grid = make_grid(cfg.domain.lo, cfg.domain.hi, SUPPORT * self.h_max + self.skin,
-                              max_cells=max(8 * n, 1 << 16) * reach**d,
-                              reach=reach, periodic=cfg.domain.periodic)
         g = self.grid
         self.G = GridArrays(g.lo, np.asarray(cfg.domain.hi, np.float64), g.inv_cell, g.ncell,
                             np.zeros(g.total + 1, np.int64), np.zeros(g.total, np.int64), np.zeros(n, np.int64))

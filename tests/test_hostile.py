@@ -548,3 +548,15 @@ def test_a_time_step_that_cannot_reach_the_end_stops_the_run(tmp_path, change):
     assert "time step too small to reach the end" in r.output
     tr = sphrun.load(tmp_path / "out")
     assert tr.status == "unstable" and tr.status_step <= 2
+
+
+def test_a_periodic_axis_too_short_for_the_neighbour_search_is_refused_before_compiling(tmp_path):
+    """A periodic box that holds three kernel supports of the start's h but not
+    three cells of 2 h_max + skin (adaptive h, whose cap is twice the start's h):
+    one line naming domain.periodic, the lengths and what to change, exit 2."""
+    f = tmp_path / "p.yaml"
+    f.write_text(_scene_text(domain={"lo": [0.0, 0.0], "hi": [1.0, 1.0], "periodic": [True, True]},
+                             particles={"spacing": 0.05, "blocks": [{"kind": "lattice", "lo": [0, 0], "hi": [1, 1]}]},
+                             kernel={"hdx": 2.5, "adaptive": True}))  # 3 supports of h fit, 3 cells of h_max do not
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]), str(f), "domain.periodic",
+             "periodic axis x is 1 m long", "kernel.h_max")
