@@ -17,6 +17,18 @@ from conftest import cfg_of, scene
 SPIN = "import time\nt = time.time() + 60\nwhile time.time() < t:\n    pass\n"
 
 
+@pytest.fixture
+def two_threads():
+    """numba at two threads for the test (an earlier test in the process may have
+    left it at one: a serial sweep sets its worker's count), given back after."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs NUMBA_NUM_THREADS >= 2")
+    old = numba.get_num_threads()
+    numba.set_num_threads(2)
+    yield 2
+    numba.set_num_threads(old)
+
+
 @pytest.mark.parametrize("others, cores, cap, expected", [
     (0.0, 2, 2, 2), (0.3, 2, 2, 2), (0.6, 2, 2, 1), (1.0, 2, 2, 1), (2.0, 2, 2, 1), (5.0, 2, 2, 1),
     (0.0, 8, 4, 4), (3.0, 8, 8, 5), (0.0, 1, 1, 1),
@@ -25,13 +37,11 @@ def test_threads_for_counts_the_free_cores(others, cores, cap, expected):
     assert threads_for(others, cores, cap) == expected
 
 
-def test_busy_processes_lower_the_count_and_it_is_given_back():
+def test_busy_processes_lower_the_count_and_it_is_given_back(two_threads):
     """Two CPU-bound processes on the cores: the governor measures about two busy
     cores of others (its own CPU time left out) and goes down to one thread;
     restore() gives numba back the count it started with."""
     cap = numba.get_num_threads()
-    if cap < 2:
-        pytest.skip("needs numba with two threads or more")
     busy = max(2, ThreadGovernor().cores)
     procs = [subprocess.Popen([sys.executable, "-c", SPIN]) for _ in range(busy)]
     try:
@@ -49,7 +59,7 @@ def test_busy_processes_lower_the_count_and_it_is_given_back():
             p.wait()
 
 
-def test_a_scene_that_sets_its_threads_keeps_them(tmp_path):
+def test_a_scene_that_sets_its_threads_keeps_them(tmp_path, two_threads):
     """run.threads fixes the count: no adaptation, and the summary says so; the
     frames are those of a run with the other count (results do not depend on it)."""
     base = scene(2, time__end=0.02, output__frames=2)
@@ -58,6 +68,6 @@ def test_a_scene_that_sets_its_threads_keeps_them(tmp_path):
     assert numba.get_num_threads() == cap   # given back after the run
     free = sphrun.run(cfg_of(base), tmp_path / "free")
     assert one.threads["adaptive"] is False and one.threads["cap"] == one.threads["lowest"] == 1
-    assert free.threads["cap"] == cap
+    assert free.threads["cap"] == cap == 2
     a, b = sphrun.load(one.outdir), sphrun.load(free.outdir)
     assert (a.position[-1] == b.position[-1]).all() and (a.density[-1] == b.density[-1]).all()
