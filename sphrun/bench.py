@@ -174,11 +174,6 @@ def plot_scaling(results: list[BenchResult], path: Path) -> None:
     plt.close(fig)
 
 
-def cores() -> int:
-    from .threads import _cores
-    return _cores()
-
-
 #: the longest a busy process of ``busy_comparison`` lives, whatever happens to sphrun [s]
 BUSY_LIMIT = 900.0
 

@@ -450,7 +450,9 @@ def bench(
     if busy is not None and scaling:
         raise _fail(SphrunError("--busy: compares thread counts on the standard scenes; not with --scaling"))
     if busy is not None:
-        out.print(f"{busy} busy process(es) of its own on {B.cores()} core(s)")
+        from .threads import cores
+
+        out.print(f"{busy} busy process(es) of its own on {cores()} core(s)")
         results = B.busy_comparison(busy, quick, cell_size, precision)
     elif scaling:
         sizes2 = [1000, 10_000, 100_000, 1_000_000] if not quick else [500, 2000]

@@ -348,8 +348,7 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
 
 def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_before: np.ndarray,
            t_wall0: float, compile_time: float, max_steps, on_progress, chunk_seconds, initial,
-           warnings: list[str], sampler: Optional[ProbeSampler] = None,
-           governor: Optional[ThreadGovernor] = None) -> RunResult:
+           warnings: list[str], sampler: Optional[ProbeSampler], governor: ThreadGovernor) -> RunResult:
     """The run loop: chunks of compiled steps between frames, checks, signals, summary.
 
     Each chunk stops at the next frame time or the next probe time, whichever
@@ -357,8 +356,6 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     the same with or without probes).  Before each chunk the governor may change
     the thread count to the cores other work leaves free (sphrun.threads); the
     steps are the same with any count."""
-    if governor is None:
-        governor = ThreadGovernor(cfg.run.threads)
     t_end = cfg.time.end
     step_limit = min(x for x in (max_steps, cfg.time.max_steps, 2**62) if x is not None)
     frame_times = [t_end * k / cfg.output.frames for k in range(1, cfg.output.frames + 1)]

@@ -23,7 +23,7 @@ from .engine import codes as L
 from .engine.build import engine_module
 from .engine.kernels import SUPPORT
 from .engine.state import GridArrays, Pushes, Scratch, State
-from .engine.terms import ARRAY, EngineSpec, Params, _lookup, pack_params, switches_of
+from .engine.terms import ARRAY, AV_SWITCH_CD, EngineSpec, Params, _lookup, pack_params, switches_of
 from .errors import ConfigError
 from .neighbours import make_grid
 from .scenes import ParticleSet
@@ -158,7 +158,7 @@ class Simulation:
             st["T"] = particles.temperature.astype(f8).copy()
         if sp.carries("al"):  # Morris & Monaghan's alpha starts at its maximum (it rises over a few
             av = cfg.physics.artificial_viscosity  # steps); Cullen & Dehnen's at its floor (it rises at once)
-            start = av.switch.alpha_min if av.switch.kind == "cullen_dehnen" else av.alpha
+            start = av.switch.alpha_min if sp.av_switch == AV_SWITCH_CD else av.alpha
             st["al"] = np.full(n, start, dtype=f8)
         st["m"] = particles.mass.astype(f8).copy()
         st["ids"] = np.arange(n, dtype=np.int64)

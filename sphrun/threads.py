@@ -47,7 +47,8 @@ def _own() -> float:
     return t.user + t.system
 
 
-def _cores() -> int:
+def cores() -> int:
+    """The cores this process may run on."""
     try:
         return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
@@ -79,7 +80,7 @@ class ThreadGovernor:
         if fixed is not None:
             numba.set_num_threads(min(fixed, numba.config.NUMBA_NUM_THREADS))
         self.cap = numba.get_num_threads()
-        self.cores = _cores()
+        self.cores = cores()
         self.interval = interval
         self.adaptive = fixed is None and _machine_busy() is not None
         self.current = self.cap

@@ -333,6 +333,13 @@ GRESHO_SOURCE = ("PySPH 1.0b2's best scheme on the same 50 x 50 lattice and metr
 GRESHO_BINS = np.linspace(0.0, 0.5, 26)
 
 
+def _gresho_rings(r, vphi):
+    """(mean r, mean v_phi) of the particles in each ring of GRESHO_BINS."""
+    ring = np.digitize(r, GRESHO_BINS) - 1
+    rings = range(len(GRESHO_BINS) - 1)
+    return (np.array([r[ring == b].mean() for b in rings]), np.array([vphi[ring == b].mean() for b in rings]))
+
+
 def gresho_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     """Mean |v_phi - v_exact(r)| over the particles with r < 0.5 at the last frame
     (the vortex is steady: the exact solution is the start); also the same over
@@ -342,9 +349,7 @@ def gresho_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     r, vphi = _gresho_vphi(tr)
     sel = r < 0.5
     err = float(np.mean(np.abs(vphi - gresho_velocity(r))[sel]))
-    ring = np.digitize(r[sel], GRESHO_BINS) - 1
-    rb = np.array([r[sel][ring == b].mean() for b in range(len(GRESHO_BINS) - 1)])
-    vb = np.array([vphi[sel][ring == b].mean() for b in range(len(GRESHO_BINS) - 1)])
+    rb, vb = _gresho_rings(r[sel], vphi[sel])
     obs = tr.observables
     etot = obs["thermal_energy"] + obs["kinetic_energy"]
     d = {"L1_rings": float(np.mean(np.abs(vb - gresho_velocity(rb)))), "peak_velocity": float(vb.max()),
@@ -363,16 +368,11 @@ def gresho_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     plt = pyplot()
     err, det = gresho_error(tr, cfg)
     r, vphi = _gresho_vphi(tr)
-    r0, v0 = _gresho_vphi(tr, 0)
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
     axs[0].plot(r, vphi, ".", ms=1.5, color="0.6", label=f"particles, t = {det['time']:.3g}")
     rr = np.linspace(0.0, 0.5, 501)
     axs[0].plot(rr, gresho_velocity(rr), "-", color="k", lw=1, label="exact (steady)")
-    ring = np.digitize(r, GRESHO_BINS) - 1
-    ok = (ring >= 0) & (ring < len(GRESHO_BINS) - 1)
-    rb = [r[ok][ring[ok] == b].mean() for b in range(len(GRESHO_BINS) - 1)]
-    vb = [vphi[ok][ring[ok] == b].mean() for b in range(len(GRESHO_BINS) - 1)]
-    axs[0].plot(rb, vb, "o-", ms=3, color="tab:red", label="ring means")
+    axs[0].plot(*_gresho_rings(r, vphi), "o-", ms=3, color="tab:red", label="ring means")
     axs[0].set_xlim(0.0, 0.5)
     axs[0].set_xlabel("r")
     axs[0].set_ylabel("azimuthal velocity")

@@ -10,12 +10,13 @@ import sphrun
 from sphrun.config import parse_config
 from sphrun.errors import ConfigError
 from sphrun.engine import pairs
-from sphrun.riemann import State, star_state
+from sphrun.riemann import State, shock_speed, star_state
 from sphrun.scenes import build_particles
 
 from conftest import cfg_of
 
 GAMMA = 1.4
+SOD_LEFT, SOD_RIGHT = State(1.0, 0.0, 1.0), State(0.125, 0.0, 0.1)   # Sod's states (rho, u, p)
 
 
 def tube(left, right, dx=0.005, end=0.1, factor=1.0, periodic=False, physics=None, checks=None):
@@ -108,9 +109,8 @@ def test_viscosity_switch_decays_in_smooth_flow_and_rises_in_the_shock(tmp_path)
     tau = h / (sw["decay"] * np.sqrt(GAMMA * 1.0 / 1.0))
     expected = 0.9 * np.exp(-t / tau)
     assert np.allclose(alpha[-1][rest] - 0.1, expected, rtol=0.1)
-    star = star_state(State(1.0, 0.0, 1.0), State(0.125, 0.0, 0.1), GAMMA)
-    c_r = np.sqrt(GAMMA * 0.1 / 0.125)
-    shock = t * c_r * np.sqrt((GAMMA + 1) / (2 * GAMMA) * star.p / 0.1 + (GAMMA - 1) / (2 * GAMMA))
+    star = star_state(SOD_LEFT, SOD_RIGHT, GAMMA)
+    shock = t * shock_speed(SOD_RIGHT, star.p, GAMMA, +1.0)
     assert alpha[-1][np.abs(x - shock) < 0.03].max() > 0.35
     assert alpha[-1][(x > shock + 0.05) & (x < 0.9)].max() < 0.15
 
@@ -130,9 +130,8 @@ def test_cullen_dehnen_switch_sources_only_where_the_flow_starts_to_converge(tmp
     x, t = tr.position[-1][:, 0], float(tr.time[-1])
     alpha = _frames(res.outdir, "viscosity_alpha")
     assert np.all(alpha[0] == 0.05) and np.all((alpha >= 0.05) & (alpha <= 1.0))
-    star = star_state(State(1.0, 0.0, 1.0), State(0.125, 0.0, 0.1), GAMMA)
-    c_r = np.sqrt(GAMMA * 0.1 / 0.125)
-    shock = t * c_r * np.sqrt((GAMMA + 1) / (2 * GAMMA) * star.p / 0.1 + (GAMMA - 1) / (2 * GAMMA))
+    star = star_state(SOD_LEFT, SOD_RIGHT, GAMMA)
+    shock = t * shock_speed(SOD_RIGHT, star.p, GAMMA, +1.0)
     contact = star.u * t
     rest = ((x > -0.7) & (x < -0.3)) | ((x > shock + 0.05) & (x < 0.9))
     fan = (x > -0.25) & (x < -0.05)
