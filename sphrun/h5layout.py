@@ -7,15 +7,22 @@ name the file's parts through this module.  The layout is H5MD 1.1
 (https://www.nongnu.org/h5md/h5md.html)::
 
     /h5md                      version = [1, 1]; author/ (name), creator/ (name, version)
+        modules/units          version = [1, 0], system = "SI": every value's unit attribute
+                               is an SI unit string (m, s, kg m-3, ...)
     /particles/fluid
-        box                    dimension, boundary = ["none", ...], sphrun_origin (lower corner)
+        box                    dimension, boundary = ["none", ...], sphrun_origin (lower corner;
+                               H5MD has no box origin: positions are the scene's own)
             edges/{step,time,value}   domain lengths; step and time hard-linked to position's
-        position/{step,time,value}    value: [frames][N][D]  (m)
+        position/{step,time,value}    value: [frames][N][D]  (m); time in s
         velocity/ density/ pressure/ [internal_energy/] [temperature/]  (same step/time links)
         mass                   [N], time independent (kg)
+        species                [N] int32, time independent: 0 fluid, 1 boundary particle
     /observables/<name>/{step,time,value}   one entry per time step, step and time shared
                                by all; momentum/value is [steps][D]; dt_limit/value holds
                                integer codes, named by its attribute names
+    /xdmf                      vertices [N] (0 .. N-1); frame_<k>/<field>: HDF5 virtual
+                               datasets over frame k of each field, [N][3] for position and
+                               velocity, for the XDMF sidecar (sphrun.xdmf).  Not H5MD
     /parameters                config (resolved YAML text), terms, provenance attributes,
                                status attributes: status, status_reason, status_step,
                                status_time, status_particles
@@ -28,7 +35,9 @@ name the file's parts through this module.  The layout is H5MD 1.1
                                span, points, every, smoothing_length.  Not H5MD: the
                                samples of one probe share its own step/time
 
-Every field and observable has a ``unit`` attribute on its value (:data:`UNITS`).
+Every field, observable and time has a ``unit`` attribute (:data:`UNITS`,
+:data:`OBS_UNITS`); the strings H5MD defines (units, box boundary, author and
+creator) are fixed-length ASCII, as the specification recommends.
 """
 
 from __future__ import annotations
@@ -48,11 +57,15 @@ TERMS = "parameters/terms"
 SUMMARY = "parameters/summary"
 CHECKPOINT = "checkpoint"
 PROBES = "probes"
+UNITS_MODULE = "h5md/modules/units"
+SPECIES = "particles/fluid/species"
+XDMF = "xdmf"
+XDMF_VERTICES = "xdmf/vertices"
 
 #: members of every time series (a field, the box edges, an observable)
 STEP, TIME, VALUE = "step", "time", "value"
 #: the members of particles/fluid that are not per-frame fields
-NOT_FIELDS = ("box", "mass")
+NOT_FIELDS = ("box", "mass", "species")
 #: the field whose step and time every other field links to
 POSITION = "position"
 #: the observable of the total momentum ([steps][D]) and the integer one of the dt criterion
@@ -87,7 +100,14 @@ PROBE_H = "smoothing_length"         # the h of the interpolation [m]
 UNITS = {
     "position": "m", "velocity": "m s-1", "density": "kg m-3", "pressure": "Pa",
     "internal_energy": "J kg-1", "temperature": "K", "mass": "kg",
-    "viscosity_alpha": "1",
+    "viscosity_alpha": "1", "time": "s",
+}
+#: units of the per-step observables (sphrun.engine.codes.OBS_COLUMNS; momentum as one vector).
+#: In 1D and 2D, masses and energies are per unit area or length of the missing dimensions.
+OBS_UNITS = {
+    "dt": "s", "dt_limit": "1", "cfl": "1", "courant": "1", "kinetic_energy": "J", "thermal_energy": "J",
+    "potential_energy": "J", "momentum": "kg m s-1", "max_speed": "m s-1", "max_sound_speed": "m s-1",
+    "max_density_deviation": "1", "mean_neighbours": "1", "list_rebuilt": "1",
 }
 
 

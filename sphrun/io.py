@@ -4,7 +4,7 @@
 reopens one to resume it); :func:`load` reads it back as a :class:`Trajectory`.
 The file's layout (every group, dataset and attribute) is written down once,
 in :mod:`sphrun.h5layout`; the double-slot checkpoints are :mod:`sphrun.checkpoint`
-and the XDMF sidecar (``trajectory.xmf``) is :mod:`sphrun.xdmf`.
+and the XDMF sidecar (``trajectory.xdmf``) is :mod:`sphrun.xdmf`.
 
 Particles are written in their original id order.  Frames and observables are
 appended and flushed as the run goes, so a crash or a kill keeps everything
@@ -34,9 +34,30 @@ from . import h5layout as H
 from . import layout as L
 from . import probes as P
 from .h5layout import UNITS  # noqa: F401 - the units of the stored quantities, also read from here
-from .xdmf import write_xdmf, xdmf_text  # noqa: F401 - xdmf_text: the sidecar's text, also read from here
+from .xdmf import drop_frames_from, link_frame, write_xdmf, xdmf_text  # noqa: F401 - xdmf_text: also read from here
 
 _STR = h5py.string_dtype()
+
+
+def _ascii(text: str) -> np.bytes_:
+    """A fixed-length ASCII string (H5MD's recommendation for the strings it defines)."""
+    return np.bytes_(text.encode("ascii"))
+
+
+def _ascii_array(items) -> np.ndarray:
+    """An array of fixed-length ASCII strings."""
+    items = [str(i).encode("ascii") for i in items]
+    return np.array(items, dtype=f"S{max([len(i) for i in items] + [1])}")
+
+
+def _static_arrays(f: h5py.File, n: int, fluid: int) -> None:
+    """The time-independent arrays a reader wants beside the fields: ``species``
+    (0 fluid, 1 boundary; H5MD's particle type element) and the XDMF sidecar's
+    polyvertex list.  Written once (a resume finds them)."""
+    if H.SPECIES not in f:
+        f.create_dataset(H.SPECIES, data=(np.arange(n) >= fluid).astype(np.int32))
+    if H.XDMF_VERTICES not in f:
+        f.create_dataset(H.XDMF_VERTICES, data=np.arange(n, dtype=np.int64))
 
 #: observable rows (or samples of one probe) kept in memory before they are written
 PENDING_ROWS = 4096
@@ -76,16 +97,21 @@ class TrajectoryWriter:
         f = self.f
         h5 = f.create_group(H.H5MD)
         h5.attrs[H.VERSION] = np.array([1, 1], dtype=np.int32)
-        f.create_group(H.AUTHOR).attrs[H.NAME] = provenance.get("user", "unknown")
+        f.create_group(H.AUTHOR).attrs[H.NAME] = _ascii(str(provenance.get("user", "unknown"))
+                                                        .encode("ascii", "replace").decode())
         cr = f.create_group(H.CREATOR)
-        cr.attrs[H.NAME] = "sphrun"
-        cr.attrs[H.VERSION] = creator_version
+        cr.attrs[H.NAME] = _ascii("sphrun")
+        cr.attrs[H.VERSION] = _ascii(creator_version)
+        units = f.create_group(H.UNITS_MODULE)
+        units.attrs[H.VERSION] = np.array([1, 0], dtype=np.int32)
+        units.attrs["system"] = _ascii("SI")
         f.create_group(H.FLUID)
         n, d = self.n, dim
         chunk_frames = max(1, min(64, (1 << 20) // max(1, n * d * 8)))
         pos = f.create_group(H.field(H.POSITION))
         self._step = pos.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
         self._time = pos.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
+        self._time.attrs[H.UNIT] = _ascii(H.UNITS["time"])
         self._value: dict[str, h5py.Dataset] = {}
         for name in self.fields:
             g = pos if name == H.POSITION else f.create_group(H.field(name))
@@ -95,19 +121,21 @@ class TrajectoryWriter:
             shape = (n, d) if name in ("position", "velocity") else (n,)
             ds = g.create_dataset(H.VALUE, (0, *shape), maxshape=(None, *shape), dtype=np.float64,
                                   chunks=(chunk_frames, *shape))
-            ds.attrs[H.UNIT] = H.UNITS.get(name, "")
+            ds.attrs[H.UNIT] = _ascii(H.UNITS.get(name, ""))
             self._value[name] = ds
         box = f.create_group(H.BOX)
         box.attrs[H.BOX_DIMENSION] = np.int32(d)
         periodic = list(periodic or [False] * d)
-        box.attrs[H.BOX_BOUNDARY] = np.array(["periodic" if p else "none" for p in periodic], dtype=_STR)
+        box.attrs[H.BOX_BOUNDARY] = _ascii_array(["periodic" if p else "none" for p in periodic])
         edges = f.create_group(H.EDGES)
         edges[H.STEP] = self._step
         edges[H.TIME] = self._time
         self._edges = edges.create_dataset(H.VALUE, (0, d), maxshape=(None, d), dtype=np.float64)
+        self._edges.attrs[H.UNIT] = _ascii(H.UNITS["position"])
         box.attrs[H.BOX_ORIGIN] = self.domain_lo
         ms = f.create_dataset(H.MASS, data=np.asarray(mass, float))
-        ms.attrs[H.UNIT] = H.UNITS["mass"]
+        ms.attrs[H.UNIT] = _ascii(H.UNITS["mass"])
+        _static_arrays(f, n, int(provenance.get("fluid_particles", n)))
         # per-step observables
         f.create_group(H.OBSERVABLES)
         self._obs_step = None
@@ -130,19 +158,21 @@ class TrajectoryWriter:
         self._pending_rows = 0
         self.set_status("running")
         self.f.flush()
-        self.xmf_path = self.path.with_suffix(".xmf")
+        self.xmf_path = self.path.with_suffix(".xdmf")
 
     def _obs_group(self, name, shape):
         g = self.f.create_group(H.observable(name))
         if self._obs_step is None:
             self._obs_step = g.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(4096,))
             self._obs_time = g.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(4096,))
+            self._obs_time.attrs[H.UNIT] = _ascii(H.UNITS["time"])
         else:
             g[H.STEP] = self._obs_step
             g[H.TIME] = self._obs_time
         dtype = np.int32 if name == H.DT_LIMIT else np.float64
-        return g.create_dataset(H.VALUE, (0, *shape), maxshape=(None, *shape), dtype=dtype,
-                                chunks=(4096, *shape))
+        ds = g.create_dataset(H.VALUE, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape))
+        ds.attrs[H.UNIT] = _ascii(H.OBS_UNITS.get(name, ""))
+        return ds
 
     # -- writing ------------------------------------------------------------------
     def add_probes(self, specs: Sequence["P.ProbeSpec"], h: float) -> None:
@@ -182,6 +212,7 @@ class TrajectoryWriter:
         _append(self._step, step)
         _append(self._time, time)
         self.frames += 1
+        link_frame(self.f, self.frames - 1, self.fields)
         self.f.flush()
         self.write_xdmf()
 
@@ -253,7 +284,7 @@ class TrajectoryWriter:
         self.domain_hi = self.domain_lo + self._edges[0]
         self._obs = {n: g[H.VALUE] for n, g in f[H.OBSERVABLES].items()}
         self._obs_step, self._obs_time = _series_clock(f)
-        self.xmf_path = self.path.with_suffix(".xmf")
+        self.xmf_path = self.path.with_suffix(".xdmf")
         if not checkpoint.exists(f):
             raise KeyError("no checkpoint")
         frames, nobs = checkpoint.extent(f)
@@ -262,6 +293,8 @@ class TrajectoryWriter:
         for ds in (self._obs_step, self._obs_time, *self._obs.values()):
             ds.resize(nobs, axis=0)
         self.frames = frames
+        drop_frames_from(f, frames)
+        _static_arrays(f, self.n, int(f[H.PARAMETERS].attrs.get(H.FLUID_PARTICLES, self.n)))
         last_step = int(self._step[frames - 1])  # the frame written with the checkpoint
         self._probes = P.existing(f)
         self._pending = {}
@@ -315,7 +348,7 @@ class TrajectoryWriter:
 
     def write_xdmf(self) -> None:
         """(Re)write the XDMF 3 sidecar for the frames written so far."""
-        write_xdmf(self.xmf_path, self.path.name, self.dim, self.n, self._time[...], self.fields)
+        write_xdmf(self.xmf_path, self.path.name, self.n, self._time[...], self.fields)
 
 
 # ------------------------------------------------------------------------ reading

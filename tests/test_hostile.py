@@ -468,7 +468,7 @@ def test_formula_out_of_memory_is_one_line(tmp_path, monkeypatch):
 
 
 # ------------------------------------------------------------ links in the output
-@pytest.mark.parametrize("name", ["trajectory.h5", "config.yaml", "summary.json", "trajectory.xmf"])
+@pytest.mark.parametrize("name", ["trajectory.h5", "config.yaml", "summary.json", "trajectory.xdmf"])
 @pytest.mark.parametrize("overwrite", [False, True])
 def test_a_link_named_like_an_output_file_is_never_written_through(tmp_path, name, overwrite):
     f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.001))
@@ -503,18 +503,18 @@ def test_user_files_named_like_sphruns_temporary_files_are_left_alone(tmp_path):
     f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.001))
     out = tmp_path / "out"
     out.mkdir()
-    (out / "trajectory.xmf.tmp").write_text("user notes\n")
+    (out / "trajectory.xdmf.tmp").write_text("user notes\n")
     (out / ".sphrun-write-test").write_text("user probe\n")
     victim = tmp_path / "victim"
     (out / ".sphrun-write-test-link").symlink_to(victim)
     r = runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--max-steps", "1"])
     assert r.exit_code == 0, r.output
-    assert (out / "trajectory.xmf.tmp").read_text() == "user notes\n"
+    assert (out / "trajectory.xdmf.tmp").read_text() == "user notes\n"
     assert (out / ".sphrun-write-test").read_text() == "user probe\n"
     assert not victim.exists()
-    assert (out / "trajectory.xmf").read_text().startswith("<?xml")
-    assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp") and p.name != "trajectory.xmf.tmp"]
-    mode = (out / "trajectory.xmf").stat().st_mode & 0o777
+    assert (out / "trajectory.xdmf").read_text().startswith("<?xml")
+    assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp") and p.name != "trajectory.xdmf.tmp"]
+    mode = (out / "trajectory.xdmf").stat().st_mode & 0o777
     assert mode == (out / "config.yaml").stat().st_mode & 0o777  # as plainly created files, not 0600
 
 

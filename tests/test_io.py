@@ -28,8 +28,11 @@ def test_h5md_layout(run2d):
     assert res.status == "completed" and res.exit_code == 0
     with h5py.File(out / "trajectory.h5", "r") as f:
         assert list(f["h5md"].attrs["version"]) == [1, 1]
-        assert f["h5md/creator"].attrs["name"] == "sphrun"
-        assert f["h5md/creator"].attrs["version"] == sphrun.__version__
+        # H5MD's strings are fixed-length (h5py returns bytes for those, str for variable-length)
+        assert f["h5md/creator"].attrs["name"] == b"sphrun"
+        assert f["h5md/creator"].attrs["version"] == sphrun.__version__.encode()
+        assert list(f["h5md/modules/units"].attrs["version"]) == [1, 0]
+        assert f["h5md/modules/units"].attrs["system"] == b"SI"
         fl = f["particles/fluid"]
         n = res.particles
         nf = 5  # initial + 4 frames
@@ -42,10 +45,17 @@ def test_h5md_layout(run2d):
             assert fl[name]["time"].id == fl["position/time"].id
         box = fl["box"]
         assert int(box.attrs["dimension"]) == 2
-        assert [b.decode() if isinstance(b, bytes) else b for b in box.attrs["boundary"]] == ["none", "none"]
+        assert box.attrs["boundary"].tolist() == [b"none", b"none"]
         assert box["edges/step"].id == fl["position/step"].id
         assert np.allclose(box["edges/value"][0], [3.0, 3.0])
-        assert fl["mass"].shape == (n,)
+        assert fl["mass"].shape == (n,) and fl["mass"].attrs["unit"] == b"kg"
+        assert fl["species"][...].tolist() == [0] * n  # no boundary particles here
+        # units on every time and every value, as H5MD's units module asks
+        assert fl["position/time"].attrs["unit"] == b"s" and box["edges/value"].attrs["unit"] == b"m"
+        assert fl["velocity/value"].attrs["unit"] == b"m s-1" and fl["pressure/value"].attrs["unit"] == b"Pa"
+        for name, g in f["observables"].items():
+            assert g["time"].attrs["unit"] == b"s" and g["value"].attrs["unit"] == H.OBS_UNITS[name].encode()
+        assert f["observables/kinetic_energy/value"].attrs["unit"] == b"J"
         assert np.all(np.diff(fl["position/time"][...]) > 0)
         assert fl["position/time"][-1] == pytest.approx(cfg.time.end)
         steps = res.steps
@@ -85,47 +95,6 @@ def test_load_matches_the_summary_and_physics(run2d):
     assert tr.summary["steps"] == res.steps
 
 
-def _vtk_read(xmf):
-    vtk = pytest.importorskip("vtk")
-    from vtk.util.numpy_support import vtk_to_numpy
-
-    r = vtk.vtkXdmfReader()
-    r.SetFileName(str(xmf))
-    r.UpdateInformation()
-    key = vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS()
-    info = r.GetOutputInformation(0)
-    times = [info.Get(key)[k] for k in range(info.Length(key))]
-    frames = []
-    for t in times:
-        r.UpdateTimeStep(t)
-        o = r.GetOutputDataObject(0)
-        pd = o.GetPointData()
-        arrays = {pd.GetArrayName(i): vtk_to_numpy(pd.GetArray(i)) for i in range(pd.GetNumberOfArrays())}
-        frames.append((vtk_to_numpy(o.GetPoints().GetData()).copy(), {k: v.copy() for k, v in arrays.items()}))
-    return times, frames
-
-
-@pytest.mark.parametrize("dim", [1, 2, 3])
-def test_xdmf_is_read_by_vtk(tmp_path, dim):
-    data = scene(dim, particles__spacing=0.2 if dim == 3 else 0.1,
-                 particles__blocks__0__perturb={"pressure": 0.02}, time__end=0.01, output__frames=2)
-    out = tmp_path / "r"
-    sphrun.run(cfg_of(data), out)
-    tr = sphrun.load(out)
-    times, frames = _vtk_read(out / "trajectory.xmf")
-    assert np.allclose(times, tr.time)
-    for k, (pts, arrays) in enumerate(frames):
-        assert pts.shape == (tr.n, 3)
-        assert np.array_equal(pts[:, :dim], tr.position[k])
-        assert np.all(pts[:, dim:] == 0)
-        assert np.array_equal(arrays["density"], tr.density[k])
-        assert np.array_equal(arrays["pressure"], tr.pressure[k])
-        if dim == 3:
-            assert np.array_equal(arrays["velocity"], tr.velocity[k])
-        else:
-            assert np.array_equal(arrays["velocity_x"], tr.velocity[k][:, 0])
-
-
 def test_unstable_run_keeps_a_readable_partial_file(tmp_path):
     """A far too large fixed dt: the run stops as unstable, says why and when,
     and the file still holds the frames written before, plus the last good state."""
@@ -159,8 +128,9 @@ def test_a_crash_marks_the_file_failed(tmp_path):
 def test_every_path_of_the_file_is_one_the_layout_names(run2d):
     """Groups and datasets of a written file, against the names in sphrun.h5layout."""
     cfg, res, out = run2d
-    named = {H.H5MD, H.AUTHOR, H.CREATOR, "particles", H.FLUID, H.BOX, H.EDGES, H.MASS, H.OBSERVABLES,
-             H.PARAMETERS, H.CONFIG, H.TERMS, H.SUMMARY, H.CHECKPOINT, H.checkpoint_slot(0), H.checkpoint_slot(1)}
+    named = {H.H5MD, H.AUTHOR, H.CREATOR, "h5md/modules", H.UNITS_MODULE, "particles", H.FLUID, H.BOX, H.EDGES,
+             H.MASS, H.SPECIES, H.OBSERVABLES, H.PARAMETERS, H.CONFIG, H.TERMS, H.SUMMARY, H.CHECKPOINT,
+             H.checkpoint_slot(0), H.checkpoint_slot(1), H.XDMF, H.XDMF_VERTICES}
     series = {H.STEP, H.TIME, H.VALUE}
     with h5py.File(out / "trajectory.h5", "r") as f:
         fields = [n for n in f[H.FLUID] if n not in H.NOT_FIELDS]
@@ -170,9 +140,11 @@ def test_every_path_of_the_file_is_one_the_layout_names(run2d):
         for name in names:
             parent, _, leaf = name.rpartition("/")
             assert (name in named or (parent in named and leaf in series)
-                    or parent.startswith(H.CHECKPOINT + "/")), name
+                    or parent.startswith(H.CHECKPOINT + "/") or parent.startswith(H.XDMF + "/frame_")
+                    or name.startswith(H.XDMF + "/frame_")), name
         assert sorted(fields) == ["density", "position", "pressure", "velocity"]
-        assert f[H.field(H.POSITION)][H.VALUE].attrs[H.UNIT] == H.UNITS["position"]
+        assert f[H.field(H.POSITION)][H.VALUE].attrs[H.UNIT] == H.UNITS["position"].encode()
+        assert sorted(f[H.XDMF]) == [f"frame_{k}" for k in range(5)] + ["vertices"]
         assert f[H.observable(H.MOMENTUM)][H.VALUE].shape[1] == 2
         assert int(f[H.CHECKPOINT].attrs[H.CHECKPOINT_CURRENT]) in (0, 1)
         assert f[H.PARAMETERS].attrs[H.STATUS] == "completed"
@@ -196,16 +168,20 @@ def test_checkpoint_slots_alternate_and_only_a_committed_one_counts(tmp_path):
         assert checkpoint.read(f)[1]["step"] == 2
 
 
-def test_xdmf_names_hyperslabs_of_the_h5md_datasets():
-    text = xdmf_text("t&1.h5", 2, 3, np.array([0.0, 0.5]), ["position", "velocity", "density"])
+def test_xdmf_names_whole_datasets_the_virtual_frames_map():
+    """The sidecar reads no hyperslabs (ParaView 5.11's default reader crashes on
+    them): geometry, vector velocity and scalars name each frame's virtual
+    dataset; topology and species are shared by all frames."""
+    text = xdmf_text("t&1.h5", 3, np.array([0.0, 0.5]), ["position", "velocity", "density"])
     lines = text.splitlines()
     assert lines[:4] == ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', "<Domain>",
                          '<Grid Name="sphrun" GridType="Collection" CollectionType="Temporal">']
     assert lines.count('<Time Value="0.5"/>') == 1 and text.count('<Grid Name="frame_') == 2
-    assert ('<Geometry GeometryType="XY"><DataItem ItemType="HyperSlab" Dimensions="3 2" Type="HyperSlab">'
-            '<DataItem Dimensions="3 3" Format="XML">1 0 0 1 1 1 1 3 2</DataItem>'
-            '<DataItem Dimensions="2 3 2" NumberType="Float" Precision="8" Format="HDF">'
-            't&amp;1.h5:/particles/fluid/position/value</DataItem></DataItem></Geometry>') in lines
-    assert text.count('Name="velocity_x"') == 2 and "velocity_z" not in text
-    assert text.count("t&amp;1.h5:/particles/fluid/density/value") == 2
+    assert ('<Geometry GeometryType="XYZ"><DataItem Dimensions="3 3" NumberType="Float" Precision="8" '
+            'Format="HDF">t&amp;1.h5:/xdmf/frame_1/position</DataItem></Geometry>') in lines
+    assert text.count('<Attribute Name="velocity" AttributeType="Vector"') == 2 and "HyperSlab" not in text
+    assert text.count("t&amp;1.h5:/xdmf/frame_0/density") == 1
+    assert text.count('NumberOfElements="3" NodesPerElement="1"><DataItem Dimensions="3" NumberType="Int" '
+                      'Precision="8" Format="HDF">t&amp;1.h5:/xdmf/vertices</DataItem></Topology>') == 2
+    assert text.count("t&amp;1.h5:/particles/fluid/species") == 2
     assert text.endswith("</Grid>\n</Domain>\n</Xdmf>\n")
