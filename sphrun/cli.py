@@ -6,7 +6,9 @@ Exit codes: 0 completed, 1 internal failure, 2 bad input, 3 unstable,
 
 from __future__ import annotations
 
+import os
 import sys
+import time
 from pathlib import Path
 from typing import List, Optional
 
@@ -20,7 +22,10 @@ from .errors import SphrunError
 from .loading import load_config
 from .safe_yaml import YamlRefused, parse as parse_yaml
 
+# rich_markup_mode=None: click's plain help, which shows a flag without a value placeholder
+# (typer's rich panels print "<bool>" beside every flag, as if it took a value)
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  rich_markup_mode=None,
                   help="sphrun: batch SPH experiments (gas / stiff gas) with H5MD output.")
 err = Console(stderr=True, highlight=False)
 out = Console(highlight=False, soft_wrap=True)
@@ -68,7 +73,7 @@ def run(
     resume_run: bool = typer.Option(False, "--resume", help="continue the run in the output folder from its "
                                                             "last checkpoint"),
 ):
-    """Run scene(s); each writes trajectory.h5 (+ .xmf), config.yaml and summary.json."""
+    """Run scene(s); each writes trajectory.h5 (+ .xdmf), config.yaml and summary.json."""
     from .runner import default_outdir, resume as resume_scene, run as run_scene
 
     if output is not None and len(configs) > 1:
@@ -79,7 +84,7 @@ def run(
             cfg = _load(path, sets + ([f"run.threads={threads}"] if threads else []))
             outdir = output if output is not None else default_outdir(cfg, results)
             with _progress(quiet) as prog:
-                task = prog.add_task(cfg.name or path.stem, total=cfg.time.end, info="compiling engine")
+                task = prog.add_task(cfg.name or path.stem, total=cfg.time.end, info="setting up")
 
                 def on_progress(p, task=task, prog=prog):
                     prog.update(task, completed=p.time,
@@ -90,6 +95,8 @@ def run(
                 else:
                     res = run_scene(cfg, outdir, overwrite=overwrite, max_steps=max_steps, source=str(path),
                                     config_path=path, on_progress=on_progress,
+                                    on_start=lambda sim, task=task, prog=prog: prog.update(task, info=_stage(sim),
+                                                                                  refresh=True),
                                     on_warning=lambda w: err.print(f"[yellow]warning:[/] {w}", markup=True))
                 prog.update(task, completed=res.time)
         except SphrunError as exc:
@@ -99,12 +106,69 @@ def run(
     raise typer.Exit(worst)
 
 
-def _progress(quiet: bool) -> Progress:
+def _progress(quiet: bool):
+    """A progress bar on a terminal; where stderr is not one (a batch job, nohup,
+    CI) a plain line every :data:`LINE_SECONDS` instead, so a log shows the run
+    moving rather than nothing until the end."""
+    if not quiet and not err.is_terminal:
+        return _ProgressLines(err)
     return Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
         TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
         console=err, disable=quiet, transient=False,
     )
+
+
+#: seconds between progress lines when stderr is not a terminal (SPHRUN_PROGRESS_SECONDS sets it)
+LINE_SECONDS = float(os.environ.get("SPHRUN_PROGRESS_SECONDS", "30"))
+
+
+class _ProgressLines:
+    """The progress bar's interface (add_task, update, advance) printing one line
+    per task at most every LINE_SECONDS, plus its first and its last state."""
+
+    def __init__(self, console: Console):
+        self.console = console
+        self.tasks: dict[int, dict] = {}
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        for t in self.tasks.values():
+            if t["printed"] != (t["completed"], t["info"]):
+                self._line(t)
+        return False
+
+    def add_task(self, description, total=None, info="", **_):
+        k = len(self.tasks)
+        self.tasks[k] = {"description": description, "total": total, "completed": 0, "info": info,
+                         "start": time.monotonic(), "last": -1e300, "printed": None}
+        self._line(self.tasks[k])
+        return k
+
+    def update(self, task, total=None, completed=None, advance=None, info=None, refresh=False, **_):
+        t = self.tasks[task]
+        if total is not None:
+            t["total"] = total
+        if completed is not None:
+            t["completed"] = completed
+        if advance is not None:
+            t["completed"] += advance
+        if info is not None:
+            t["info"] = info
+        if refresh or time.monotonic() - t["last"] >= LINE_SECONDS:  # refresh: a new stage, shown at once
+            self._line(t)
+
+    def advance(self, task, advance=1):
+        self.update(task, advance=advance)
+
+    def _line(self, t) -> None:
+        t["last"] = time.monotonic()
+        t["printed"] = (t["completed"], t["info"])
+        pct = f"{100 * t['completed'] / t['total']:.1f}%  " if t["total"] else ""
+        self.console.print(f"{t['description']}  {pct}{t['info']}  ({time.monotonic() - t['start']:.0f} s)",
+                           markup=False, highlight=False, soft_wrap=True)
 
 
 def _threads_note(t: dict) -> str:
@@ -117,14 +181,30 @@ def _threads_note(t: dict) -> str:
     return f"   threads {t['cap']}"
 
 
+def _engine_note(r) -> str:
+    """What the set-up time was: a compile on the first run of a scene's engine, a load after."""
+    if r.engine_cached:
+        return f"engine loaded from the cache + first evaluation {r.compile_time:.2f} s"
+    from .engine import cache_dir
+
+    return (f"compiling the engine for this scene + first evaluation {r.compile_time:.1f} s, "
+            f"once: cached in {cache_dir()} for later runs")
+
+
+def _stage(sim) -> str:
+    """The progress line's text while the engine is set up."""
+    return ("loading the cached engine" if sim.engine_cached
+            else "compiling the engine for this scene (about a minute, once; cached for later runs)")
+
+
 def _summary(r) -> None:
-    colour = {"completed": "green", "unstable": "red", "interrupted": "yellow"}.get(r.status, "red")
+    colour = {"completed": "green", "stopped": "yellow", "unstable": "red", "interrupted": "yellow"}.get(r.status, "red")
     lines = [
         f"[bold]run[/]           {r.outdir}",
         f"[bold]status[/]        [{colour}]{r.status}[/]" + (f"  ({r.reason})" if r.reason else ""),
         f"particles     {r.particles:,}   mean neighbours {r.mean_neighbours:.1f}",
         f"steps         {r.steps:,}   simulated time {r.time:.6g} s",
-        f"wall time     {r.wall_time:.2f} s   (engine set-up + first evaluation {r.compile_time:.2f} s)",
+        f"wall time     {r.wall_time:.2f} s   ({_engine_note(r)})",
         f"speed         {r.particle_steps_per_second:,.0f} particle-steps/s" + _threads_note(r.threads),
         f"max CFL       {r.max_cfl:.3g}  (u_max dt / dx, bound {r.cfl_bound:g})",
         "dt limits     " + ", ".join(f"{k} {v}" for k, v in r.limit_counts.items()),
@@ -261,6 +341,24 @@ def info(run_path: Path = typer.Argument(..., help="a run folder or its trajecto
 
 
 @app.command()
+def export(
+    run_path: Path = typer.Argument(..., help="a run folder or its trajectory.h5"),
+    fmt: str = typer.Option("vtu", "--format", "-f", help="vtu (a .vtu per frame + frames.pvd), vtkhdf "
+                                                           "(one VTKHDF 2.0 file) or csv (a .csv per frame "
+                                                           "and per probe)"),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="folder to write (default RUN/export)"),
+):
+    """Write a run's frames as plain files (VTU, VTKHDF, CSV), plus its walls as walls.vtp."""
+    from .export import export as export_run
+
+    try:
+        files = export_run(run_path, fmt, output)
+    except SphrunError as exc:
+        raise _fail(exc)
+    out.print(f"{len(files)} files in {files[0].parent}" + (f"  (open {files[0].name})" if fmt != "csv" else ""))
+
+
+@app.command()
 def report(
     paths: List[Path] = typer.Argument(None, help="run folders or folders of runs (default: results/)"),
     animate: bool = typer.Option(False, "--animate", help="also write animation.gif per run"),
@@ -287,6 +385,11 @@ def report(
     runs = find_runs(paths)
     if not runs:
         raise _fail(SphrunError(f"no runs (folders with trajectory.h5) under {', '.join(map(str, paths))}"))
+    if index is not None:  # before the reports render, not after
+        try:
+            index.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise _fail(SphrunError(f"--index {index}: cannot create the folder ({exc.strerror or exc})"))
     reports = []
     with _progress(False) as prog:
         task = prog.add_task("report", total=len(runs), info="")
@@ -309,8 +412,8 @@ def reproduce(
     what: str = typer.Argument("paper", help="what to reproduce: paper"),
     results: Path = typer.Option(Path("results/paper"), "--results", help="output root"),
     end_scale: float = typer.Option(1.0, "--end-scale", min=1e-6, max=10.0, help="scale every end time"),
-    overwrite: bool = typer.Option(False, "--overwrite"),
-    animate: bool = typer.Option(False, "--animate"),
+    overwrite: bool = typer.Option(False, "--overwrite", help="replace earlier runs under --results"),
+    animate: bool = typer.Option(False, "--animate", help="also write animation.gif per run"),
 ):
     """Run all of the paper's experiments and write their reports (results/paper/index.html)."""
     from .paper import reproduce as run_all
@@ -505,12 +608,13 @@ def sweep(
             return
         if scheduler and scheduler_file:
             raise SphrunError("give --scheduler or --scheduler-file, not both")
-        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                      TextColumn("{task.fields[info]}"), TimeElapsedColumn(), console=err, disable=quiet) as prog:
+        bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                       TextColumn("{task.fields[info]}"), TimeElapsedColumn(), console=err, disable=quiet)
+        with (_ProgressLines(err) if not quiet and not err.is_terminal else bar) as prog:
             task = prog.add_task(sw.name, total=len(sw.runs), info="starting")
 
             def on_update(t):
-                done, failed = t.count("completed", "unstable"), t.count("failed")
+                done, failed = t.count("completed", "stopped", "unstable"), t.count("failed")
                 prog.update(task, completed=done + failed,
                             info=f"done {done}  failed {failed}  running {t.running}")
 
@@ -528,7 +632,7 @@ def _sweep_summary(o) -> None:
 
     from .sweep import label
 
-    colour = {"completed": "green", "unstable": "red", "failed": "red", "interrupted": "yellow"}
+    colour = {"completed": "green", "stopped": "yellow", "unstable": "red", "failed": "red", "interrupted": "yellow"}
     table = Table(title=f"sweep {o.sweep.name}", title_justify="left")
     for c in ("settings", "rep", "status", "wall [s]", "error", "reason"):
         table.add_column(c, justify="right" if c in ("rep", "wall [s]", "error") else "left")
@@ -537,7 +641,7 @@ def _sweep_summary(o) -> None:
         table.add_row(label(r["values"]) or "(base)", str(r["rep"]), f"[{colour.get(st, 'white')}]{st}[/]",
                       f"{r['wall_time']:.2f}", f"{r['error']:.4g}", (r["reason"] or "")[:60])
     out.print(table)
-    counts = ", ".join(f"{n} {s}" for s in ("completed", "unstable", "failed", "interrupted")
+    counts = ", ".join(f"{n} {s}" for s in ("completed", "stopped", "unstable", "failed", "interrupted")
                        if (n := o.count(s)))
     out.print(f"{len(o.rows)} runs ({counts}; {o.reused} reused from an earlier sweep) in {o.wall_time:.1f} s; "
               f"{o.workers}")
@@ -546,8 +650,22 @@ def _sweep_summary(o) -> None:
 
 @app.command()
 def version():
-    """Print the sphrun version."""
+    """Print the sphrun version (also: sphrun --version)."""
     out.print(f"sphrun {__version__}")
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        out.print(f"sphrun {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    show_version: bool = typer.Option(False, "--version", is_eager=True, callback=_print_version,
+                                      help="print the sphrun version and exit"),
+):
+    """sphrun: batch SPH experiments (gas / stiff gas) with H5MD output."""
 
 
 def main() -> None:

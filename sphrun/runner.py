@@ -43,8 +43,8 @@ from .scenes import build_particles, check_memory, count_particles
 from .threads import ThreadGovernor
 from .verdict import energy_drift
 
-EXIT_CODES = {"completed": 0, "unstable": 3, "interrupted": 130, "failed": 1}
-OUTPUT_FILES = ("trajectory.h5", "trajectory.xmf", "config.yaml", "summary.json")
+EXIT_CODES = {"completed": 0, "stopped": 0, "unstable": 3, "interrupted": 130, "failed": 1}
+OUTPUT_FILES = ("trajectory.h5", "trajectory.xdmf", "trajectory.xmf", "config.yaml", "summary.json")  # .xmf: older sphrun
 
 
 @dataclass
@@ -62,7 +62,7 @@ class Progress:
 
 @dataclass
 class RunResult:
-    status: str                 # completed | unstable | interrupted | failed
+    status: str                 # completed | stopped (at a step cap) | unstable | interrupted | failed
     reason: str
     exit_code: int
     outdir: Path
@@ -83,6 +83,7 @@ class RunResult:
     failed_time: Optional[float] = None
     failed_particles: list[int] = field(default_factory=list)
     compile_time: float = 0.0   # wall time of engine set-up and the first rate evaluation
+    engine_cached: bool = True  # the scene's engine was in the cache (else compile_time includes compiling it)
     warnings: list[str] = field(default_factory=list)
     probes: dict[str, int] = field(default_factory=dict)  # samples of each probe in the file
     threads: dict = field(default_factory=dict)  # numba threads: cap, lowest used, changes (sphrun.threads)
@@ -375,8 +376,11 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
             chunk = 8
             while status == "running":
                 if sim.step >= step_limit:
-                    status = "completed"
-                    reason = f"stopped at max_steps = {step_limit} (t = {sim.time:.6g} of {t_end:g} s)"
+                    status = "stopped"
+                    by_cli = max_steps is not None and step_limit == max_steps
+                    reason = (f"at the step cap {'--max-steps' if by_cli else 'time.max_steps'} = {step_limit}, "
+                              f"t = {sim.time:.6g} of {t_end:g} s"
+                              + ("; `sphrun resume` continues it from its last frame" if by_cli else ""))
                     break
                 if sim.time >= t_end * (1 - 1e-12):
                     status = "completed"
@@ -461,7 +465,8 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
         mean_neighbours=float(np.mean(obs[:, L.O_NEIGHBOURS])),
         limit_counts={L.LIMIT_NAMES[k]: int(c) for k, c in enumerate(counts) if c},
         failed_step=failed["step"], failed_time=failed["time"], failed_particles=failed["particles"],
-        compile_time=compile_time, warnings=warnings, probes=writer.probe_counts(), threads=governor.summary(),
+        compile_time=compile_time, engine_cached=sim.engine_cached, warnings=warnings,
+        probes=writer.probe_counts(), threads=governor.summary(),
     )
     writer.set_status(status, reason, failed["step"] if failed["step"] is not None else sim.step,
                       failed["time"] if failed["time"] is not None else sim.time,

@@ -20,7 +20,7 @@ import numpy as np
 from . import config as C
 from .boundaries import Walls, build_walls
 from .engine import codes as L
-from .engine.build import engine_module
+from .engine.build import compiled_before, engine_module
 from .engine.kernels import SUPPORT
 from .engine.state import GridArrays, Pushes, Scratch, State
 from .engine.terms import ARRAY, AV_SWITCH_CD, EngineSpec, Params, _lookup, pack_params, switches_of
@@ -142,6 +142,7 @@ class Simulation:
         self.spec, self.params, self.X = engine_inputs(cfg, particles)
         self.grid = _grid(cfg, self.params, particles.n, source)  # before the compile: a bad scene fails at once
         self.engine = engine_module(self.spec)
+        self.engine_cached = compiled_before(self.engine)  # else initialize() compiles it
         sp = self.spec
         d = cfg.dimension
         n = particles.n

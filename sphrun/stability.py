@@ -76,10 +76,12 @@ def stability_map(config: Path, vary: dict[str, list[Any]], out: Path, *, max_st
         cfg = load_config(config, {**(overrides or {}), **values})  # a bad value is a bad input: raise
         res = run(cfg, out / _folder(values), overwrite=True, max_steps=max_steps, source=str(config),
                   config_path=config)
-        judged = checks(cfg, status=res.status, max_cfl=res.max_cfl, energy_drift=res.energy_drift,
-                        max_density_deviation=res.max_density_deviation)
+        # a run the map's step cap stopped is judged on the steps it took, as one that reached its end
+        finished = res.status in ("completed", "stopped")
+        judged = checks(cfg, status="completed" if finished else res.status, max_cfl=res.max_cfl,
+                        energy_drift=res.energy_drift, max_density_deviation=res.max_density_deviation)
         stable = is_stable(judged)
-        reason = res.reason if res.status != "completed" else (
+        reason = res.reason if not finished else (
             "" if stable else "completed, but " + ", ".join(failures(judged)))
         p = Point(values=values, status=res.status, stable=stable, reason=reason, failed_time=res.failed_time,
                   steps=res.steps, max_cfl=res.max_cfl, energy_drift=res.energy_drift,

@@ -148,7 +148,7 @@ def load_points(folder: Path) -> tuple[list[str], list[SweepPoint]]:
         by.setdefault(int(r["point"]), []).append(r)
     points = []
     for p, rs in sorted(by.items()):
-        done = [r for r in rs if r["status"] == "completed"]
+        done = [r for r in rs if r["status"] in ("completed", "stopped")]  # stopped: at the sweep's max_steps
         # a run's cost: its wall time without the engine's compile (each variant compiles once and
         # then loads from the cache, so the first run of a variant would otherwise look slow)
         walls = [_num(r["wall_time"]) - _compile_time(r) for r in done]

@@ -10,6 +10,7 @@ import sphrun
 from sphrun.config import load_config
 
 from conftest import ROOT, scene, wait_for_frames, write_yaml
+from readers import check_frames, paraview_available, read_meshio, read_paraview, read_pyvista, read_vtk
 
 SPHRUN = [sys.executable, "-m", "sphrun.cli"]
 
@@ -28,7 +29,7 @@ def test_run_writes_results_and_summary(tmp_path, tiny):
     p = sh("run", tiny, "--results", tmp_path / "res", "-q")
     assert p.returncode == 0, p.stderr
     out = tmp_path / "res" / "test"
-    for f in ("trajectory.h5", "trajectory.xmf", "config.yaml", "summary.json"):
+    for f in ("trajectory.h5", "trajectory.xdmf", "config.yaml", "summary.json"):
         assert (out / f).exists()
     for word in ("status", "completed", "particle-steps/s", "max CFL", "energy drift", "momentum"):
         assert word in p.stdout
@@ -65,7 +66,44 @@ def test_max_steps_and_set(tmp_path, tiny):
     p = sh("run", tiny, "-o", tmp_path / "m", "-q", "--max-steps", "3", "--set", "time.end=5")
     assert p.returncode == 0, p.stderr
     tr = sphrun.load(tmp_path / "m")
-    assert tr.summary["steps"] == 3 and "max_steps" in tr.status_reason
+    assert tr.summary["steps"] == 3 and tr.status == "stopped"
+    assert tr.status_reason.startswith("at the step cap --max-steps = 3, t = ")
+    assert "status        stopped  (at the step cap --max-steps = 3" in p.stdout
+    # the step cap is not the end: resume goes on to time.end
+    p = sh("resume", tmp_path / "m", "-q", "--max-steps", "6")
+    assert p.returncode == 0 and sphrun.load(tmp_path / "m").summary["steps"] == 6, p.stderr
+
+
+def test_version_and_help_read_like_a_cli():
+    from sphrun import __version__
+
+    p = sh("--version")
+    assert p.returncode == 0 and p.stdout.strip() == f"sphrun {__version__}"
+    assert sh("version").stdout == p.stdout
+    for cmd in ("run", "reproduce", "report", "sweep"):
+        h = sh(cmd, "--help")
+        assert h.returncode == 0 and "<bool>" not in h.stdout, cmd  # flags take no value
+    h = sh("reproduce", "--help").stdout
+    assert "--overwrite  " in h and "replace earlier runs" in h and "animation.gif" in h
+    assert "--version" in sh("--help").stdout
+
+
+def test_a_batch_job_sees_progress_lines(tmp_path, tiny):
+    """stderr redirected (a cluster job, nohup, CI): plain progress lines, at the
+    set-up stage and every SPHRUN_PROGRESS_SECONDS, instead of nothing until the end."""
+    import os
+
+    env = {**os.environ, "SPHRUN_PROGRESS_SECONDS": "0"}
+    p = subprocess.run([*SPHRUN, "run", str(tiny), "-o", str(tmp_path / "b")], capture_output=True, text=True,
+                       timeout=600, env=env)
+    assert p.returncode == 0, p.stderr
+    lines = p.stderr.splitlines()
+    assert lines[0].startswith("test  0.0%  setting up")
+    assert any("engine" in line for line in lines[1:3])  # compiling it, or loading it from the cache
+    steps = [line for line in lines if " step " in line and "dt=" in line]
+    assert len(steps) >= 2 and steps[-1].startswith("test  100.0%")
+    assert "\x1b" not in p.stderr  # no terminal control codes in a log
+    assert "engine loaded from the cache" in p.stdout or "compiling the engine for this scene" in p.stdout
 
 
 def test_info_and_check(tmp_path, tiny):
@@ -101,7 +139,18 @@ def test_every_shipped_config_runs_two_steps(tmp_path):
     """Smoke test: each config in configs/ validates and takes two steps cleanly."""
     paths = sorted(p for p in (ROOT / "configs").rglob("*.yaml") if "sweeps" not in p.parts)
     assert paths
+    runs = []
     for path in paths:
         cfg = load_config(path)
         res = sphrun.run(cfg, tmp_path / path.stem, max_steps=2, source=str(path))
-        assert res.status == "completed" and res.steps == 2, (path, res.reason)
+        assert res.status == "stopped" and res.steps == 2, (path, res.reason)
+        assert res.reason.startswith("at the step cap --max-steps = 2")
+        runs.append(sphrun.load(tmp_path / path.stem))
+    # every output opens in the readers people use, with the right points and fields
+    for tr in runs:
+        for reader in (read_vtk, read_meshio, read_pyvista):
+            check_frames(reader(tr.path.with_suffix(".xdmf")), tr)
+    if paraview_available():
+        got = read_paraview([tr.path.with_suffix(".xdmf") for tr in runs])
+        for tr in runs:
+            check_frames([f[:3] for f in got[tr.path.with_suffix(".xdmf")]], tr)

@@ -90,7 +90,7 @@ def runs(tmp_path_factory):
         before = {"probe_steps": f["probes/mid/step"][...],
                   "frame_steps": f["particles/fluid/position/step"][...]}
     c2 = resume(root / "c")
-    assert a.status == b.status == c2.status == "completed" and c.status == "completed"
+    assert a.status == b.status == c2.status == "completed" and c.status == "stopped"
     return SimpleNamespace(root=root, a=a, b=b, c=c, c2=c2, before=before)
 
 

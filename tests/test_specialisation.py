@@ -75,7 +75,7 @@ def test_output_lists_only_active_terms(tmp_path):
     assert any("continuity" in t for t in tr.terms) and any("gravity" in t for t in tr.terms)
     assert not any("viscosity" in t for t in tr.terms)
     assert "internal_energy" not in tr.fields and "temperature" not in tr.fields
-    assert res.status == "completed"
+    assert res.status == "stopped"
 
 
 def test_float32_build_halves_the_arrays_and_tracks_float64():

@@ -68,7 +68,7 @@ def test_paper_smallest_and_a_large_scene(tmp_path):
     assert res.status == "completed"
     big = scene(2, particles__spacing=1.0 / 316, time__end=1e-3)  # ~10^5 particles
     res = _run(tmp_path, big, "big", max_steps=2)
-    assert res.particles > 99_000 and res.status == "completed" and res.mean_neighbours > 15
+    assert res.particles > 99_000 and res.status == "stopped" and res.mean_neighbours > 15
 
 
 # -------------------------------------------------------------- time step
@@ -171,5 +171,5 @@ def test_long_run_energy_drift(tmp_path):
     cfg = sphrun.load_config(ROOT / "configs/paper/stability_100.yaml",
                              {"time.end": 1000.0, "output.frames": 10})
     res = sphrun.run(cfg, tmp_path / "long", max_steps=100_000)
-    assert res.steps == 100_000 and res.status == "completed"
+    assert res.steps == 100_000 and res.status == "stopped"
     assert abs(res.energy_drift) < 1e-6, res.energy_drift

@@ -71,6 +71,15 @@ def variant_source(spec) -> str:
     return "\n".join(lines[:k]) + "\n" + variant(spec).header() + "\n".join(lines[k + 1:])
 
 
+def compiled_before(module: ModuleType) -> bool:
+    """Whether numba's on-disk cache already holds machine code for this generated
+    module (its index files beside it), so that the first call loads rather than
+    compiles.  Asked before that call; a stale index (another numba) still reads
+    as cached, and then the first call recompiles."""
+    path = Path(module.__file__)
+    return any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
+
+
 def engine_module(spec) -> ModuleType:
     """The compiled engine module for ``spec`` (generated once, cached on disk);
     specs that differ only in runtime switches share it."""

@@ -24,7 +24,7 @@ from .table import Table, json_safe, read_row_json, write_row_json
 from .worker import exc_line, make_task, run_one
 
 #: Statuses whose rows a restarted sweep reuses.
-DONE = ("completed", "unstable")
+DONE = ("completed", "stopped", "unstable")
 DEFAULT_RESULTS = Path("results/sweeps")
 
 
