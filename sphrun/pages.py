@@ -25,9 +25,13 @@ _MIME = {".png": "image/png", ".gif": "image/gif"}
 
 
 def md_table(cols: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    """A Markdown table as lines: the header, the rule and one line per row (``|`` in cells escaped)."""
-    out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    return out + ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
+    """A Markdown table as lines: the header, the rule and one line per row (``|`` escaped in
+    the header and the cells alike: an unescaped one splits a column and breaks the table)."""
+    def cell(c: str) -> str:
+        return c.replace("|", "\\|")
+
+    out = ["| " + " | ".join(cell(c) for c in cols) + " |", "|" + "---|" * len(cols)]
+    return out + ["| " + " | ".join(cell(c) for c in r) + " |" for r in rows]
 
 
 def html_table(cols: Sequence[str], rows: Sequence[Sequence[str]],

@@ -106,6 +106,29 @@ def metrics(tr: Trajectory, cfg: Optional[C.SceneConfig] = None) -> RunMetrics:
     )
 
 
+def energy_note(cfg: C.SceneConfig) -> str:
+    """What the energy drift counts, and where this scene loses energy by design."""
+    thermal = "internal energy" if isinstance(cfg.material.eos, C.IdealGas) else "elastic (Tait) energy"
+    losses = []
+    inelastic = [b for b in cfg.boundaries if b.response.restitution < 1 or b.response.friction > 0]
+    if inelastic:
+        r = sorted({b.response.restitution for b in inelastic})
+        fr = sorted({b.response.friction for b in inelastic})
+        losses.append(f"{len(inelastic)} wall(s) with restitution {', '.join(f'{x:g}' for x in r)} "
+                      f"and friction {', '.join(f'{x:g}' for x in fr)} take kinetic energy at each bounce")
+    if not isinstance(cfg.material.eos, C.IdealGas):
+        ph = cfg.physics
+        if ph.artificial_viscosity is not None or ph.viscosity is not None:
+            losses.append("viscosity dissipates kinetic energy as heat, which a Tait fluid does not track")
+        if ph.density_diffusion is not None:
+            losses.append("density diffusion changes the elastic energy")
+    text = (f"Energy drift = (E_end - E_0) / max(|E_0|, max E_kin), E = kinetic + {thermal} + potential "
+            "(gravity). ")
+    return text + ("Energy leaves this scene by design: " + "; ".join(losses) + ", so a loss is expected "
+                   "and only growth fails the verdict." if losses
+                   else "Nothing in this scene removes energy: a drift is the scheme's error.")
+
+
 # ------------------------------------------------------------------ geometry
 def _wall_polys(walls: Walls) -> list[np.ndarray]:
     """Finite walls as vertex arrays (segments in 2D, polygons in 3D)."""
@@ -146,6 +169,30 @@ def _draw_geometry_3d(ax, cfg, walls):
 
 
 # ------------------------------------------------------------------ figures
+def _first_line(text: str, width: int = 110) -> str:
+    line = (text or "").strip().split("\n")[0]
+    return line if len(line) <= width else line[: width - 3] + "..."
+
+
+def _view(tr: Trajectory, cfg: C.SceneConfig, ks: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Axis limits: the particles of the frames shown and the container, padded by
+    5 %, within the domain (a dam break's 8 m domain around 2 m of water shows the water)."""
+    lo_c, hi_c = container_box(cfg)
+    x = np.concatenate([tr.position[k] for k in ks])
+    lo = np.minimum(np.min(x, axis=0), lo_c)
+    hi = np.maximum(np.max(x, axis=0), hi_c)
+    pad = 0.05 * np.maximum(hi - lo, 1e-12)
+    return (np.maximum(lo - pad, np.asarray(cfg.domain.lo)), np.minimum(hi + pad, np.asarray(cfg.domain.hi)))
+
+
+def _colours(tr: Trajectory, values: np.ndarray) -> np.ndarray:
+    """Scatter colours: fluid particles by ``values`` (NaN for boundary particles,
+    which the colour map's 'bad' colour, grey, draws)."""
+    v = np.array(values, dtype=float)
+    v[tr.fluid:] = np.nan
+    return v
+
+
 def _frames_to_show(tr: Trajectory) -> list[int]:
     n = len(tr.time)
     return sorted({0, n // 2, n - 1})
@@ -157,23 +204,27 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     speed = np.linalg.norm(tr.velocity, axis=2)
     vmax = float(np.max(speed)) or 1.0
     d = cfg.dimension
-    lo, hi = np.asarray(cfg.domain.lo), np.asarray(cfg.domain.hi)
+    lo, hi = _view(tr, cfg, ks)
+    speed = np.array([_colours(tr, s) for s in speed])
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.55")  # boundary particles grey
     if d == 3:
         fig = plt.figure(figsize=(4.2 * len(ks), 8.0))
         for c, k in enumerate(ks):
             ax = fig.add_subplot(2, len(ks), c + 1, projection="3d")
             x = tr.position[k]
-            sc = ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=speed[k], cmap="viridis", vmin=0, vmax=vmax,
-                            s=max(1.0, 2000.0 / tr.n ** 0.8), depthshade=False)
+            sc = ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=speed[k], cmap=cmap, vmin=0, vmax=vmax,
+                            s=max(1.0, 2000.0 / tr.n ** 0.8), depthshade=False, plotnonfinite=True)
             _draw_geometry_3d(ax, cfg, walls)
             ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[1], hi[1]), ax.set_zlim(lo[2], hi[2])
             ax.set_box_aspect(hi - lo)
             ax.view_init(elev=22, azim=-60)
+            ax.locator_params(nbins=4)  # tick labels that do not run together
+            ax.tick_params(labelsize=7)
             ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_zlabel("z [m]")
             ax.set_title(f"t = {tr.time[k]:.3g} s (frame {k})")
             ax2 = fig.add_subplot(2, len(ks), len(ks) + c + 1)
-            ax2.scatter(x[:, 0], x[:, 2], c=speed[k], cmap="viridis", vmin=0, vmax=vmax,
-                        s=max(1.0, 2000.0 / tr.n ** 0.8))
+            ax2.scatter(x[:, 0], x[:, 2], c=speed[k], cmap=cmap, vmin=0, vmax=vmax,
+                        s=max(1.0, 2000.0 / tr.n ** 0.8), plotnonfinite=True)
             _draw_geometry_2d(ax2, cfg, walls, axes=(0, 2))
             ax2.set_xlim(lo[0], hi[0]), ax2.set_ylim(lo[2], hi[2]), ax2.set_aspect("equal")
             ax2.set_xlabel("x [m]"), ax2.set_ylabel("z [m]")
@@ -183,8 +234,8 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
         for c, k in enumerate(ks):
             ax = axs[0, c]
             x = tr.position[k]
-            sc = ax.scatter(x[:, 0], x[:, 1], c=speed[k], cmap="viridis", vmin=0, vmax=vmax,
-                            s=max(1.0, 3000.0 / tr.n ** 0.8))
+            sc = ax.scatter(x[:, 0], x[:, 1], c=speed[k], cmap=cmap, vmin=0, vmax=vmax,
+                            s=max(1.0, 3000.0 / tr.n ** 0.8), plotnonfinite=True)
             _draw_geometry_2d(ax, cfg, walls)
             ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[1], hi[1]), ax.set_aspect("equal")
             ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_title(f"t = {tr.time[k]:.3g} s")
@@ -202,8 +253,10 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
         axs[-1].set_xlabel("x [m]")
         sc = None
     if sc is not None:
-        fig.colorbar(sc, ax=fig.axes, shrink=0.6, label="speed |u| [m/s]")
-    fig.suptitle(f"{cfg.name}: {cfg.description or 'snapshots'}")
+        fig.colorbar(sc, ax=fig.axes, shrink=0.6, label="speed |u| [m/s]"
+                     + ("; grey: boundary particles" if tr.fluid < tr.n else ""))
+    end = "" if tr.time[-1] >= cfg.time.end * (1 - 1e-9) else f", stopped at t = {tr.time[-1]:.3g} of {cfg.time.end:g} s"
+    fig.suptitle(f"{cfg.name} ({tr.status}{end}): {_first_line(cfg.description) or 'snapshots'}", fontsize=10)
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
@@ -356,6 +409,11 @@ def _html_table(rows: list[list[str]], links: Optional[list[str]] = None) -> str
     return html_table(METRIC_COLUMNS, rows, markup)
 
 
+def _current(path: Path, source: Path) -> bool:
+    """Does ``path`` exist and postdate ``source`` (a figure of this trajectory, not of an earlier run)?"""
+    return path.is_file() and path.stat().st_mtime_ns >= source.stat().st_mtime_ns
+
+
 @dataclass
 class RunReport:
     metrics: RunMetrics
@@ -376,10 +434,13 @@ def report_run(run_dir: str | Path, animate: bool = False) -> RunReport:
     if animate:
         gif = animation(tr, cfg, run_dir / "animation.gif")
         files.append(gif)
+    elif _current(run_dir / "animation.gif", run_dir / "trajectory.h5"):
+        gif = run_dir / "animation.gif"  # an earlier --animate of this trajectory: keep showing it
+    note = energy_note(cfg)
     rules = "\n".join(f"- {'PASS' if m.checks[k] else 'FAIL'}: {v}" for k, v in VERDICT_RULES.items())
     md = [f"# {m.name}", "", m.description, "", f"Status: **{m.status}**"
           + (f" ({tr.status_reason})" if tr.status_reason else ""), "", _md_table([metric_row(m)]), "",
-          f"Verdict: **{m.verdict}**", "", rules, "", "Active terms: " + "; ".join(tr.terms), "",
+          note, "", f"Verdict: **{m.verdict}**", "", rules, "", "Active terms: " + "; ".join(tr.terms), "",
           "![snapshots](snapshots.png)", "", "![time series](timeseries.png)", ""]
     if pf:
         md += ["![probes](probes.png)", ""]
@@ -388,7 +449,8 @@ def report_run(run_dir: str | Path, animate: bool = False) -> RunReport:
     (run_dir / "report.md").write_text("\n".join(md))
     body = [f"<h1>{html.escape(m.name)}</h1>", f"<p>{html.escape(m.description)}</p>",
             f"<p>Status: <b>{html.escape(m.status)}</b> {html.escape(tr.status_reason)}</p>",
-            _html_table([metric_row(m)]), f"<p>Verdict: <b>{html.escape(m.verdict)}</b></p><ul>"]
+            _html_table([metric_row(m)]), f"<p>{html.escape(note)}</p>",
+            f"<p>Verdict: <b>{html.escape(m.verdict)}</b></p><ul>"]
     body += [f"<li>{'PASS' if m.checks[k] else '<b>FAIL</b>'}: {html.escape(v)}</li>" for k, v in VERDICT_RULES.items()]
     body += ["</ul>", f"<p>Active terms: {html.escape('; '.join(tr.terms))}</p>",
              f'<img alt="snapshots" src="{data_uri(snap)}">', f'<img alt="time series" src="{data_uri(ts)}">']
@@ -406,11 +468,13 @@ def write_index(reports: list[RunReport], out_dir: Path, title: str = "sphrun ru
     """index.md / index.html: the metrics table of every run, and any stability maps."""
     out_dir = Path(out_dir)
     maps = [Path(m) for m in (maps or [])]
-    rows = [metric_row(r.metrics) for r in reports]
     rel = [str(link(Path(r.metrics.path).resolve(), out_dir) / "report.html") for r in reports]
+    # a run by its folder (two runs of one config differ there), not by its config's name
+    rows = [[str(Path(x).parent)] + metric_row(r.metrics)[1:] for r, x in zip(reports, rel)]
     md = [f"# {title}", "", extra_md, "", _md_table(rows), "", "Verdict rules:", ""]
     md += [f"- {v}" for v in VERDICT_RULES.values()]
-    md += [""] + [f"- [{r.metrics.name}]({Path(x).with_suffix('.md')})" for r, x in zip(reports, rel)]
+    md += [""] + [f"- [{Path(x).parent}]({Path(x).with_suffix('.md')}): {r.metrics.name}"
+                  for r, x in zip(reports, rel)]
     if maps:
         md += ["", "## Stability maps", ""]
         md += [f"![{m.parent.name}]({link(m, out_dir)})" for m in maps]

@@ -94,3 +94,64 @@ def test_tables_and_pages_of_every_report(tmp_path):
     (tmp_path / "a").mkdir()
     assert link(tmp_path / "a" / "f.png", tmp_path) == Path("a/f.png")
     assert link(tmp_path / "f.png", tmp_path / "a") == tmp_path / "f.png"
+
+
+def _tables(markdown: str) -> list[int]:
+    """The column count of each table a CommonMark + GFM-tables parser finds."""
+    from markdown_it import MarkdownIt
+
+    tokens = MarkdownIt("commonmark").enable("table").parse(markdown)
+    counts, cols = [], None
+    for t in tokens:
+        if t.type == "table_open":
+            cols = 0
+        elif t.type == "th_open" and cols is not None:
+            cols += 1
+        elif t.type == "thead_close":
+            counts.append(cols)
+            cols = None
+    return counts
+
+
+def test_index_and_reports_read_as_a_scientist_reads_them(tmp_path):
+    """Two runs of one config: the index names each by its folder; the Markdown
+    tables parse (a '|' in a header once split it); an animation made earlier
+    stays in a later report; the energy drift says what it counts and what this
+    scene's walls take."""
+    from sphrun.report import METRIC_COLUMNS
+
+    data = scene(2, physics={"gravity": [0.0, -9.81]}, time__end=0.01, output__frames=3,
+                 boundaries=[{"kind": "box", "lo": [-0.5, -0.5], "hi": [1.5, 1.5],
+                              "response": {"restitution": 0.5, "friction": 0.1}}])
+    for name in ("first", "second"):
+        sphrun.run(cfg_of(data), tmp_path / "runs" / name)
+    report_run(tmp_path / "runs" / "first", animate=True)
+    reports = [report_run(tmp_path / "runs" / n) for n in ("first", "second")]
+    index_md = write_index(reports, tmp_path / "runs")[0].read_text()
+    assert _tables(index_md) == [len(METRIC_COLUMNS)]
+    rows = [line for line in index_md.splitlines() if line.startswith("| first") or line.startswith("| second")]
+    assert len(rows) == 2  # by folder, not twice "test"
+    md = (tmp_path / "runs" / "first" / "report.md").read_text()
+    assert _tables(md) == [len(METRIC_COLUMNS)]
+    assert "![animation](animation.gif)" in md  # the earlier --animate is not dropped
+    assert "![animation]" not in (tmp_path / "runs" / "second" / "report.md").read_text()
+    assert "E = kinetic + elastic (Tait) energy + potential" in md
+    assert "1 wall(s) with restitution 0.5 and friction 0.1 take kinetic energy at each bounce" in md
+
+
+def test_report_index_folder_is_made_or_refused_before_rendering(tmp_path):
+    import subprocess
+    import sys
+
+    sphrun.run(cfg_of(scene(2, time__end=0.01, output__frames=2)), tmp_path / "r")
+    cmd = [sys.executable, "-m", "sphrun.cli", "report", str(tmp_path / "r")]
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    p = subprocess.run(cmd + ["--index", str(blocker / "idx")], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert f"--index {blocker / 'idx'}: cannot create the folder" in p.stderr
+    assert not (tmp_path / "r" / "report.md").exists()  # refused before any report was written
+    p = subprocess.run(cmd + ["--index", str(tmp_path / "new" / "idx")], capture_output=True, text=True,
+                       timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "new" / "idx" / "index.md").exists() and (tmp_path / "r" / "report.html").exists()
