@@ -114,8 +114,9 @@ def energy_note(cfg: C.SceneConfig) -> str:
     if inelastic:
         r = sorted({b.response.restitution for b in inelastic})
         fr = sorted({b.response.friction for b in inelastic})
-        losses.append(f"{len(inelastic)} wall(s) with restitution {', '.join(f'{x:g}' for x in r)} "
-                      f"and friction {', '.join(f'{x:g}' for x in fr)} take kinetic energy at each bounce")
+        kinds = ", ".join(b.kind for b in inelastic)
+        losses.append(f"its {kinds} walls (restitution {', '.join(f'{x:g}' for x in r)}, friction "
+                      f"{', '.join(f'{x:g}' for x in fr)}) take kinetic energy at each bounce")
     if not isinstance(cfg.material.eos, C.IdealGas):
         ph = cfg.physics
         if ph.artificial_viscosity is not None or ph.viscosity is not None:
@@ -155,6 +156,44 @@ def _draw_geometry_2d(ax, cfg, walls, axes=(0, 1)):
     for poly in _wall_polys(walls):
         p = np.vstack([poly, poly[:1]]) if poly.shape[0] > 2 else poly
         ax.plot(p[:, a], p[:, b], color="0.2", lw=1.0)
+
+
+def _section(poly: np.ndarray, axis: int, at: float) -> Optional[np.ndarray]:
+    """Where a planar wall polygon (3D) crosses the plane x[axis] = at: a segment
+    (two points), or None where it does not cross."""
+    pts = []
+    m = poly.shape[0]
+    for i in range(m):
+        p, q = poly[i], poly[(i + 1) % m]
+        dp, dq = p[axis] - at, q[axis] - at
+        if dp == 0:
+            pts.append(p)
+        elif dp * dq < 0:
+            pts.append(p + (q - p) * dp / (dp - dq))
+    if len(pts) < 2:
+        return None
+    pts = np.array(pts)
+    span = np.ptp(pts, axis=0)
+    k = int(np.argmax(span))  # the two extreme points along the segment
+    return pts[[int(np.argmin(pts[:, k])), int(np.argmax(pts[:, k]))]]
+
+
+def _draw_section_3d(ax, cfg, walls, at: float):
+    """The side view's walls: their section by the plane y = at (the container box as a
+    rectangle), so a funnel shows as its two slanted walls with the opening between."""
+    lo, hi = container_box(cfg)
+    ax.add_patch(plt.Rectangle((lo[0], lo[2]), hi[0] - lo[0], hi[2] - lo[2], fill=False, lw=1.2, color="0.3"))
+    for poly in _wall_polys(walls):
+        seg = _section(poly, 1, at)
+        if seg is not None:
+            ax.plot(seg[:, 0], seg[:, 2], color="0.2", lw=1.2)
+
+
+def _ticks_3d(ax, lo, hi):
+    """Three ticks inside each axis (none at the ends, where two axes' labels meet and run together)."""
+    for setter, a, b in ((ax.set_xticks, lo[0], hi[0]), (ax.set_yticks, lo[1], hi[1]), (ax.set_zticks, lo[2], hi[2])):
+        setter([float(f"{v:.2g}") for v in np.linspace(a, b, 5)[1:-1]])
+    ax.tick_params(labelsize=7, pad=1)
 
 
 def _draw_geometry_3d(ax, cfg, walls):
@@ -208,7 +247,10 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     speed = np.array([_colours(tr, s) for s in speed])
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.55")  # boundary particles grey
     if d == 3:
-        fig = plt.figure(figsize=(4.2 * len(ks), 8.0))
+        lo_c, hi_c = container_box(cfg)
+        y_mid = 0.5 * (lo_c[1] + hi_c[1])
+        fig = plt.figure(figsize=(4.6 * len(ks), 8.0))
+        fig.subplots_adjust(wspace=0.35, left=0.05, right=0.85)
         for c, k in enumerate(ks):
             ax = fig.add_subplot(2, len(ks), c + 1, projection="3d")
             x = tr.position[k]
@@ -218,17 +260,16 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
             ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[1], hi[1]), ax.set_zlim(lo[2], hi[2])
             ax.set_box_aspect(hi - lo)
             ax.view_init(elev=22, azim=-60)
-            ax.locator_params(nbins=4)  # tick labels that do not run together
-            ax.tick_params(labelsize=7)
+            _ticks_3d(ax, lo, hi)
             ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_zlabel("z [m]")
             ax.set_title(f"t = {tr.time[k]:.3g} s (frame {k})")
             ax2 = fig.add_subplot(2, len(ks), len(ks) + c + 1)
             ax2.scatter(x[:, 0], x[:, 2], c=speed[k], cmap=cmap, vmin=0, vmax=vmax,
                         s=max(1.0, 2000.0 / tr.n ** 0.8), plotnonfinite=True)
-            _draw_geometry_2d(ax2, cfg, walls, axes=(0, 2))
+            _draw_section_3d(ax2, cfg, walls, y_mid)
             ax2.set_xlim(lo[0], hi[0]), ax2.set_ylim(lo[2], hi[2]), ax2.set_aspect("equal")
             ax2.set_xlabel("x [m]"), ax2.set_ylabel("z [m]")
-            ax2.set_title(f"side view x-z, t = {tr.time[k]:.3g} s")
+            ax2.set_title(f"side view x-z (walls cut at y = {y_mid:.3g} m)", fontsize=9)
     elif d == 2:
         fig, axs = plt.subplots(1, len(ks), figsize=(4.5 * len(ks), 4.5), squeeze=False)
         for c, k in enumerate(ks):
@@ -255,7 +296,7 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     if sc is not None:
         fig.colorbar(sc, ax=fig.axes, shrink=0.6, label="speed |u| [m/s]"
                      + ("; grey: boundary particles" if tr.fluid < tr.n else ""))
-    end = "" if tr.time[-1] >= cfg.time.end * (1 - 1e-9) else f", stopped at t = {tr.time[-1]:.3g} of {cfg.time.end:g} s"
+    end = "" if tr.time[-1] >= cfg.time.end * (1 - 1e-9) else f" at t = {tr.time[-1]:.3g} of {cfg.time.end:g} s"
     fig.suptitle(f"{cfg.name} ({tr.status}{end}): {_first_line(cfg.description) or 'snapshots'}", fontsize=10)
     fig.savefig(path, dpi=90)
     plt.close(fig)

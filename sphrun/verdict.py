@@ -43,9 +43,9 @@ DENSITY_DEV_MAX = 0.20
 class Rule:
     """One check of the verdict."""
 
-    key: str        # the check's name, as "NOT stable: ..." lists it
+    key: str        # the check's name
     text: str       # the rule, as the reports list it
-    failure: str    # what a broken rule is called in a stability map's reason
+    failure: str    # what a broken rule is called: "NOT stable: ..." and a stability map's reason
 
 
 RULES = (
@@ -97,10 +97,10 @@ def is_stable(result: dict[str, bool]) -> bool:
 
 
 def verdict(result: dict[str, bool]) -> str:
-    """``stable``, or ``NOT stable: `` and the checks that failed."""
+    """``stable``, or ``NOT stable: `` and what failed, in words (``not completed, CFL above its bound``)."""
     if is_stable(result):
         return "stable"
-    return "NOT stable: " + ", ".join(k for k, ok in result.items() if not ok)
+    return "NOT stable: " + ", ".join(failures(result))
 
 
 def failures(result: dict[str, bool]) -> list[str]:

@@ -136,7 +136,7 @@ def test_index_and_reports_read_as_a_scientist_reads_them(tmp_path):
     assert "![animation](animation.gif)" in md  # the earlier --animate is not dropped
     assert "![animation]" not in (tmp_path / "runs" / "second" / "report.md").read_text()
     assert "E = kinetic + elastic (Tait) energy + potential" in md
-    assert "1 wall(s) with restitution 0.5 and friction 0.1 take kinetic energy at each bounce" in md
+    assert "its box walls (restitution 0.5, friction 0.1) take kinetic energy at each bounce" in md
 
 
 def test_report_index_folder_is_made_or_refused_before_rendering(tmp_path):
@@ -155,3 +155,18 @@ def test_report_index_folder_is_made_or_refused_before_rendering(tmp_path):
                        timeout=600)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "new" / "idx" / "index.md").exists() and (tmp_path / "r" / "report.html").exists()
+
+
+def test_side_view_cuts_the_walls_at_the_mid_plane():
+    """A funnel panel (a slanted quad from the rim z = 1 down to the opening z = 0.6)
+    cut by y = 0.5 is one slanted segment, not a closed trapezoid; a panel on the
+    far side of the plane gives nothing."""
+    import numpy as np
+
+    from sphrun.report import _section
+
+    panel = np.array([[0.1, 0.1, 1.0], [0.1, 0.9, 1.0], [0.4, 0.6, 0.6], [0.4, 0.4, 0.6]])
+    seg = _section(panel, 1, 0.5)
+    assert seg.shape == (2, 3)
+    assert np.allclose(sorted(map(tuple, seg)), [(0.1, 0.5, 1.0), (0.4, 0.5, 0.6)])
+    assert _section(panel + [0, 1.0, 0], 1, 0.5) is None

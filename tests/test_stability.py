@@ -32,15 +32,15 @@ def test_one_verdict_for_reports_and_maps():
     bad = dict(status="completed", max_cfl=tait.checks.cfl_max * 2, energy_drift=0.02, max_density_deviation=0.3)
     summary_only = V.checks(tait, **bad)  # what a stability map knows of a point
     assert list(summary_only) == ["completed", "cfl", "energy", "density"]
-    assert V.verdict(summary_only) == "NOT stable: cfl, energy, density"
+    assert V.verdict(summary_only) == "NOT stable: CFL above its bound, energy grew, density deviation > 20 %"
     assert V.failures(summary_only) == ["CFL above its bound", "energy grew", "density deviation > 20 %"]
     assert V.checks(ideal, **bad)["density"] is True
     full = V.checks(tait, **{**bad, "max_cfl": 0.0, "energy_drift": -0.5}, finite=True, escaped=2)
-    assert V.verdict(full) == "NOT stable: density, escaped" and not V.is_stable(full)
+    assert V.verdict(full) == "NOT stable: density deviation > 20 %, particles escaped" and not V.is_stable(full)
     good = V.checks(tait, status="completed", max_cfl=0.0, energy_drift=0.01, max_density_deviation=0.2,
                     finite=True, escaped=0)
     assert V.is_stable(good) and V.verdict(good) == "stable"
-    assert V.verdict(V.checks(tait, **{**bad, "status": "unstable"})).startswith("NOT stable: completed, cfl")
+    assert V.verdict(V.checks(tait, **{**bad, "status": "unstable"})).startswith("NOT stable: not completed, CFL above")
     assert V.energy_drift(np.array([1.0, 4.0]), np.array([2.0, 2.0]), np.array([-1.0, -1.0])) == (0.75, 3.0)
 
 
