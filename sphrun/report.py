@@ -10,6 +10,7 @@ For each run folder (one holding ``trajectory.h5``) :func:`report_run` writes
 * ``probes.png`` for a run with probes: each probe's series against time,
 * ``report.md`` and a self-contained ``report.html`` (images inlined) with the
   metrics table and the stability verdict,
+* ``player.html``: the frames in an interactive, offline viewer (:mod:`sphrun.player`),
 * ``animation.gif`` on request.
 
 :func:`write_index` writes ``index.md`` and ``index.html`` with one row per run.
@@ -478,10 +479,16 @@ def report_run(run_dir: str | Path, animate: bool = False) -> RunReport:
     elif _current(run_dir / "animation.gif", run_dir / "trajectory.h5"):
         gif = run_dir / "animation.gif"  # an earlier --animate of this trajectory: keep showing it
     note = energy_note(cfg)
+    from .player import write_player
+
+    player = write_player(tr, cfg, run_dir / "player.html")
+    files.append(player)
     rules = "\n".join(f"- {'PASS' if m.checks[k] else 'FAIL'}: {v}" for k, v in VERDICT_RULES.items())
     md = [f"# {m.name}", "", m.description, "", f"Status: **{m.status}**"
           + (f" ({tr.status_reason})" if tr.status_reason else ""), "", _md_table([metric_row(m)]), "",
           note, "", f"Verdict: **{m.verdict}**", "", rules, "", "Active terms: " + "; ".join(tr.terms), "",
+          "Interactive view (rotate, zoom, scrub through time, colour by field; works offline): "
+          "[player.html](player.html)", "",
           "![snapshots](snapshots.png)", "", "![time series](timeseries.png)", ""]
     if pf:
         md += ["![probes](probes.png)", ""]
@@ -494,6 +501,8 @@ def report_run(run_dir: str | Path, animate: bool = False) -> RunReport:
             f"<p>Verdict: <b>{html.escape(m.verdict)}</b></p><ul>"]
     body += [f"<li>{'PASS' if m.checks[k] else '<b>FAIL</b>'}: {html.escape(v)}</li>" for k, v in VERDICT_RULES.items()]
     body += ["</ul>", f"<p>Active terms: {html.escape('; '.join(tr.terms))}</p>",
+             '<p><a href="player.html">Interactive view</a> (rotate, zoom, scrub through time, colour by '
+             "field; works offline)</p>",
              f'<img alt="snapshots" src="{data_uri(snap)}">', f'<img alt="time series" src="{data_uri(ts)}">']
     if pf:
         body.append(f'<img alt="probes" src="{data_uri(pf)}">')
