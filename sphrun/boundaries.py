@@ -242,6 +242,20 @@ def build_walls(cfg: C.SceneConfig, source: str = "<config>") -> Walls:
                     tri = [apex, base[k], base[(k + 1) % b.sides]]
                     _polygon3(wl, i, path, tri, np.mean(tri, axis=0) - centre, b.response, False, solid)
                 _polygon3(wl, i, path, base, [0.0, 0.0, -1.0], b.response, False, solid)
+        elif isinstance(b, C.MeshBoundary):
+            from .meshes import MAX_WALL_TRIANGLES, load_mesh
+
+            mesh = load_mesh(b.file, b.scale, b.offset, source, path + ".file")
+            if mesh.faces.shape[0] > MAX_WALL_TRIANGLES:
+                wl.error(path + ".file", f"{mesh.faces.shape[0]} triangles: at most {MAX_WALL_TRIANGLES} (each wall "
+                                         "is tested against every particle each step; decimate the mesh)")
+            if mesh.convex:  # a solid: outward faces, particles inside pushed out (as the pivot)
+                solid = wl.new_solid()
+                for t, tri in enumerate(mesh.triangles):
+                    _polygon3(wl, i, f"{path}.file (triangle {t})", tri, mesh.normals[t], b.response, False, solid)
+            else:  # two-sided triangles
+                for t, tri in enumerate(mesh.triangles):
+                    _polygon3(wl, i, f"{path}.file (triangle {t})", tri, None, b.response, True)
     return wl.build()
 
 

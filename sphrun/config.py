@@ -132,7 +132,19 @@ class PointsBlock(_BlockFields):
     mass: Optional[float] = Field(None, gt=0.0)
 
 
-Block = Annotated[Union[LatticeBlock, RandomBlock, PointsBlock], Field(discriminator="kind")]
+class MeshBlock(_BlockFields):
+    """``mesh_fill``: fluid (or boundary particles) filling the inside of a closed triangle mesh
+    (3D; STL, OBJ, PLY, OFF read by trimesh): the lattice of particles.spacing
+    over the mesh's bounding box, kept inside by the generalised winding number
+    (sphrun.meshes).  A relative ``file`` is relative to the config file."""
+
+    kind: Literal["mesh_fill"]
+    file: str = Field(min_length=1, description="the mesh file (relative to the config file's folder)")
+    scale: float = Field(1.0, gt=0.0, description="vertex coordinates are multiplied by it (to metres)")
+    offset: Optional[Vec] = Field(None, description="then shifted by it [m]")
+
+
+Block = Annotated[Union[LatticeBlock, RandomBlock, PointsBlock, MeshBlock], Field(discriminator="kind")]
 
 
 class Particles(_Strict):
@@ -420,8 +432,23 @@ class PivotBoundary(_Strict):
     response: Response = Response()
 
 
+class MeshBoundary(_Strict):
+    """Walls from a triangle mesh file (3D; STL, OBJ, PLY, OFF read by trimesh):
+    a closed convex mesh is a solid (particles inside are pushed out through the
+    nearest face, as the pivot); any other mesh is two-sided triangles the fluid
+    cannot cross (sphrun.meshes: mind sharp edges).  At most 5000 triangles
+    (each wall is tested against every particle each step).  A relative
+    ``file`` is relative to the config file."""
+
+    kind: Literal["mesh"]
+    file: str = Field(min_length=1, description="the mesh file (relative to the config file's folder)")
+    scale: float = Field(1.0, gt=0.0, description="vertex coordinates are multiplied by it (to metres)")
+    offset: Optional[Vec] = Field(None, description="then shifted by it [m]")
+    response: Response = Response()
+
+
 Boundary = Annotated[
-    Union[PlaneBoundary, BoxBoundary, PolygonBoundary, WallBoundary, FunnelBoundary, PivotBoundary],
+    Union[PlaneBoundary, BoxBoundary, PolygonBoundary, WallBoundary, FunnelBoundary, PivotBoundary, MeshBoundary],
     Field(discriminator="kind"),
 ]
 
@@ -489,15 +516,27 @@ class Probe(_Strict):
     q(x) = sum_f q_f W(x - x_f, h) V_f / sum_f W(x - x_f, h) V_f, V_f = m_f / rho_f.
     With ``span`` the value is the mean over ``points`` points evenly spread on the
     segment from at - span/2 to at + span/2 (a pressure sensor of finite size).
-    A point with no fluid within the support reads NaN (a dry probe)."""
+    A point with no fluid within the support reads NaN (a dry probe).
+
+    ``elevation`` (a line gauge) reads the free surface along the segment: the
+    height where the kernel sum sum_f W V_f falls to 1/2.  ``flux`` (a flux
+    gauge) reads the mass flow rate through a section, the plane through ``at``
+    normal to ``normal`` within ``radius`` of it: Q = integral over the section
+    of sum_f m_f (u_f.n) W(x - x_f, h) dA, on a grid of pitch particles.spacing / 2."""
 
     name: str = Field(pattern=r"^[A-Za-z0-9_\-]+$", description="the probe's name (unique in a scene)")
-    quantity: Literal["pressure", "density", "velocity"] = Field("pressure", description="what it reads")
+    quantity: Literal["pressure", "density", "velocity", "elevation", "flux"] = Field(
+        "pressure", description="what it reads: pressure, density, velocity at a point or over a span; "
+                                "elevation of the free surface along the span (a line gauge); flux, the mass "
+                                "flow rate through a section (normal, radius)")
     at: Vec = Field(description="the point [m]")
     span: Optional[Vec] = Field(None, description="a sensor's extent [m]: the segment at +- span/2")
     points: int = Field(1, ge=1, le=1000, description="points averaged over the span")
     every: Optional[float] = Field(None, gt=0.0, description="sampling interval [s]; default time.end / 1000 "
                                                              "(sampled at the first step at or after each time)")
+    normal: Optional[Vec] = Field(None, description="flux: the section's normal; flow along it counts positive")
+    radius: Optional[float] = Field(None, gt=0.0, description="flux: the section's half-width (2D) or radius "
+                                                              "(3D) [m]")
 
 
 class SceneConfig(_Strict):
@@ -625,6 +664,10 @@ def check_rules(cfg: SceneConfig) -> None:
                 if b.lo[k] < cfg.domain.lo[k] or b.hi[k] > cfg.domain.hi[k]:
                     raise RuleError(p, f"block [{b.lo}, {b.hi}] reaches outside the domain "
                                        f"[{cfg.domain.lo}, {cfg.domain.hi}]")
+        if isinstance(b, MeshBlock):
+            if d != 3:
+                raise RuleError(p + ".kind", "mesh_fill needs dimension 3")
+            vec(p + ".offset", b.offset)
         if isinstance(b, PointsBlock):
             for j, x in enumerate(b.positions):
                 vec(f"{p}.positions.{j}", x)
@@ -720,6 +763,25 @@ def check_rules(cfg: SceneConfig) -> None:
         names.add(pr.name)
         if any(pr.at[k] < cfg.domain.lo[k] or pr.at[k] > cfg.domain.hi[k] for k in range(d)):
             raise RuleError(f"probes.{i}.at", f"{pr.at} is outside the domain [{cfg.domain.lo}, {cfg.domain.hi}]")
+        p = f"probes.{i}"
+        if pr.quantity == "flux":
+            if pr.normal is None:
+                raise RuleError(p + ".normal", "a flux probe needs the section's normal")
+            vec(p + ".normal", pr.normal)
+            if math.hypot(*pr.normal) == 0.0:
+                raise RuleError(p + ".normal", "is the zero vector")
+            if d > 1 and pr.radius is None:
+                raise RuleError(p + ".radius", "a flux probe needs the section's radius (half-width in 2D)")
+        else:
+            for key in ("normal", "radius"):
+                if getattr(pr, key) is not None:
+                    raise RuleError(f"{p}.{key}", "only a flux probe takes it")
+        if pr.quantity == "elevation":
+            if d == 1:
+                raise RuleError(p + ".quantity", "elevation needs a vertical axis: dimension 2 or 3")
+            if pr.span is None or math.hypot(*pr.span) == 0.0 or pr.points < 2:
+                raise RuleError(p + ".span", "an elevation probe reads along a span (bottom to top) of at least "
+                                             "2 points")
     if ph.buoyancy is not None and ph.gravity is None:
         raise RuleError("physics.buoyancy", "needs physics.gravity (buoyancy acts against gravity)")
     for i, b in enumerate(cfg.boundaries):
@@ -750,6 +812,10 @@ def check_rules(cfg: SceneConfig) -> None:
             if d == 1:
                 raise RuleError(p + ".kind", f"a {b.kind} needs dimension 2 or 3")
             vec(p + ".axis", b.axis, d - 1)
+        if isinstance(b, MeshBoundary):
+            if d != 3:
+                raise RuleError(p + ".kind", "mesh walls need dimension 3")
+            vec(p + ".offset", b.offset)
         if isinstance(b, FunnelBoundary) and not b.top > b.bottom:
             raise RuleError(p + ".top", f"must exceed bottom, got top={b.top} bottom={b.bottom}")
         if isinstance(b, PivotBoundary) and not b.apex > b.base:
@@ -760,8 +826,8 @@ def check_rules(cfg: SceneConfig) -> None:
 #: The models of the tagged unions (and the push force) by their ``kind`` tag.
 KINDS: dict[str, type[BaseModel]] = {
     typing.get_args(m.model_fields["kind"].annotation)[0]: m
-    for m in (LatticeBlock, RandomBlock, PointsBlock, IdealGas, Tait, PlaneBoundary, BoxBoundary, PolygonBoundary,
-              WallBoundary, FunnelBoundary, PivotBoundary, PushForce)
+    for m in (LatticeBlock, RandomBlock, PointsBlock, MeshBlock, IdealGas, Tait, PlaneBoundary, BoxBoundary,
+              PolygonBoundary, WallBoundary, FunnelBoundary, PivotBoundary, MeshBoundary, PushForce)
 }
 
 _LOADING = ("load_config", "parse_config", "set_dotted", "dump_config")

@@ -39,7 +39,23 @@ def load_config(path: str | Path, overrides: Optional[dict[str, Any]] = None) ->
             set_dotted(data, key, value)
         except KeyPathError as exc:
             raise ConfigError(source, key, f"cannot set: {exc}") from None
+    _resolve_files(data, path.parent)
     return parse_config(data, source)
+
+
+def _resolve_files(data: dict, folder: Path) -> None:
+    """Mesh files named relative to the config file become absolute paths, so the
+    resolved config (config.yaml, the trajectory's copy) finds them from anywhere."""
+    items = []
+    for key in ("boundaries",):
+        items += [b for b in data.get(key) or [] if isinstance(b, dict)]
+    particles = data.get("particles")
+    if isinstance(particles, dict):
+        items += [b for b in particles.get("blocks") or [] if isinstance(b, dict)]
+    for item in items:
+        f = item.get("file")
+        if item.get("kind") in ("mesh", "mesh_fill") and isinstance(f, str) and f and not Path(f).is_absolute():
+            item["file"] = str((folder / f).resolve())
 
 
 def parse_config(data: Any, source: str = "<config>") -> C.SceneConfig:
@@ -56,6 +72,11 @@ def parse_config(data: Any, source: str = "<config>") -> C.SceneConfig:
     except C.RuleError as broken:
         raise ConfigError(source, broken.path, broken.message) from None
     build_walls(cfg, source)  # geometry checks: degenerate, non-planar, concave walls
+    for i, b in enumerate(cfg.particles.blocks):
+        if isinstance(b, C.MeshBlock):  # the file reads, is closed and holds lattice points
+            from .scenes import mesh_fill
+
+            mesh_fill(cfg, b, source, f"particles.blocks.{i}")
     return cfg
 
 

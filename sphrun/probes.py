@@ -27,6 +27,34 @@ its centre), over the points that have fluid within their support.  A point
 with no fluid particle within its support (2h) reads NaN, and so does a sensor
 none of whose points has (a *dry* probe).
 
+Two gauges read more than a value at a point:
+
+* ``elevation`` (a line gauge): the free surface along the segment from
+  at - span/2 (below) to at + span/2 (above), sampled at ``points`` points.
+  The kernel sum :math:`\Gamma(\mathbf x) = \sum_f W V_f` is 1 inside the
+  fluid (to the lattice's quadrature error) and about 1/2 on a flat free
+  surface, so the surface is where Gamma falls through 1/2, between the last
+  point from the bottom with Gamma >= 1/2 and the next (linear
+  interpolation); the value is that point's vertical coordinate (y in 2D, z in
+  3D) [m].  The same half-support criterion marks the surface in DualSPHysics'
+  gauges and MeasureTool.  NaN where the bottom point is dry (Gamma < 1/2).
+  Its resolution is about dx/2: a surface between two particle rows reads
+  within a quarter of the spacing of the rows' mid-height.
+* ``flux`` (a flux gauge): the mass flow rate through a section, the plane
+  through ``at`` normal to ``normal`` within ``radius`` of ``at``:
+  :math:`Q = \int \sum_f m_f\, (\mathbf u_f \cdot \mathbf n)\, W(\mathbf x - \mathbf x_f, h)\, dA`,
+  the SPH estimate of the mass flux density rho u.n, not Shepard-normalised,
+  on a grid of pitch dx/2 over the section (a segment in 2D, a disc in 3D,
+  the point in 1D) summed with equal weights that add up to the section's
+  area.  Without the normalisation a particle that crosses a section wider
+  than its support passes exactly its mass (the kernel integrates to one
+  across the plane), where a normalised value would read the full flux up to
+  2h before a front and after a tail.  Units kg s-1 in 3D, kg s-1 m-1 in 2D
+  (per unit depth), kg s-1 m-2 in 1D.  Being an interpolation of the flow, not
+  a count of particles that crossed, it needs no state between samples (a
+  resumed run continues it exactly); the mass that passed is its time
+  integral.
+
 Probes need one smoothing length: a scene with ``kernel.adaptive: true`` and
 probes is refused (:func:`check_probes`) rather than sampled with a wrong h.
 
@@ -58,9 +86,13 @@ from . import h5layout as H
 from .errors import ConfigError
 from .kernels import KERNELS, SUPPORT, w as kernel_w
 
-#: the simulation field each quantity reads, and the unit of its values
-FIELD = {"pressure": "pressure", "density": "density", "velocity": "velocity"}
-UNITS = {q: H.UNITS[f] for q, f in FIELD.items()}
+#: the simulation fields each quantity reads (besides position, density and mass), and the unit of its values
+NEEDS = {"pressure": ("pressure",), "density": (), "velocity": ("velocity",), "elevation": (),
+         "flux": ("velocity",)}
+UNITS = {"pressure": H.UNITS["pressure"], "density": H.UNITS["density"], "velocity": H.UNITS["velocity"],
+         "elevation": "m", "flux": "kg s-1"}
+#: the unit of a flux by dimension (per unit depth in 2D, per unit area in 1D)
+FLUX_UNITS = {1: "kg s-1 m-2", 2: "kg s-1 m-1", 3: "kg s-1"}
 
 #: relative tolerance of "at or after" a sample time (the run loop's, and advance's, for frames)
 _AT_OR_AFTER = 1.0 - 1e-12
@@ -77,6 +109,8 @@ class ProbeSpec:
     npoints: int
     every: float          # [s]
     points: np.ndarray    # (P, D) sample points
+    normal: Optional[np.ndarray] = None   # flux: the section's unit normal
+    weights: Optional[np.ndarray] = None  # flux: the area of the section each point stands for
 
     @property
     def components(self) -> int:
@@ -85,7 +119,35 @@ class ProbeSpec:
 
     @property
     def unit(self) -> str:
-        return UNITS[self.quantity]
+        return FLUX_UNITS[self.at.shape[0]] if self.quantity == "flux" else UNITS[self.quantity]
+
+
+def section_points(at: np.ndarray, normal: np.ndarray, radius: float, pitch: float) -> tuple[np.ndarray, np.ndarray]:
+    """A flux section's sample points and the area each stands for: the point in
+    1D (area 1); in 2D the midpoints of 2 radius / pitch equal pieces of the
+    segment across ``normal``; in 3D the points of a square grid of ``pitch`` on
+    the plane within the disc of ``radius`` (at least the centre), each weighted
+    pi radius^2 / count, so the weights add up to the section's area."""
+    d = at.shape[0]
+    n = normal / np.linalg.norm(normal)
+    if d == 1:
+        return at[None, :], np.ones(1)
+    if d == 2:
+        t = np.array([-n[1], n[0]])
+        k = max(1, int(math.ceil(2 * radius / pitch)))
+        s = -radius + (np.arange(k) + 0.5) * (2 * radius / k)
+        return at[None, :] + s[:, None] * t[None, :], np.full(k, 2 * radius / k)
+    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = np.cross(n, a)
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(n, t1)
+    k = max(1, int(math.ceil(radius / pitch)))
+    g = np.arange(-k, k + 1) * (radius / k)
+    u, v = np.meshgrid(g, g, indexing="ij")
+    inside = u ** 2 + v ** 2 <= radius ** 2 * (1 + 1e-12)
+    u, v = u[inside], v[inside]
+    pts = at[None, :] + u[:, None] * t1[None, :] + v[:, None] * t2[None, :]
+    return pts, np.full(pts.shape[0], math.pi * radius ** 2 / pts.shape[0])
 
 
 def sample_points(probe: C.Probe) -> np.ndarray:
@@ -110,9 +172,18 @@ def probe_every(probe: C.Probe, cfg: C.SceneConfig) -> float:
 def probe_specs(cfg: C.SceneConfig) -> list[ProbeSpec]:
     """The scene's probes, resolved (sample points, interval), in config order."""
     d = cfg.dimension
-    return [ProbeSpec(p.name, p.quantity, np.asarray(p.at, float),
-                      np.asarray(p.span if p.span is not None else [0.0] * d, float), p.points,
-                      probe_every(p, cfg), sample_points(p)) for p in cfg.probes]
+    out = []
+    for p in cfg.probes:
+        at = np.asarray(p.at, float)
+        span = np.asarray(p.span if p.span is not None else [0.0] * d, float)
+        if p.quantity == "flux":
+            n = np.asarray(p.normal, float)
+            pts, wts = section_points(at, n, float(p.radius or 0.0), 0.5 * cfg.particles.spacing)
+            out.append(ProbeSpec(p.name, p.quantity, at, span, pts.shape[0], probe_every(p, cfg), pts,
+                                 n / np.linalg.norm(n), wts))
+        else:
+            out.append(ProbeSpec(p.name, p.quantity, at, span, p.points, probe_every(p, cfg), sample_points(p)))
+    return out
 
 
 def check_probes(cfg: C.SceneConfig, source: str = "<config>") -> None:
@@ -207,7 +278,7 @@ class ProbeSampler:
         which = list(range(len(self.specs)) if which is None else which)
         if not which:
             return []
-        names = {"position", "density", "mass"} | {FIELD[self.specs[i].quantity] for i in which}
+        names = {"position", "density", "mass"}.union(*(NEEDS[self.specs[i].quantity] for i in which))
         ids, arr = engine_arrays(sim, names)
         nf = int(sim.n_fluid)
         x = arr["position"]
@@ -224,8 +295,15 @@ class ProbeSampler:
             if self._periodic:
                 rel -= self.periods * np.round(rel / self._wrap)
             dxs.append((self._offsets[i][:, None, :] - rel[None, :, :]).reshape(-1, self.dim))   # (P n, D)
-            vols.append(np.asarray(arr["mass"][near], np.float64) / np.asarray(arr["density"][near], np.float64))
-            qs.append(np.asarray(arr[FIELD[self.specs[i].quantity]][near], np.float64))
+            rho = np.asarray(arr["density"][near], np.float64)
+            vols.append(np.asarray(arr["mass"][near], np.float64) / rho)
+            spec = self.specs[i]
+            if spec.quantity == "flux":  # rho u.n, so that W V q = W m u.n
+                qs.append(rho * (np.asarray(arr["velocity"][near], np.float64) @ spec.normal))
+            elif spec.quantity == "elevation":  # the kernel sum alone
+                qs.append(None)
+            else:
+                qs.append(rho if spec.quantity == "density" else np.asarray(arr[spec.quantity][near], np.float64))
         if dxs:  # the kernel of every (point, particle) pair of every probe, in one call
             dx = np.concatenate(dxs)
             w_all = kernel_w(np.sqrt(np.einsum("md,md->m", dx, dx)), self.h, self.dim, self.kind)
@@ -234,13 +312,19 @@ class ProbeSampler:
             spec = self.specs[i]
             shape = (spec.components,) if spec.quantity == "velocity" else ()
             if n == 0:
-                out.append(np.full(shape, np.nan))
+                out.append(np.array(0.0) if spec.quantity == "flux" else np.full(shape, np.nan))
                 continue
             npt = self._offsets[i].shape[0]
             wv = w_all[m:m + npt * n].reshape(npt, n) * vols[j]  # (P, n): W V of each point's particles
             q = qs[j]
             m += npt * n
             j += 1
+            if spec.quantity == "elevation":
+                out.append(np.array(surface_height(spec.points, wv.sum(axis=1))))
+                continue
+            if spec.quantity == "flux":  # sum_p A_p sum_f m_f (u_f . n) W_pf
+                out.append(np.array(float(np.sum((wv * q).sum(axis=1) * spec.weights))))
+                continue
             v = _normalised(wv, q)
             if npt == 1:
                 out.append(v[0])
@@ -248,6 +332,21 @@ class ProbeSampler:
             wet = ~np.isnan(v) if v.ndim == 1 else ~np.isnan(v[:, 0])
             out.append(v[wet].mean(axis=0) if wet.any() else np.full(shape, np.nan))
         return out
+
+
+def surface_height(points: np.ndarray, gamma: np.ndarray, level: float = 0.5) -> float:
+    """The vertical coordinate (the last axis) where the kernel sum ``gamma``,
+    given at ``points`` ordered from the bottom up, first falls below ``level``:
+    linear between the last point at or above it and the next; the top point's
+    height where none falls below; NaN where the bottom point is already below."""
+    if gamma[0] < level:
+        return math.nan
+    below = np.flatnonzero(gamma < level)
+    if below.size == 0:
+        return float(points[-1, -1])
+    j = int(below[0])
+    f = (gamma[j - 1] - level) / (gamma[j - 1] - gamma[j])
+    return float(points[j - 1, -1] + f * (points[j, -1] - points[j - 1, -1]))
 
 
 def engine_arrays(sim, names) -> tuple[np.ndarray, dict[str, np.ndarray]]:

@@ -352,7 +352,7 @@ def timeseries_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
 def probes_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Optional[Path]:
     """Each probe's series against time, one panel per probe (velocity: a line per
     component); None for a run without probes."""
-    from .probes import UNITS as PROBE_UNITS
+    from .probes import FLUX_UNITS, UNITS as PROBE_UNITS
 
     series = tr.probes
     if not series:
@@ -362,7 +362,7 @@ def probes_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Optional[Pa
     for ax, (name, (t, v)) in zip(axs[:, 0], series.items()):
         pr = kinds.get(name)
         quantity = pr.quantity if pr is not None else "value"
-        unit = PROBE_UNITS.get(quantity, "")
+        unit = FLUX_UNITS[cfg.dimension] if quantity == "flux" else PROBE_UNITS.get(quantity, "")
         if v.ndim == 2:
             for k in range(v.shape[1]):
                 ax.plot(t, v[:, k], lw=1.0, label="xyz"[k])
@@ -372,6 +372,9 @@ def probes_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Optional[Pa
         where = f"at {list(pr.at)}" + (f", span {list(pr.span)} ({pr.points} points)" if pr.span else "") \
             if pr is not None else ""
         dry = "  (dry: NaN throughout)" if len(v) and np.all(np.isnan(v)) else ""
+        if quantity == "flux" and len(t) > 1:  # the mass that passed: the flux's time integral
+            passed = float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t)))  # trapezoid rule
+            dry += f"; passed {passed:.4g} {unit.replace(' s-1', '')}"
         ax.set_title(f"{name}: {quantity} {where}{dry}", fontsize=9)
         ax.set_ylabel(f"{quantity} [{unit}]")
     axs[-1, 0].set_xlabel("t [s]")

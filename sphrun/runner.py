@@ -108,7 +108,8 @@ def plan(cfg: C.SceneConfig, source: str = "<config>") -> ScenePlan:
     walls = build_walls(cfg, source)
     check_probes(cfg, source)
     spec = engine_spec(cfg)
-    return ScenePlan(walls, spec, count_particles(cfg), bytes_per_particle(spec, neighbour_list_entries(cfg)))
+    return ScenePlan(walls, spec, count_particles(cfg, source),
+                     bytes_per_particle(spec, neighbour_list_entries(cfg)))
 
 
 def git_commit(path: Path) -> Optional[str]:

@@ -60,14 +60,31 @@ def block_spacing(cfg: C.SceneConfig, b: C.LatticeBlock) -> float:
     return b.spacing or cfg.particles.spacing * (b.spacing_factor or 1.0)
 
 
-def count_particles(cfg: C.SceneConfig) -> int:
+def mesh_fill(cfg: C.SceneConfig, b: C.MeshBlock, source: str, path: str) -> np.ndarray:
+    """The lattice points inside a closed mesh (sphrun.meshes.fill_points); an open
+    mesh or one with no lattice point inside is a ConfigError naming the block."""
+    from .meshes import fill_points, load_mesh
+
+    mesh = load_mesh(b.file, b.scale, b.offset, source, path + ".file")
+    if not mesh.closed:
+        raise ConfigError(source, path + ".file", f"{b.file} is not closed (watertight): it has no inside to fill")
+    x = fill_points(mesh, cfg.particles.spacing)
+    if x.shape[0] == 0:
+        raise ConfigError(source, path + ".file", f"no lattice point of spacing {cfg.particles.spacing:g} m lies "
+                                                  "inside the mesh (too thin, or scale it up)")
+    return x
+
+
+def count_particles(cfg: C.SceneConfig, source: str = "<config>") -> int:
     """Number of particles the scene will create (computed without allocating)."""
     total = 0
-    for b in cfg.particles.blocks:
+    for i, b in enumerate(cfg.particles.blocks):
         if isinstance(b, C.LatticeBlock):
             total += math.prod(_lattice_shape(b.lo, b.hi, block_spacing(cfg, b)))
         elif isinstance(b, C.RandomBlock):
             total += b.count
+        elif isinstance(b, C.MeshBlock):
+            total += mesh_fill(cfg, b, source, f"particles.blocks.{i}").shape[0]
         else:
             total += len(b.positions)
     return min(total, _HUGE)
@@ -147,6 +164,10 @@ def build_particles(cfg: C.SceneConfig, source: str = "<config>") -> ParticleSet
             x = lo + (hi - lo) * rng.random((b.count, d))
             vol = float(np.prod(hi - lo)) / b.count
             dx = vol ** (1.0 / d)
+        elif isinstance(b, C.MeshBlock):
+            dx = cfg.particles.spacing
+            x = mesh_fill(cfg, b, source, path)
+            vol = dx**d
         else:
             x = np.asarray(b.positions, dtype=float).reshape(-1, d)
             dx = cfg.particles.spacing

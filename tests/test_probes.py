@@ -293,7 +293,14 @@ def test_info_lists_the_probes(runs):
     ([{"name": "a", "at": [0.1, 0.1], "every": 0}], {}, "probes.0.every"),
     # adaptive h (in a scene without boundary particles, which adaptive h refuses first)
     ([{"name": "a", "at": [0.1, 0.1]}], {"kernel.adaptive": True}, "probes"),
-], ids=["at-length", "span-length", "duplicate", "outside", "quantity", "every", "adaptive"])
+    ([{"name": "a", "quantity": "flux", "at": [0.1, 0.1], "radius": 0.1}], {}, "probes.0.normal"),
+    ([{"name": "a", "quantity": "flux", "at": [0.1, 0.1], "normal": [0.0, 0.0], "radius": 0.1}], {},
+     "probes.0.normal"),
+    ([{"name": "a", "quantity": "flux", "at": [0.1, 0.1], "normal": [0.0, 1.0]}], {}, "probes.0.radius"),
+    ([{"name": "a", "at": [0.1, 0.1], "radius": 0.1}], {}, "probes.0.radius"),
+    ([{"name": "a", "quantity": "elevation", "at": [0.1, 0.1]}], {}, "probes.0.span"),
+], ids=["at-length", "span-length", "duplicate", "outside", "quantity", "every", "adaptive", "flux-normal",
+        "flux-zero-normal", "flux-radius", "radius-not-flux", "elevation-span"])
 def test_bad_probes_are_one_line_naming_the_key(tmp_path, probes, over, key):
     data = scene(2, probes=probes, **over) if over else tank(probes=probes)
     path = write_yaml(tmp_path / "bad.yaml", data)
@@ -394,3 +401,74 @@ def test_sampler_on_a_float32_like_state_uses_float64():
     x = _lattice(10).astype(np.float32)
     v = ProbeSampler(cfg)(_FakeSim(cfg, x, np.full(len(x), 3.0, np.float32)))[0]
     assert v.dtype == np.float64 and v == pytest.approx(3.0, rel=1e-12)
+
+
+# ------------------------------------------------------------------ gauges: flux and elevation
+@pytest.fixture(scope="module")
+def gauges(tmp_path_factory):
+    """(a) a uniform flow u = (0.5, 0) filling a periodic box, flux sections across
+    it straight and at 45 degrees; (b) a block falling freely through a horizontal
+    section wide enough for all of it, and a line gauge through its top."""
+    root = tmp_path_factory.mktemp("gauges")
+    a = scene(2, domain={"lo": [0.0, 0.0], "hi": [1.0, 1.0], "periodic": [True, True]}, particles__spacing=0.05,
+              physics={"artificial_viscosity": None}, time__end=0.02, output__frames=2,
+              probes=[{"name": "q", "quantity": "flux", "at": [0.5, 0.5], "normal": [1.0, 0.0], "radius": 0.3,
+                       "every": 0.005},
+                      {"name": "q45", "quantity": "flux", "at": [0.5, 0.5], "normal": [1.0, 1.0], "radius": 0.3,
+                       "every": 0.005}])
+    a["particles"]["blocks"][0]["velocity"] = [0.5, 0.0]
+    b = scene(2, domain={"lo": [-1.0, -3.0], "hi": [2.0, 2.0]}, particles__spacing=0.05,
+              physics={"gravity": [0.0, -9.81]}, particles__blocks__0__hi=[1.0, 0.5], time__end=0.45,
+              output__frames=3,
+              probes=[{"name": "q", "quantity": "flux", "at": [0.5, -0.2], "normal": [0.0, -1.0], "radius": 1.0,
+                       "every": 0.002},
+                      {"name": "level", "quantity": "elevation", "at": [0.5, 0.5], "span": [0.0, 1.0],
+                       "points": 101, "every": 0.05}])
+    for name, data in (("a", a), ("b", b)):
+        assert sphrun.run(cfg_of(data), root / name).status == "completed"
+    return sphrun.load(root / "a"), sphrun.load(root / "b")
+
+
+def test_flux_of_a_uniform_flow_is_rho_u_times_the_section(gauges):
+    """rho u.n 2R exactly in the continuum; the lattice's quadrature of the kernel
+    sum (sum_f V_f W = 1 + O(1e-4) at hdx 1.3 on a square lattice) is the error."""
+    tr, _ = gauges
+    _, q = tr.probes["q"]
+    _, q45 = tr.probes["q45"]
+    assert np.allclose(q, 1000.0 * 0.5 * 0.6, rtol=1e-3)
+    assert np.allclose(q45, 1000.0 * 0.5 * 0.6 / np.sqrt(2.0), rtol=1e-3)
+    with h5py.File(tr.path, "r") as f:
+        assert f["probes/q/value"].attrs["unit"] == "kg s-1 m-1"  # 2D: per unit depth
+
+
+def test_mass_through_a_section_is_the_time_integral_of_the_flux(gauges):
+    """All of a freely falling block passes the section by the end: the integral of
+    Q dt is the block's mass (per unit depth), to the trapezoid rule over samples
+    every 2 ms of a pulse 0.15 s long (1e-3)."""
+    _, tr = gauges
+    t, q = tr.probes["q"]
+    assert np.all(tr.position[-1][:, 1] < -0.2 - 2 * 1.3 * 0.05)  # every particle beyond its support
+    assert q[0] == 0.0 and q[-1] == 0.0 and np.all(q >= 0.0)
+    assert np.trapezoid(q, t) == pytest.approx(tr.mass.sum(), rel=1e-3)
+
+
+def test_elevation_gauge_finds_the_falling_surface(gauges):
+    """The block's top surface (top row + dx/2, falling as 0.5 - g t^2 / 2 while it
+    is in the span) within a quarter of the spacing; dry once it has left the span."""
+    _, tr = gauges
+    t, level = tr.probes["level"]
+    top = tr.position[0][:, 1].max() + 0.025 - 0.5 * 9.81 * t ** 2
+    inside = top > 0.0 + 0.05  # the span runs from y = 0 to 1
+    assert inside.sum() >= 6 and np.all(np.abs(level[inside] - top[inside]) < 0.05 / 4), (level, top)
+    assert np.sum(top < -0.2) >= 2 and np.all(np.isnan(level[top < -0.2]))
+
+
+def test_section_points_cover_the_section():
+    from sphrun.probes import section_points
+
+    p, w = section_points(np.array([0.5, 0.5]), np.array([0.0, 2.0]), 0.3, 0.025)
+    assert p.shape == (24, 2) and np.allclose(p[:, 1], 0.5) and w.sum() == pytest.approx(0.6)
+    assert np.allclose(p[:, 0].min(), 0.2 + 0.0125) and np.allclose(p[:, 0].max(), 0.8 - 0.0125)
+    p, w = section_points(np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.1, 0.01)
+    assert np.allclose(p[:, 2], 0.0) and np.all(np.hypot(p[:, 0], p[:, 1]) <= 0.1 + 1e-12)
+    assert w.sum() == pytest.approx(np.pi * 0.01) and p.shape[0] > 250

@@ -41,3 +41,5 @@ boundaries:
     response: {restitution: 0.2, friction: 0.1}
 time: {end: 1.0, cfl: 0.25}
 output: {frames: 40}
+probes:                     # the mass flow rate through the opening (kg/s; its time integral: the mass drained)
+  - {name: outflow, quantity: flux, at: [0.5, 0.5, 0.6], normal: [0.0, 0.0, -1.0], radius: 0.15, every: 0.005}
