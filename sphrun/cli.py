@@ -363,6 +363,7 @@ def report(
     paths: List[Path] = typer.Argument(None, help="run folders or folders of runs (default: results/)"),
     animate: bool = typer.Option(False, "--animate", help="also write animation.gif per run"),
     index: Optional[Path] = typer.Option(None, "--index", help="where to write index.md/.html"),
+    colour: str = typer.Option("speed", "--colour", help="colour the snapshots by speed, pressure or density"),
     tolerance: Optional[float] = typer.Option(None, "--tolerance", help="sweeps: name the cheapest setting "
                                                                         "whose error is at most this"),
 ):
@@ -382,6 +383,10 @@ def report(
         paths = [p for p in paths if p not in sweeps]
         if not paths:
             return
+    from .report import COLOURS
+
+    if colour not in COLOURS:
+        raise _fail(SphrunError(f"--colour {colour}: unknown (valid: {', '.join(COLOURS)})"))
     runs = find_runs(paths)
     if not runs:
         raise _fail(SphrunError(f"no runs (folders with trajectory.h5) under {', '.join(map(str, paths))}"))
@@ -396,7 +401,7 @@ def report(
         for r in runs:
             prog.update(task, info=str(r))
             try:
-                reports.append(report_run(r, animate=animate))
+                reports.append(report_run(r, animate=animate, colour=colour))
             except (OSError, KeyError, SphrunError) as exc:
                 err.print(f"[yellow]skipped[/] {r}: {exc}", markup=True)
             prog.advance(task)

@@ -2,7 +2,7 @@
 
 For each run folder (one holding ``trajectory.h5``) :func:`report_run` writes
 
-* ``snapshots.png``: initial, middle and final state, coloured by speed, with the
+* ``snapshots.png``: initial, middle and final state, coloured by speed (or pressure, density), with the
   container drawn (3D: a perspective view and a side projection x-z),
 * ``timeseries.png``: kinetic, thermal, potential and total energy; the CFL
   number u_max dt/dx with its bound; max |rho - rho0|/rho0; dt coloured by its
@@ -238,14 +238,30 @@ def _frames_to_show(tr: Trajectory) -> list[int]:
     return sorted({0, n // 2, n - 1})
 
 
-def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
+#: what the snapshots can be coloured by, and the colour bar's label
+COLOURS = {"speed": "speed |u| [m/s]", "pressure": "pressure [Pa]", "density": "density [kg/m^3]"}
+
+
+def colour_values(tr: Trajectory, colour: str) -> np.ndarray:
+    """Per frame and particle, the value a snapshot is coloured by ([F][N])."""
+    return np.linalg.norm(tr.velocity, axis=2) if colour == "speed" else tr.fields[colour]
+
+
+def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path, colour: str = "speed") -> Path:
+    """Initial, middle and final frames coloured by ``colour`` (:data:`COLOURS`),
+    over the fluid only (boundary particles grey)."""
     walls = build_walls(cfg, str(tr.path))
     ks = _frames_to_show(tr)
-    speed = np.linalg.norm(tr.velocity, axis=2)
-    vmax = float(np.max(speed)) or 1.0
+    values = colour_values(tr, colour)
+    fluid = values[:, : tr.fluid] if tr.fluid else values
+    if colour == "speed":
+        vmin, vmax = 0.0, float(np.nanmax(fluid))
+    else:  # the 1st to 99th percentile: an impact's pressure spike would wash out the rest
+        vmin, vmax = (float(v) for v in np.nanpercentile(fluid, [1.0, 99.0]))
+    vmax = vmax if vmax > vmin else vmin + 1.0
     d = cfg.dimension
     lo, hi = _view(tr, cfg, ks)
-    speed = np.array([_colours(tr, s) for s in speed])
+    speed = np.array([_colours(tr, s) for s in values])
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.55")  # boundary particles grey
     if d == 3:
         lo_c, hi_c = container_box(cfg)
@@ -255,7 +271,7 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
         for c, k in enumerate(ks):
             ax = fig.add_subplot(2, len(ks), c + 1, projection="3d")
             x = tr.position[k]
-            sc = ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=speed[k], cmap=cmap, vmin=0, vmax=vmax,
+            sc = ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=speed[k], cmap=cmap, vmin=vmin, vmax=vmax,
                             s=max(1.0, 2000.0 / tr.n ** 0.8), depthshade=False, plotnonfinite=True)
             _draw_geometry_3d(ax, cfg, walls)
             ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[1], hi[1]), ax.set_zlim(lo[2], hi[2])
@@ -265,7 +281,7 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
             ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_zlabel("z [m]")
             ax.set_title(f"t = {tr.time[k]:.3g} s (frame {k})")
             ax2 = fig.add_subplot(2, len(ks), len(ks) + c + 1)
-            ax2.scatter(x[:, 0], x[:, 2], c=speed[k], cmap=cmap, vmin=0, vmax=vmax,
+            ax2.scatter(x[:, 0], x[:, 2], c=speed[k], cmap=cmap, vmin=vmin, vmax=vmax,
                         s=max(1.0, 2000.0 / tr.n ** 0.8), plotnonfinite=True)
             _draw_section_3d(ax2, cfg, walls, y_mid)
             ax2.set_xlim(lo[0], hi[0]), ax2.set_ylim(lo[2], hi[2]), ax2.set_aspect("equal")
@@ -276,7 +292,7 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
         for c, k in enumerate(ks):
             ax = axs[0, c]
             x = tr.position[k]
-            sc = ax.scatter(x[:, 0], x[:, 1], c=speed[k], cmap=cmap, vmin=0, vmax=vmax,
+            sc = ax.scatter(x[:, 0], x[:, 1], c=speed[k], cmap=cmap, vmin=vmin, vmax=vmax,
                             s=max(1.0, 3000.0 / tr.n ** 0.8), plotnonfinite=True)
             _draw_geometry_2d(ax, cfg, walls)
             ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[1], hi[1]), ax.set_aspect("equal")
@@ -295,7 +311,8 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
         axs[-1].set_xlabel("x [m]")
         sc = None
     if sc is not None:
-        fig.colorbar(sc, ax=fig.axes, shrink=0.6, label="speed |u| [m/s]"
+        fig.colorbar(sc, ax=fig.axes, shrink=0.6, extend="neither" if colour == "speed" else "both",
+                     label=COLOURS[colour] + ("" if colour == "speed" else " (1st-99th percentile)")
                      + ("; grey: boundary particles" if tr.fluid < tr.n else ""))
     end = "" if tr.time[-1] >= cfg.time.end * (1 - 1e-9) else f" at t = {tr.time[-1]:.3g} of {cfg.time.end:g} s"
     fig.suptitle(f"{cfg.name} ({tr.status}{end}): {_first_line(cfg.description) or 'snapshots'}", fontsize=10)
@@ -378,7 +395,7 @@ def probes_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Optional[Pa
         ax.set_title(f"{name}: {quantity} {where}{dry}", fontsize=9)
         ax.set_ylabel(f"{quantity} [{unit}]")
     axs[-1, 0].set_xlabel("t [s]")
-    fig.suptitle(f"{cfg.name}: probes (Shepard interpolation of the fluid particles)")
+    fig.suptitle(f"{cfg.name}: probes (SPH interpolation of the fluid particles, sphrun.probes)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -465,13 +482,14 @@ class RunReport:
     files: list[Path]
 
 
-def report_run(run_dir: str | Path, animate: bool = False) -> RunReport:
-    """Write the figures and the Markdown/HTML report of one run folder."""
+def report_run(run_dir: str | Path, animate: bool = False, colour: str = "speed") -> RunReport:
+    """Write the figures and the Markdown/HTML report of one run folder (snapshots
+    coloured by ``colour``: speed, pressure or density)."""
     run_dir = Path(run_dir)
     tr = load(run_dir)
     cfg = tr.scene()
     m = metrics(tr, cfg)
-    snap = snapshot_figure(tr, cfg, run_dir / "snapshots.png")
+    snap = snapshot_figure(tr, cfg, run_dir / "snapshots.png", colour)
     ts = timeseries_figure(tr, cfg, run_dir / "timeseries.png")
     pf = probes_figure(tr, cfg, run_dir / "probes.png")
     files = [snap, ts] + ([pf] if pf else [])

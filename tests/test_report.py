@@ -170,3 +170,26 @@ def test_side_view_cuts_the_walls_at_the_mid_plane():
     assert seg.shape == (2, 3)
     assert np.allclose(sorted(map(tuple, seg)), [(0.1, 0.5, 1.0), (0.4, 0.5, 0.6)])
     assert _section(panel + [0, 1.0, 0], 1, 0.5) is None
+
+
+def test_snapshots_colour_by_the_field_asked_for(tmp_path):
+    """--colour pressure | density: the colour bar spans the fluid's 1st to 99th
+    percentile of that field; an unknown field is a one-line error."""
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    from sphrun.report import colour_values
+
+    data = scene(2, physics={"gravity": [0.0, -9.81]}, time__end=0.01, output__frames=2)
+    sphrun.run(cfg_of(data), tmp_path / "r")
+    tr = sphrun.load(tmp_path / "r")
+    assert np.array_equal(colour_values(tr, "density"), tr.density)
+    assert np.allclose(colour_values(tr, "speed"), np.linalg.norm(tr.velocity, axis=2))
+    cmd = [sys.executable, "-m", "sphrun.cli", "report", str(tmp_path / "r"), "--colour"]
+    p = subprocess.run(cmd + ["density"], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    p = subprocess.run(cmd + ["vorticity"], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 2 and "--colour vorticity: unknown (valid: speed, pressure, density)" in p.stderr
+    assert "Traceback" not in p.stderr
