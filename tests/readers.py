@@ -74,7 +74,8 @@ for path in sys.argv[1:]:
     r = OpenDataFile(path)
     r.UpdatePipelineInformation()
     frames = []
-    for t in list(r.TimestepValues) or [0.0]:
+    ts = r.TimestepValues  # a list, a float for one time step, empty for none
+    for t in (list(ts) if hasattr(ts, "__len__") else [ts]) or [0.0]:
         r.UpdatePipeline(t)
         d = servermanager.Fetch(r)
         pd = d.GetPointData()

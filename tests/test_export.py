@@ -113,7 +113,8 @@ def test_paraview_opens_the_pvd_and_the_walls(run, tmp_path):
     export(run.path, "vtu", tmp_path)
     script = ("import sys\nfrom paraview.simple import OpenDataFile\nfrom paraview import servermanager\n"
               "for p in sys.argv[1:]:\n    r = OpenDataFile(p); r.UpdatePipelineInformation()\n"
-              "    ts = list(r.TimestepValues) or [0.0]; r.UpdatePipeline(ts[-1])\n"
+              "    ts = r.TimestepValues; ts = (list(ts) if hasattr(ts, '__len__') else [ts]) or [0.0]\n"
+              "    r.UpdatePipeline(ts[-1])\n"
               "    print('OUT', len(ts), servermanager.Fetch(r).GetNumberOfPoints())\n")
     p = subprocess.run(["pvpython", "-c", script, str(tmp_path / "frames.pvd"), str(tmp_path / "walls.vtp")],
                        capture_output=True, text=True, timeout=300)
