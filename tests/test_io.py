@@ -185,3 +185,27 @@ def test_xdmf_names_whole_datasets_the_virtual_frames_map():
                       'Precision="8" Format="HDF">t&amp;1.h5:/xdmf/vertices</DataItem></Topology>') == 2
     assert text.count("t&amp;1.h5:/particles/fluid/species") == 2
     assert text.endswith("</Grid>\n</Domain>\n</Xdmf>\n")
+
+
+def test_an_independent_h5md_reader_reads_the_file(run2d):
+    """pyh5md (the H5MD project's Python module) finds the particle group, the
+    time elements with their step and time, the fixed species element, the box
+    and the observables, and the values are the run's."""
+    pyh5md = pytest.importorskip("pyh5md")
+    cfg, res, out = run2d
+    tr = sphrun.load(out)
+    with pyh5md.File(str(out / "trajectory.h5"), "r") as f:
+        g = f.particles_group("fluid")
+        pos = pyh5md.element(g, "position")
+        assert pos.element_type == "TimeElement"
+        assert np.array_equal(pos.value[...], tr.position) and np.array_equal(pos.time[...], tr.time)
+        assert pos.value.attrs["unit"] == b"m" and pos.time.attrs["unit"] == b"s"
+        vel = pyh5md.element(g, "velocity")
+        assert np.array_equal(vel.step[...], pos.step[...]) and np.array_equal(vel.value[...], tr.velocity)
+        species = pyh5md.element(g, "species")
+        assert species.element_type == "FixedElement" and np.array_equal(species[...], np.zeros(tr.n, np.int32))
+        assert int(g["box"].attrs["dimension"]) == 2
+        edges = pyh5md.element(g["box"], "edges")
+        assert np.allclose(edges.value[0], np.asarray(cfg.domain.hi) - np.asarray(cfg.domain.lo))
+        ek = pyh5md.element(f["observables"], "kinetic_energy")
+        assert np.array_equal(ek.value[...], tr.observables["kinetic_energy"]) and ek.value.attrs["unit"] == b"J"
