@@ -25,6 +25,7 @@ from importlib import resources
 from pathlib import Path
 from types import ModuleType
 
+from ..errors import SphrunError
 from .terms import variant
 
 #: the end of the body's switch import, replaced by the variant's constants
@@ -33,20 +34,67 @@ MARK = "# noqa: F401,F403  sphrun: variant switches"
 _loaded: dict = {}
 
 
+class CacheRefused(SphrunError):
+    """The engine cache folder is not one only this user can write: loading code from it is refused."""
+
+
+def unsafe_reason(path: Path) -> str:
+    """Why a cache folder could hold someone else's code ('' where it cannot): not a
+    real folder (a link), owned by another user, writable by all, or writable by a
+    group other than the user's own.  Compiled code from such a folder (a numba
+    cache file is a pickle; a ``.pyc`` beside a module is run as it stands) would run
+    as this user."""
+    st = os.lstat(path)
+    import stat as _stat
+
+    if not _stat.S_ISDIR(st.st_mode):
+        return "is not a folder (a link?)"
+    if st.st_uid != os.getuid():
+        return f"is owned by uid {st.st_uid}, not by this user ({os.getuid()})"
+    if st.st_mode & 0o002:
+        return "is writable by every user"
+    if st.st_mode & 0o020 and st.st_gid != os.getgid():
+        return f"is writable by group {st.st_gid}"
+    return ""
+
+
+def _private_folder(path: Path) -> Path:
+    """``path`` created 0700 if missing; CacheRefused naming it where it, or numba's
+    __pycache__ in it, is not safe (:func:`unsafe_reason`)."""
+    path.mkdir(mode=0o700, parents=True, exist_ok=True)
+    for p in (path, path / "__pycache__"):
+        if p.exists() or p.is_symlink():
+            why = unsafe_reason(p)
+            if why:
+                raise CacheRefused(f"engine cache {p} {why}: sphrun does not load compiled code from it "
+                                   "(set SPHRUN_CACHE_DIR to a folder of your own)")
+    return path
+
+
 def cache_dir() -> Path:
-    """Where generated engine modules (and their numba cache) live."""
+    """Where generated engine modules (and their numba cache) live: SPHRUN_CACHE_DIR,
+    else $XDG_CACHE_HOME/sphrun or ~/.cache/sphrun, its ``engines`` folder made
+    0700.  A folder someone else could write is refused (CacheRefused); where the
+    folder cannot be written at all, a new private temporary folder of this
+    process serves instead (engines compile afresh there), never a shared one."""
     env = os.environ.get("SPHRUN_CACHE_DIR")
     base = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sphrun"
     path = base / "engines"
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / ".write-test"
+        _private_folder(path)
+        probe = path / f".write-test-{os.getpid()}"
         probe.touch()
         probe.unlink()
+        return path
     except OSError:
-        path = Path(tempfile.gettempdir()) / f"sphrun-engines-{os.getuid()}"
-        path.mkdir(parents=True, exist_ok=True)
-    return path
+        pass
+    global _fallback
+    if _fallback is None:
+        _fallback = Path(tempfile.mkdtemp(prefix="sphrun-engines-"))  # unique and 0700: never shared
+    return _fallback
+
+
+_fallback = None
 
 
 def package_digest() -> str:

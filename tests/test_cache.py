@@ -1,0 +1,66 @@
+"""The compiled-engine cache is not an attack surface: it lives in a folder only
+this user can write (made 0700); a folder another user could write, or a link,
+is refused in one line before any code is loaded from it; an unwritable cache
+falls back to a new private folder, never a shared one."""
+
+import os
+import stat
+import subprocess
+import sys
+
+import pytest
+
+from sphrun.engine import build
+
+from conftest import scene, write_yaml
+
+SPHRUN = [sys.executable, "-m", "sphrun.cli"]
+
+
+def test_the_cache_folder_is_made_private(tmp_path, monkeypatch):
+    monkeypatch.setenv("SPHRUN_CACHE_DIR", str(tmp_path / "c"))
+    path = build.cache_dir()
+    assert path == tmp_path / "c" / "engines"
+    assert stat.S_IMODE(path.stat().st_mode) & 0o077 == 0
+
+
+@pytest.mark.parametrize("how", ["world-writable", "pycache-world-writable", "link"])
+def test_a_folder_others_can_write_is_refused(tmp_path, monkeypatch, how):
+    engines = tmp_path / "c" / "engines"
+    if how == "link":
+        (tmp_path / "elsewhere").mkdir()
+        (tmp_path / "c").mkdir()
+        engines.symlink_to(tmp_path / "elsewhere")
+    else:
+        engines.mkdir(parents=True)
+        target = engines if how == "world-writable" else engines / "__pycache__"
+        target.mkdir(exist_ok=True)
+        os.chmod(target, 0o777)  # a planted module or cache file could come from anyone
+    monkeypatch.setenv("SPHRUN_CACHE_DIR", str(tmp_path / "c"))
+    with pytest.raises(build.CacheRefused, match="sphrun does not load compiled code from it"):
+        build.cache_dir()
+
+
+def test_a_refused_cache_is_one_line_at_the_cli(tmp_path):
+    (tmp_path / "c" / "engines").mkdir(parents=True)
+    os.chmod(tmp_path / "c" / "engines", 0o777)
+    cfg = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.01))
+    env = {**os.environ, "SPHRUN_CACHE_DIR": str(tmp_path / "c")}
+    p = subprocess.run([*SPHRUN, "run", str(cfg), "-o", str(tmp_path / "r"), "-q"], capture_output=True,
+                       text=True, env=env, timeout=600)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert p.returncode == 2 and len(lines) == 1 and "is writable by every user" in lines[0], p.stderr
+    assert not list((tmp_path / "c" / "engines").glob("*.py"))  # nothing generated or loaded there
+
+
+def test_an_unwritable_cache_falls_back_to_a_new_private_folder(tmp_path, monkeypatch):
+    """A cache path that cannot be made (it runs through a file: as root too)."""
+    (tmp_path / "file").write_text("x")
+    monkeypatch.setenv("SPHRUN_CACHE_DIR", str(tmp_path / "file" / "c"))
+    monkeypatch.setattr(build, "_fallback", None)
+    path = build.cache_dir()
+    assert path.name.startswith("sphrun-engines-") and path.owner() == tmp_path.owner()
+    assert stat.S_IMODE(path.stat().st_mode) == 0o700
+    assert build.cache_dir() == path  # one folder for the process
+    monkeypatch.setattr(build, "_fallback", None)
+    assert build.cache_dir() != path  # a new one for the next: never a shared, predictable name
