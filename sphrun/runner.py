@@ -28,10 +28,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, Optional
 
+import h5py
 import numpy as np
 
 from . import __version__
 from . import config as C
+from . import h5layout as H
 from . import layout as L
 from .boundaries import Walls, build_walls
 from .engine import EngineSpec, bytes_per_particle
@@ -153,6 +155,10 @@ def prepare_outdir(outdir: Path, overwrite: bool) -> None:
     if existing and not overwrite:
         raise OutputError(f"{outdir}: holds an earlier run ({', '.join(existing)}); "
                           "use --overwrite or choose another folder with -o")
+    for f in existing:
+        if not written_by_sphrun(outdir / f):
+            raise OutputError(f"{outdir / f}: not a file sphrun wrote; --overwrite replaces only sphrun's own "
+                              "files: move it away or choose another folder with -o")
     try:
         outdir.mkdir(parents=True, exist_ok=True)
         for f in existing:
@@ -162,6 +168,52 @@ def prepare_outdir(outdir: Path, overwrite: bool) -> None:
         os.unlink(probe)
     except OSError as exc:
         raise OutputError(f"{outdir}: cannot write here ({exc.strerror or exc})") from None
+
+
+#: the first line of a run's config.yaml, by which --overwrite knows it for sphrun's
+CONFIG_HEADER = "# sphrun: the resolved config of this run (every default filled in); it rebuilds the run\n"
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def written_by_sphrun(path: Path) -> bool:
+    """Is this output-named file one sphrun wrote (so --overwrite may replace it)?
+
+    trajectory.h5: an HDF5 file whose H5MD creator is sphrun, or one too damaged to
+    open (a crashed run's); the XDMF sidecar: its grid is sphrun's; config.yaml:
+    it starts with :data:`CONFIG_HEADER` or is the config the run's trajectory
+    holds; summary.json: a run summary's keys.  A user's file of the same name
+    (a commented config, notes) is none of these."""
+    name = path.name
+    try:
+        if name == "trajectory.h5":
+            with open(path, "rb") as fh:
+                if fh.read(8) != _HDF5_SIGNATURE:
+                    return False
+            try:
+                with h5py.File(path, "r") as f:
+                    creator = f["h5md/creator"].attrs.get("name", b"") if "h5md/creator" in f else b""
+            except (OSError, KeyError, ValueError):
+                return True  # HDF5, but damaged: a run that crashed
+            return (creator.decode() if isinstance(creator, bytes) else str(creator)) == "sphrun"
+        if name in ("trajectory.xdmf", "trajectory.xmf"):
+            return '<Grid Name="sphrun"' in path.read_text(errors="replace")[:4096]
+        if name == "config.yaml":
+            text = path.read_text(errors="replace")
+            if text.startswith(CONFIG_HEADER):
+                return True
+            traj = path.parent / "trajectory.h5"
+            try:
+                with h5py.File(traj, "r") as f:
+                    stored = f[H.CONFIG][()]
+                return text == (stored.decode() if isinstance(stored, bytes) else stored)
+            except (OSError, KeyError, ValueError):
+                return False
+        if name == "summary.json":
+            data = json.loads(path.read_text(errors="replace"))
+            return isinstance(data, dict) and {"status", "particle_steps_per_second", "outdir"} <= set(data)
+    except (OSError, ValueError):
+        return False
+    return False
 
 
 def refuse_links(outdir: Path) -> None:
@@ -251,7 +303,7 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
     prepare_outdir(outdir, overwrite)
     governor = ThreadGovernor(cfg.run.threads)  # run.threads, or the free cores; its first look spans the set-up
     cfg_text = C.dump_config(cfg)
-    (outdir / "config.yaml").write_text(cfg_text)
+    (outdir / "config.yaml").write_text(CONFIG_HEADER + cfg_text)
 
     try:
         sim = Simulation(cfg, particles, walls=walls, source=source)

@@ -518,6 +518,46 @@ def test_user_files_named_like_sphruns_temporary_files_are_left_alone(tmp_path):
     assert mode == (out / "config.yaml").stat().st_mode & 0o777  # as plainly created files, not 0600
 
 
+@pytest.mark.parametrize("name, text", [
+    ("config.yaml", "# my notes on this scene\nname: mine\n"),
+    ("summary.json", '{"my": "results"}\n'),
+    ("trajectory.h5", "not HDF5 at all\n"),
+    ("trajectory.xdmf", "<?xml version='1.0'?><Xdmf><Domain/></Xdmf>\n"),
+])
+def test_overwrite_replaces_only_files_sphrun_wrote(tmp_path, name, text):
+    """--overwrite replaces sphrun's own output files, and refuses (one line, nothing
+    touched) a user's file that only shares a name with one."""
+    f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.001))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / name).write_text(text)
+    _refused(runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--overwrite"]),
+             f"{out / name}: not a file sphrun wrote", "only sphrun's own files")
+    assert (out / name).read_text() == text and sorted(p.name for p in out.iterdir()) == [name]
+
+
+def test_overwrite_replaces_an_earlier_run_including_an_older_unmarked_config(tmp_path):
+    """A run's own files are replaced; a config.yaml written before it carried the
+    header counts as sphrun's where it is the config its trajectory holds."""
+    import sphrun
+    from sphrun.runner import CONFIG_HEADER, written_by_sphrun
+
+    f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.001))
+    out = tmp_path / "out"
+    assert runner.invoke(app, ["run", str(f), "-o", str(out), "-q"]).exit_code == 0
+    assert all(written_by_sphrun(out / n) for n in ("trajectory.h5", "trajectory.xdmf", "config.yaml",
+                                                    "summary.json"))
+    text = (out / "config.yaml").read_text()
+    (out / "config.yaml").write_text(text[len(CONFIG_HEADER):])  # as older sphrun wrote it
+    assert written_by_sphrun(out / "config.yaml")
+    (out / "config.yaml").write_text(text[len(CONFIG_HEADER):] + "# edited\n")
+    assert not written_by_sphrun(out / "config.yaml")
+    (out / "config.yaml").write_text(text)
+    r = runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--overwrite"])
+    assert r.exit_code == 0, r.output
+    assert sphrun.load(out).status == "completed"
+
+
 def test_vary_values_are_parsed_strictly(tmp_path):
     f = write_yaml(tmp_path / "s.yaml", scene(2))
     r = runner.invoke(app, ["stability", str(f), "--vary", "time.cfl=&a [*a]", "--results", str(tmp_path / "st")])

@@ -78,7 +78,9 @@ def test_config_round_trip_rebuilds_the_run(run2d):
     tr = sphrun.load(out)
     again = parse_config(yaml.safe_load(tr.config))
     assert again == cfg
-    assert (out / "config.yaml").read_text() == tr.config
+    from sphrun.runner import CONFIG_HEADER
+
+    assert (out / "config.yaml").read_text() == CONFIG_HEADER + tr.config  # the header marks it sphrun's
 
 
 def test_load_matches_the_summary_and_physics(run2d):
