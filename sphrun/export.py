@@ -43,7 +43,7 @@ class _Run:
         if not path.is_file():
             raise SphrunError(f"{run}: no trajectory.h5 here")
         self.path = path
-        with h5py.File(path, "r") as f:
+        with h5py.File(path, "r", locking=False) as f:
             self.dim = int(f[H.BOX].attrs[H.BOX_DIMENSION])
             self.n = int(f[H.MASS].shape[0])
             self.time = f[H.field(H.POSITION)][H.TIME][...]
@@ -54,7 +54,7 @@ class _Run:
 
     def frames(self) -> Iterator[tuple[int, float, dict[str, np.ndarray]]]:
         """(index, time, {field: values}) per frame; position and velocity as [N][3]."""
-        with h5py.File(self.path, "r") as f:
+        with h5py.File(self.path, "r", locking=False) as f:
             for k, t in enumerate(self.time):
                 data = {}
                 for name in self.fields:

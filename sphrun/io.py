@@ -419,28 +419,36 @@ def read_status(path: str | Path) -> str:
     path = Path(path)
     if path.is_dir():
         path = path / "trajectory.h5"
-    with h5py.File(path, "r") as f:
+    with h5py.File(path, "r", locking=False) as f:
         return str(_s(f[H.PARAMETERS].attrs.get(H.STATUS, "unknown")))
 
 
 def load(path: str | Path) -> Trajectory:
-    """Read a trajectory file (or a run folder holding ``trajectory.h5``)."""
+    """Read a trajectory file (or a run folder holding ``trajectory.h5``).
+
+    Readers open without HDF5's file lock (``locking=False``), so ``info`` and
+    ``report`` read a run that is still writing (it flushes after each frame);
+    writers are kept apart by the run folder's own lock (sphrun.runner.lock_folder)."""
     path = Path(path)
     if path.is_dir():
         path = path / "trajectory.h5"
-    with h5py.File(path, "r") as f:
-        fields = {name: f[H.field(name)][H.VALUE][...] for name in _field_names(f)}
-        obs = {name: g[H.VALUE][...] for name, g in f[H.OBSERVABLES].items()}
+    with h5py.File(path, "r", locking=False) as f:
+        pos = f[H.field(H.POSITION)]
+        # a running run appends as this reads: take the frames and steps every series already holds
+        nf = min([pos[H.STEP].shape[0], pos[H.TIME].shape[0]]
+                 + [f[H.field(name)][H.VALUE].shape[0] for name in _field_names(f)])
+        fields = {name: f[H.field(name)][H.VALUE][:nf] for name in _field_names(f)}
         step, time = _series_clock(f)
-        obs["time"] = time[...]
-        obs["step"] = step[...]
+        no = min([step.shape[0], time.shape[0]] + [g[H.VALUE].shape[0] for g in f[H.OBSERVABLES].values()])
+        obs = {name: g[H.VALUE][:no] for name, g in f[H.OBSERVABLES].items()}
+        obs["time"] = time[:no]
+        obs["step"] = step[:no]
         pa = f[H.PARAMETERS]
         attrs = {k: _s(v) for k, v in pa.attrs.items()}
         summary = {k: _s(v) for k, v in f[H.SUMMARY].attrs.items()} if H.SUMMARY in f else {}
-        pos = f[H.field(H.POSITION)]
         return Trajectory(
             path=path, dim=int(f[H.BOX].attrs[H.BOX_DIMENSION]), n=int(f[H.MASS].shape[0]),
-            step=pos[H.STEP][...], time=pos[H.TIME][...], fields=fields, mass=f[H.MASS][...],
+            step=pos[H.STEP][:nf], time=pos[H.TIME][:nf], fields=fields, mass=f[H.MASS][...],
             observables=obs, config=_s(f[H.CONFIG][()]),
             terms=[_s(t) for t in f[H.TERMS][...]], status=attrs.get(H.STATUS, "unknown"),
             status_reason=attrs.get(H.STATUS_REASON, ""), status_step=int(attrs.get(H.STATUS_STEP, -1)),

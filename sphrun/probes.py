@@ -472,5 +472,5 @@ def read_probes(source: Union[str, Path, h5py.File, h5py.Group]) -> dict[str, tu
     path = Path(source)
     if path.is_dir():
         path = path / "trajectory.h5"
-    with h5py.File(path, "r") as f:
+    with h5py.File(path, "r", locking=False) as f:
         return read_probes(f)

@@ -143,10 +143,41 @@ def provenance(cfg: C.SceneConfig, config_path: Optional[Path]) -> dict:
     }
 
 
-def prepare_outdir(outdir: Path, overwrite: bool) -> None:
-    """Create the output folder; refuse to clobber an earlier run without ``overwrite``.
+LOCK_NAME = ".sphrun.lock"
 
-    Only sphrun's own output files are ever removed."""
+
+def lock_folder(outdir: Path) -> int:
+    """Take the run folder's lock (``.sphrun.lock``, an exclusive flock held until
+    the run ends; the kernel drops it when the process dies, so a killed run
+    leaves nothing to clean up).  A folder another sphrun run or resume holds is
+    an OutputError naming its process.  Returns the lock's file descriptor."""
+    import fcntl
+
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise OutputError(f"{outdir}: exists and is not a folder")
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        fd = os.open(outdir / LOCK_NAME, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | os.O_CLOEXEC,
+                     0o666)
+    except OSError as exc:
+        raise OutputError(f"{outdir}: cannot write here ({exc.strerror or exc})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+        os.close(fd)
+        raise OutputError(f"{outdir}: in use by another sphrun run (pid {holder}); wait for it to end or "
+                          "choose another folder with -o") from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    return fd
+
+
+def check_outdir(outdir: Path, overwrite: bool) -> list[str]:
+    """Refuse, changing nothing, a folder a run may not write: not a folder, links
+    named like sphrun's files, an earlier run without ``overwrite``, or a file that
+    only shares a name with sphrun's.  Returns the output files present."""
     outdir = Path(outdir)
     if outdir.exists() and not outdir.is_dir():
         raise OutputError(f"{outdir}: exists and is not a folder")
@@ -159,6 +190,15 @@ def prepare_outdir(outdir: Path, overwrite: bool) -> None:
         if not written_by_sphrun(outdir / f):
             raise OutputError(f"{outdir / f}: not a file sphrun wrote; --overwrite replaces only sphrun's own "
                               "files: move it away or choose another folder with -o")
+    return existing
+
+
+def prepare_outdir(outdir: Path, overwrite: bool) -> None:
+    """Create the output folder; refuse to clobber an earlier run without ``overwrite``
+    (:func:`check_outdir`, again under the folder's lock).  Only sphrun's own output
+    files are ever removed."""
+    outdir = Path(outdir)
+    existing = check_outdir(outdir, overwrite)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
         for f in existing:
@@ -190,7 +230,7 @@ def written_by_sphrun(path: Path) -> bool:
                 if fh.read(8) != _HDF5_SIGNATURE:
                     return False
             try:
-                with h5py.File(path, "r") as f:
+                with h5py.File(path, "r", locking=False) as f:
                     creator = f["h5md/creator"].attrs.get("name", b"") if "h5md/creator" in f else b""
             except (OSError, KeyError, ValueError):
                 return True  # HDF5, but damaged: a run that crashed
@@ -203,7 +243,7 @@ def written_by_sphrun(path: Path) -> bool:
                 return True
             traj = path.parent / "trajectory.h5"
             try:
-                with h5py.File(traj, "r") as f:
+                with h5py.File(traj, "r", locking=False) as f:
                     stored = f[H.CONFIG][()]
                 return text == (stored.decode() if isinstance(stored, bytes) else stored)
             except (OSError, KeyError, ValueError):
@@ -300,6 +340,17 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
     walls = pl.walls
     check_memory(pl.particles, pl.bytes_per_particle + 64, source)
     particles = build_particles(cfg, source)
+    check_outdir(outdir, overwrite)  # a refusal leaves the folder as it was, without a lock file
+    lock = lock_folder(outdir)  # before anything in the folder is replaced; then checked again
+    try:
+        return _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progress, on_start,
+                           on_warning, chunk_seconds, particles, walls, t_wall0)
+    finally:
+        os.close(lock)
+
+
+def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progress, on_start, on_warning,
+                chunk_seconds, particles, walls, t_wall0) -> RunResult:
     prepare_outdir(outdir, overwrite)
     governor = ThreadGovernor(cfg.run.threads)  # run.threads, or the free cores; its first look spans the set-up
     cfg_text = C.dump_config(cfg)
@@ -368,6 +419,14 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
     refuse_links(run_dir)
     if not path.exists():
         raise OutputError(f"{run_dir}: no trajectory.h5 to resume")
+    lock = lock_folder(run_dir)
+    try:
+        return _resume_locked(run_dir, path, max_steps, on_progress, chunk_seconds, t_wall0)
+    finally:
+        os.close(lock)
+
+
+def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seconds, t_wall0) -> RunResult:
     try:
         writer = TrajectoryWriter.reopen(path)
     except (OSError, KeyError) as exc:

@@ -600,3 +600,45 @@ def test_a_periodic_axis_too_short_for_the_neighbour_search_is_refused_before_co
                              kernel={"hdx": 2.5, "adaptive": True}))  # 3 supports of h fit, 3 cells of h_max do not
     _refused(runner.invoke(app, ["run", str(f), "-o", str(tmp_path / "out"), "-q"]), str(f), "domain.periodic",
              "periodic axis x is 1 m long", "kernel.h_max")
+
+
+def test_a_run_folder_in_use_is_locked(tmp_path):
+    """While a run writes a folder, a second run with --overwrite and a resume of it
+    are refused in one line naming the process; the first run completes untouched."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import sphrun
+
+    f = write_yaml(tmp_path / "s.yaml", scene(2, particles__spacing=0.02, time__end=50.0, output__frames=5000))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "sphrun.cli"]
+    first = subprocess.Popen([*cmd, "run", str(f), "-o", str(out), "-q"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 300
+        while not (out / "trajectory.h5").exists() and time.time() < deadline:
+            time.sleep(0.2)
+        time.sleep(0.5)
+        for args in (["run", str(f), "-o", str(out), "-q", "--overwrite"], ["resume", str(out), "-q"]):
+            p = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=300)
+            lines = [line for line in p.stderr.splitlines() if line.strip()]
+            assert p.returncode == 2 and len(lines) == 1, p.stderr
+            assert f"{out}: in use by another sphrun run (pid {first.pid})" in lines[0]
+        # a running run can be read: info and report do not need HDF5's file lock
+        p = subprocess.run([*cmd, "info", str(out)], capture_output=True, text=True, timeout=300)
+        assert p.returncode == 0 and "status running" in p.stdout, p.stdout + p.stderr
+        p = subprocess.run([*cmd, "report", str(out)], capture_output=True, text=True, timeout=300)
+        assert p.returncode == 0 and "skipped" not in p.stderr and (out / "report.html").exists(), p.stderr
+        assert first.poll() is None  # still running
+        first.send_signal(signal.SIGINT)
+        first.wait(timeout=300)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert sphrun.load(out).status == "interrupted"  # its own stop, not a second writer's damage
+    p = subprocess.run([*cmd, "resume", str(out), "-q", "--max-steps", "5"], capture_output=True, text=True,
+                       timeout=600)
+    assert p.returncode == 0, p.stderr  # the lock went with the process
