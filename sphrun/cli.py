@@ -72,6 +72,8 @@ def run(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar"),
     resume_run: bool = typer.Option(False, "--resume", help="continue the run in the output folder from its "
                                                             "last checkpoint"),
+    ignore_config: bool = typer.Option(False, "--ignore-config", help="with --resume: continue even where the "
+                                                                      "config differs from the run's"),
 ):
     """Run scene(s); each writes trajectory.h5 (+ .xdmf), config.yaml and summary.json."""
     from .runner import default_outdir, resume as resume_scene, run as run_scene
@@ -91,7 +93,10 @@ def run(
                                 info=f"t={p.time:.4g}s step {p.step} dt={p.dt:.3g} CFL={p.cfl:.3g}")
 
                 if resume_run and (outdir / "trajectory.h5").exists():
-                    res = resume_scene(outdir, max_steps=max_steps, on_progress=on_progress)
+                    from .loading import dump_config
+
+                    res = resume_scene(outdir, max_steps=max_steps, on_progress=on_progress,
+                                       expect_config=dump_config(cfg), ignore_config=ignore_config)
                 else:
                     res = run_scene(cfg, outdir, overwrite=overwrite, max_steps=max_steps, source=str(path),
                                     config_path=path, on_progress=on_progress,
@@ -226,6 +231,8 @@ def resume(
     run_dir: Path = typer.Argument(..., help="a run folder holding trajectory.h5"),
     max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="stop after this many steps"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar"),
+    ignore_config: bool = typer.Option(False, "--ignore-config", help="continue even where the folder's "
+                                                                      "config.yaml was edited since the run began"),
 ):
     """Continue an interrupted or killed run from its last checkpoint (same result, bit for bit)."""
     from .runner import resume as resume_scene
@@ -238,7 +245,7 @@ def resume(
                 prog.update(task, total=p.end_time, completed=p.time,
                             info=f"t={p.time:.4g}s step {p.step} dt={p.dt:.3g} CFL={p.cfl:.3g}")
 
-            res = resume_scene(run_dir, max_steps=max_steps, on_progress=on_progress)
+            res = resume_scene(run_dir, max_steps=max_steps, on_progress=on_progress, ignore_config=ignore_config)
     except SphrunError as exc:
         raise _fail(exc)
     _summary(res)

@@ -406,13 +406,19 @@ def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progr
 
 
 def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
-           on_progress: Optional[Callable[[Progress], None]] = None, chunk_seconds: float = 0.2) -> RunResult:
+           on_progress: Optional[Callable[[Progress], None]] = None, chunk_seconds: float = 0.2,
+           expect_config: Optional[str] = None, ignore_config: bool = False) -> RunResult:
     """Continue a run from the last checkpoint in its trajectory file.
 
     The checkpoint holds the engine state exactly (particle order included), so
     the continued run writes the same frames, bit for bit, as a run that was
     never stopped.  Frames, observables and probe samples after the checkpoint are
-    dropped; the probes' schedule follows from the checkpoint's time."""
+    dropped; the probes' schedule follows from the checkpoint's time.
+
+    The run continues with the config it started with (the trajectory's copy).
+    Unless ``ignore_config``, a folder config.yaml edited since, or an
+    ``expect_config`` (the resolved config of ``sphrun run CONFIG --resume``) that
+    differs from it, is refused, naming the keys that differ."""
     t_wall0 = _time.perf_counter()
     run_dir = Path(run_dir)
     path = run_dir / "trajectory.h5"
@@ -421,12 +427,59 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
         raise OutputError(f"{run_dir}: no trajectory.h5 to resume")
     lock = lock_folder(run_dir)
     try:
-        return _resume_locked(run_dir, path, max_steps, on_progress, chunk_seconds, t_wall0)
+        return _resume_locked(run_dir, path, max_steps, on_progress, chunk_seconds, t_wall0, expect_config,
+                              ignore_config)
     finally:
         os.close(lock)
 
 
-def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seconds, t_wall0) -> RunResult:
+def config_changes(before: str, after: str) -> list[str]:
+    """The dotted keys whose values differ between two configs' YAML texts."""
+    import yaml
+
+    def flat(d, pre=""):
+        out = {}
+        if isinstance(d, dict):
+            for k, v in d.items():
+                out.update(flat(v, f"{pre}{k}."))
+        elif isinstance(d, list):
+            for i, v in enumerate(d):
+                out.update(flat(v, f"{pre}{i}."))
+        else:
+            out[pre[:-1]] = d
+        return out
+
+    a, b = flat(yaml.safe_load(before)), flat(yaml.safe_load(after))
+    same_result = {"run.threads"}  # the files are the same with any thread count
+    return sorted(k for k in (set(a) | set(b)) - same_result if a.get(k, "<absent>") != b.get(k, "<absent>"))
+
+
+def _check_same_config(run_dir: Path, cfg_text: str, expect_config: Optional[str]) -> None:
+    """Refuse to resume where the config given, or the folder's config.yaml, is not the run's."""
+    folder = run_dir / "config.yaml"
+    checks = []
+    if expect_config is not None:
+        checks.append(("the config given", expect_config))
+    if folder.is_file() and not folder.is_symlink():
+        text = folder.read_text(errors="replace")
+        checks.append((str(folder), text[len(CONFIG_HEADER):] if text.startswith(CONFIG_HEADER) else text))
+    for what, text in checks:
+        if text == cfg_text:
+            continue
+        try:
+            keys = config_changes(cfg_text, text)
+        except Exception:  # noqa: BLE001 - an unreadable edit: it differs, key unknown
+            keys = ["(not readable YAML)"]
+        if not keys:
+            continue  # the same values, written differently
+        shown = ", ".join(keys[:5]) + (f" and {len(keys) - 5} more" if len(keys) > 5 else "")
+        raise OutputError(f"{run_dir}: {what} differs from the config the run started with ({shown}); resume "
+                          "continues the run as it started: restore it, pass --ignore-config to resume anyway, "
+                          "or start anew with --overwrite")
+
+
+def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seconds, t_wall0,
+                   expect_config: Optional[str] = None, ignore_config: bool = False) -> RunResult:
     try:
         writer = TrajectoryWriter.reopen(path)
     except (OSError, KeyError) as exc:
@@ -437,6 +490,12 @@ def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seco
     cfg_text = pa["config"][()]
     cfg_text = cfg_text.decode() if isinstance(cfg_text, bytes) else cfg_text
     source = str(run_dir / "config.yaml")
+    if not ignore_config:
+        try:
+            _check_same_config(run_dir, cfg_text, expect_config)
+        except BaseException:
+            writer.close()
+            raise
     try:
         cfg = C.parse_config(yaml.safe_load(cfg_text), source)
         governor = ThreadGovernor(cfg.run.threads)

@@ -120,3 +120,45 @@ def test_same_seed_same_trajectory(tmp_path, reference):
     got = _frames(out / "trajectory.h5")
     for key, ref in reference.items():
         assert np.array_equal(got[key], ref), key
+
+
+def test_resume_refuses_a_config_that_is_not_the_runs(tmp_path):
+    """`sphrun run OTHER.yaml --resume` and `sphrun resume` after an edit of the
+    folder's config.yaml: one line naming the keys that differ, nothing resumed;
+    --ignore-config resumes the run as it started; a different thread count is no
+    difference (the files do not depend on it)."""
+    import subprocess
+    import sys
+
+    from conftest import write_yaml
+
+    cmd = [sys.executable, "-m", "sphrun.cli"]
+    a = write_yaml(tmp_path / "a.yaml", _scene())
+    other = _scene()
+    other["time"]["end"] = other["time"]["end"] * 2
+    b = write_yaml(tmp_path / "b.yaml", {**other, "name": _scene().get("name", "a")})
+    out = tmp_path / "r"
+    assert subprocess.run([*cmd, "run", str(a), "-o", str(out), "-q", "--max-steps", "20"],
+                          capture_output=True, timeout=600).returncode == 0
+    steps = sphrun.load(out).summary["steps"]
+
+    def refused(args, *words):
+        p = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=600)
+        lines = [line for line in p.stderr.splitlines() if line.strip()]
+        assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+        for w in words:
+            assert w in lines[0], (w, lines[0])
+        assert sphrun.load(out).summary["steps"] == steps  # nothing resumed
+
+    refused(["run", str(b), "-o", str(out), "--resume", "-q", "--max-steps", "30"],
+            "the config given differs from the config the run started with (time.end)", "--ignore-config")
+    cfg = (out / "config.yaml").read_text()
+    (out / "config.yaml").write_text(cfg.replace("hdx: 1.3", "hdx: 2.0"))
+    refused(["resume", str(out), "-q", "--max-steps", "30"], "config.yaml differs", "(kernel.hdx)")
+    p = subprocess.run([*cmd, "resume", str(out), "-q", "--max-steps", "30", "--ignore-config"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0 and sphrun.load(out).summary["steps"] == 30, p.stderr
+    (out / "config.yaml").write_text(cfg)
+    p = subprocess.run([*cmd, "run", str(a), "-o", str(out), "--resume", "-q", "--max-steps", "40",
+                        "--threads", "1"], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0 and sphrun.load(out).summary["steps"] == 40, p.stderr
