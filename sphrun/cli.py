@@ -334,10 +334,11 @@ def info(run_path: Path = typer.Argument(..., help="a run folder or its trajecto
         raise _fail(SphrunError(f"{run_path}: no trajectory.h5 here"))
     try:
         tr = load(path)
-    except OSError as exc:
-        raise _fail(SphrunError(f"{path}: cannot read ({exc})"))
+    except (OSError, KeyError, ValueError, IndexError) as exc:  # a damaged file: one line, what is wrong
+        raise _fail(SphrunError(f"{path}: cannot read ({type(exc).__name__}: {exc})"))
     out.print(f"{path}: status {tr.status}" + (f" ({tr.status_reason})" if tr.status_reason else ""))
-    out.print(f"  {tr.dim}D, {tr.n} particles, {len(tr.time)} frames, t = {tr.time[0]:.4g} .. {tr.time[-1]:.4g} s, "
+    span = f"t = {tr.time[0]:.4g} .. {tr.time[-1]:.4g} s" if len(tr.time) else "no frame written"
+    out.print(f"  {tr.dim}D, {tr.n} particles, {len(tr.time)} frames, {span}, "
               f"{len(tr.observables['time'])} steps recorded")
     for k in ("sphrun_version", "numpy_version", "numba_version", "h5py_version", "seed", "git_commit",
               "host", "command_line", "created"):
@@ -409,8 +410,9 @@ def report(
             prog.update(task, info=str(r))
             try:
                 reports.append(report_run(r, animate=animate, colour=colour))
-            except (OSError, KeyError, SphrunError) as exc:
-                err.print(f"[yellow]skipped[/] {r}: {exc}", markup=True)
+            except (OSError, KeyError, IndexError, ValueError, SphrunError) as exc:  # damaged or frameless runs
+                err.print(f"[yellow]skipped[/] {r}: {type(exc).__name__}: {exc}" if not isinstance(exc, SphrunError)
+                          else f"[yellow]skipped[/] {r}: {exc}", markup=True)
             prog.advance(task)
     root = index or (paths[0] if paths[0].is_dir() else paths[0].parent)
     files = write_index(reports, root, maps=find_maps(paths))

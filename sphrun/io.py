@@ -203,6 +203,20 @@ class TrajectoryWriter:
         return {name: int(ds[0].shape[0]) + len(self._pending.get(name, ((),))[0])
                 for name, ds in self._probes.items()}
 
+    def room_needed(self, state_bytes: int) -> int:
+        """Bytes the next frame and checkpoint may take on disk at most: a new chunk of
+        every frame and observable dataset (HDF5 allocates whole chunks), the
+        pending observable and probe rows, the engine state once more (a slot's
+        first write), and 2 MiB for HDF5's metadata."""
+        chunk = 0
+        for ds in (*self._value.values(), self._edges, self._step, self._time, *self._obs.values(),
+                   self._obs_step, self._obs_time):
+            c = ds.chunks or ds.shape
+            chunk += int(np.prod(c)) * ds.dtype.itemsize
+        pending = sum(rows.nbytes for _, rows in self._pending_obs)
+        pending += sum(8 * 3 * len(st) for st, _, _ in self._pending.values())
+        return chunk + pending + int(state_bytes) + (2 << 20)
+
     def write_frame(self, step: int, time: float, data: dict[str, np.ndarray]) -> None:
         """Append one frame (fields in particle-id order) and flush."""
         self._write_pending()
@@ -271,6 +285,14 @@ class TrajectoryWriter:
         self.path = Path(path)
         self.f = h5py.File(self.path, "r+")
         f = self.f
+        try:
+            committed = checkpoint.exists(f) and checkpoint.extent(f)[0] > 0
+        except KeyError:
+            committed = False
+        if not committed:  # killed, or stopped, before its first frame
+            f.close()
+            raise KeyError("no checkpoint: the run stopped before its first frame was written; run it again "
+                           "with --overwrite")
         pos = f[H.field(H.POSITION)]
         self._step, self._time = pos[H.STEP], pos[H.TIME]
         self.fields = _field_names(f)
@@ -281,12 +303,10 @@ class TrajectoryWriter:
         box = f[H.BOX]
         self.dim = int(box.attrs[H.BOX_DIMENSION])
         self.domain_lo = np.asarray(box.attrs[H.BOX_ORIGIN], float)
-        self.domain_hi = self.domain_lo + self._edges[0]
+        self.domain_hi = self.domain_lo + self._edges[0]  # a committed checkpoint has its frame
         self._obs = {n: g[H.VALUE] for n, g in f[H.OBSERVABLES].items()}
         self._obs_step, self._obs_time = _series_clock(f)
         self.xmf_path = self.path.with_suffix(".xdmf")
-        if not checkpoint.exists(f):
-            raise KeyError("no checkpoint")
         frames, nobs = checkpoint.extent(f)
         for ds in (self._step, self._time, self._edges, *self._value.values()):
             ds.resize(frames, axis=0)

@@ -19,6 +19,7 @@ import json
 import math
 import os
 import platform
+import shutil
 import signal
 import subprocess
 import sys
@@ -300,9 +301,33 @@ def _energy_metrics(obs: np.ndarray) -> tuple[float, float, float, float]:
     return drift, de, dp, float(np.max(obs[:, L.O_RHO_DEV]))
 
 
+class DiskFull(OutputError):
+    """The disk holds less than the next frame and checkpoint need: the run stops before writing."""
+
+
+def check_room(writer: TrajectoryWriter, state_bytes: int, sim: Simulation) -> None:
+    """Stop the run (DiskFull) before a write the disk has no room for.  HDF5 does
+    not survive a full disk in the middle of a flush (the file's metadata is left
+    half written and the file unreadable), so the room is checked first: what was
+    written stays readable and resumable once space is freed."""
+    folder = writer.path.parent
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        return
+    need = writer.room_needed(state_bytes)
+    if free < need:
+        raise DiskFull(f"{folder}: disk full: {free / 2**20:.1f} MiB free, the next frame and checkpoint need up "
+                       f"to {need / 2**20:.1f} MiB; the run stopped at step {sim.step}, t = {sim.time:.6g} s, its "
+                       f"frames so far intact: free space and `sphrun resume {folder}`")
+
+
 def _frame_with_checkpoint(writer: TrajectoryWriter, sim: Simulation) -> None:
-    """A frame and the checkpoint that goes with it (valid once both are flushed)."""
-    slot = writer.write_checkpoint(*sim.checkpoint())
+    """A frame and the checkpoint that goes with it (valid once both are flushed),
+    after checking the disk has room for them (:func:`check_room`)."""
+    arrays, attrs = sim.checkpoint()
+    check_room(writer, sum(a.nbytes for a in arrays.values()), sim)
+    slot = writer.write_checkpoint(arrays, attrs)
     writer.write_frame(sim.step, sim.time, sim.frame())
     writer.commit_checkpoint(slot)
 
@@ -483,7 +508,8 @@ def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seco
     try:
         writer = TrajectoryWriter.reopen(path)
     except (OSError, KeyError) as exc:
-        raise OutputError(f"{path}: cannot resume ({exc})") from None
+        raise OutputError(f"{path}: cannot resume ({exc.args[0] if isinstance(exc, KeyError) and exc.args else exc})") \
+            from None
     pa = writer.f["parameters"]
     import yaml
 

@@ -4,7 +4,9 @@ exit code 2 (or a clean run), never a traceback or a partial file passed off."""
 import copy
 import errno
 import math
+import os
 
+import numpy as np
 import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings, strategies as st
@@ -642,3 +644,76 @@ def test_a_run_folder_in_use_is_locked(tmp_path):
     p = subprocess.run([*cmd, "resume", str(out), "-q", "--max-steps", "5"], capture_output=True, text=True,
                        timeout=600)
     assert p.returncode == 0, p.stderr  # the lock went with the process
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A real small filesystem (a 12 MiB tmpfs; root only), grown by the test to free space."""
+    import subprocess
+
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    if os.getuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=12M", "tmpfs", str(mnt)],
+                                          capture_output=True).returncode != 0:
+        pytest.skip("needs root to mount a small tmpfs")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def test_a_real_full_disk_stops_the_run_and_loses_nothing(tmp_path, small_disk):
+    """A run whose frames outgrow a 12 MiB disk stops with one line (exit 2) before
+    the write that would not fit; the file reads; once space is freed, resume ends
+    the run with the frames a run on a roomy disk writes, bit for bit."""
+    import subprocess
+    import sys
+
+    import h5py
+
+    import sphrun
+
+    f = write_yaml(tmp_path / "s.yaml", scene(2, particles__spacing=0.02, time__end=0.4, output__frames=200))
+    cmd = [sys.executable, "-m", "sphrun.cli"]
+    out = small_disk / "run"
+    p = subprocess.run([*cmd, "run", str(f), "-o", str(out), "-q"], capture_output=True, text=True, timeout=600)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    assert f"{out}: disk full: " in lines[0] and f"sphrun resume {out}" in lines[0]
+    tr = sphrun.load(out)
+    assert tr.status == "failed" and "disk full" in tr.status_reason and 5 < len(tr.time) < 201
+    p = subprocess.run([*cmd, "info", str(out)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0 and "status failed" in p.stdout
+    subprocess.run(["mount", "-o", "remount,size=128M", str(small_disk)], check=True)
+    p = subprocess.run([*cmd, "resume", str(out), "-q"], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    ref = tmp_path / "ref"
+    assert subprocess.run([*cmd, "run", str(f), "-o", str(ref), "-q"], capture_output=True,
+                          timeout=600).returncode == 0
+    with h5py.File(out / "trajectory.h5", "r") as a, h5py.File(ref / "trajectory.h5", "r") as b:
+        for name in ("position", "velocity", "density", "pressure"):
+            assert np.array_equal(a[f"particles/fluid/{name}/value"][...], b[f"particles/fluid/{name}/value"][...])
+
+
+def test_a_run_stopped_before_its_first_frame_is_refused_in_one_line(tmp_path):
+    """No checkpoint yet (killed or stopped in the engine's start-up): info says so,
+    resume refuses in one line, report skips it."""
+    import subprocess
+    import sys
+
+    from sphrun.io import TrajectoryWriter
+
+    out = tmp_path / "r"
+    out.mkdir()
+    w = TrajectoryWriter(out / "trajectory.h5", dim=2, mass=np.ones(4), domain_lo=[0, 0], domain_hi=[1, 1],
+                         fields=["position", "velocity", "density", "pressure"], config_text="{}\n", terms=[],
+                         provenance={}, creator_version="test")
+    w.close()
+    cmd = [sys.executable, "-m", "sphrun.cli"]
+    p = subprocess.run([*cmd, "info", str(out)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0 and "0 frames, no frame written" in p.stdout, p.stdout + p.stderr
+    p = subprocess.run([*cmd, "resume", str(out), "-q"], capture_output=True, text=True, timeout=300)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert p.returncode == 2 and len(lines) == 1 and "stopped before its first frame" in lines[0], p.stderr
+    p = subprocess.run([*cmd, "report", str(out)], capture_output=True, text=True, timeout=300)
+    assert "Traceback" not in p.stderr and "skipped" in p.stderr, p.stderr
