@@ -530,8 +530,11 @@ def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seco
         sim.initialize()
         compile_time = _time.perf_counter() - t0
         arrays, attrs = writer.read_checkpoint()
-        if attrs["time"] >= cfg.time.end * (1 - 1e-12):
+        if attrs["time"] >= cfg.time.end * (1 - 1e-12) and writer.f[H.PARAMETERS].attrs.get(H.STATUS) in (
+                "completed", b"completed"):
             raise OutputError(f"{run_dir}: the run has reached its end time; nothing to resume")
+        # at its end but not marked completed (killed between the last checkpoint and the final
+        # status): the run loop below ends at once and writes the status and summary
         sim.restore(arrays, attrs)
         obs_before = writer.read_observables()
         sim.raise_energy_scale(float(obs_before[:, L.O_EKIN].max()))

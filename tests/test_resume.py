@@ -162,3 +162,23 @@ def test_resume_refuses_a_config_that_is_not_the_runs(tmp_path):
     p = subprocess.run([*cmd, "run", str(a), "-o", str(out), "--resume", "-q", "--max-steps", "40",
                         "--threads", "1"], capture_output=True, text=True, timeout=600)
     assert p.returncode == 0 and sphrun.load(out).summary["steps"] == 40, p.stderr
+
+
+def test_a_run_killed_after_its_last_checkpoint_is_finished_by_resume(tmp_path):
+    """Killed between the last frame's checkpoint and the final status: the file
+    says running and summary.json is missing.  resume writes what the kill cut
+    off (status completed, the summary) and changes no frame."""
+    out = tmp_path / "k"
+    res = sphrun.run(cfg_of(_scene()), out)
+    assert res.status == "completed"
+    before = _frames(out / "trajectory.h5")
+    with h5py.File(out / "trajectory.h5", "r+") as f:
+        f["parameters"].attrs["status"] = "running"
+    (out / "summary.json").unlink()
+    again = resume(out)
+    assert again.status == "completed" and again.steps == res.steps
+    assert sphrun.load(out).status == "completed" and (out / "summary.json").exists()
+    after = _frames(out / "trajectory.h5")
+    assert all(np.array_equal(before[k], after[k]) for k in before)
+    with pytest.raises(OutputError, match="end time"):
+        resume(out)  # now it is marked completed
