@@ -21,6 +21,8 @@ steps; a resume drops those written after the checkpoint.
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -37,6 +39,9 @@ from .h5layout import UNITS  # noqa: F401 - the units of the stored quantities, 
 from .xdmf import drop_frames_from, link_frame, write_xdmf, xdmf_text  # noqa: F401 - xdmf_text: also read from here
 
 _STR = h5py.string_dtype()
+#: the sidecar is rewritten at most this often while a run writes frames (and at close)
+XDMF_SECONDS = 2.0
+_clock = time.monotonic
 
 
 def _ascii(text: str) -> np.bytes_:
@@ -159,6 +164,7 @@ class TrajectoryWriter:
         self.set_status("running")
         self.f.flush()
         self.xmf_path = self.path.with_suffix(".xdmf")
+        self._xdmf_at = -math.inf
 
     def _obs_group(self, name, shape):
         g = self.f.create_group(H.observable(name))
@@ -228,7 +234,10 @@ class TrajectoryWriter:
         self.frames += 1
         link_frame(self.f, self.frames - 1, self.fields)
         self.f.flush()
-        self.write_xdmf()
+        # the sidecar names every frame: rewritten after each would cost O(frames^2) in all, so at
+        # most every XDMF_SECONDS (and at close); a kill leaves it at most that far behind the file
+        if _clock() - self._xdmf_at >= XDMF_SECONDS:
+            self.write_xdmf()
 
     def append_observables(self, first_step: int, obs: np.ndarray) -> None:
         """Add per-step observable rows (steps first_step, first_step + 1, ...); they
@@ -307,6 +316,7 @@ class TrajectoryWriter:
         self._obs = {n: g[H.VALUE] for n, g in f[H.OBSERVABLES].items()}
         self._obs_step, self._obs_time = _series_clock(f)
         self.xmf_path = self.path.with_suffix(".xdmf")
+        self._xdmf_at = -math.inf
         frames, nobs = checkpoint.extent(f)
         for ds in (self._step, self._time, self._edges, *self._value.values()):
             ds.resize(frames, axis=0)
@@ -363,12 +373,15 @@ class TrajectoryWriter:
         if self.f.id.valid:
             try:
                 self._write_pending()
+                if self.frames:
+                    self.write_xdmf()
             finally:
                 self.f.close()
 
     def write_xdmf(self) -> None:
         """(Re)write the XDMF 3 sidecar for the frames written so far."""
         write_xdmf(self.xmf_path, self.path.name, self.n, self._time[...], self.fields)
+        self._xdmf_at = _clock()
 
 
 # ------------------------------------------------------------------------ reading

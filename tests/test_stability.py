@@ -10,7 +10,7 @@ from sphrun.stability import first_unstable, parse_vary, stability_map
 
 from conftest import ROOT, cfg_of, scene
 
-CLEAN = {"completed", "unstable"}
+CLEAN = {"completed", "stopped", "unstable"}  # stopped: at a step cap
 
 
 def _run(tmp_path, data, name="r", **kw):
