@@ -88,8 +88,23 @@ print("JSON" + json.dumps(out))
 """
 
 
+_PARAVIEW: dict = {}
+
+
 def paraview_available() -> bool:
-    return shutil.which("pvpython") is not None
+    """pvpython is on the PATH and imports paraview.simple (an install that cannot
+    run at all is a missing ParaView, not a failing reader)."""
+    if "ok" not in _PARAVIEW:
+        exe = shutil.which("pvpython")
+        ok = False
+        if exe:
+            try:
+                ok = subprocess.run([exe, "-c", "import paraview.simple"], capture_output=True,
+                                    timeout=120).returncode == 0
+            except (OSError, subprocess.TimeoutExpired):
+                ok = False
+        _PARAVIEW["ok"] = ok
+    return _PARAVIEW["ok"]
 
 
 def read_paraview(paths: list[Path]):
