@@ -32,6 +32,18 @@ def scene(dim: int = 2, **overrides):
     return data
 
 
+def funnel_scene(frames: int = 2):
+    """2D under gravity: the test block below a funnel (two slanted walls) and above a
+    floor of boundary particles (ids after the fluid's)."""
+    data = scene(2, particles__spacing=0.1, physics={"gravity": [0.0, -9.81]}, time__end=0.01,
+                 output__frames=frames,
+                 boundaries=[{"kind": "funnel", "axis": [0.5], "top": 1.8, "bottom": 1.3, "top_half_width": 0.6,
+                              "bottom_half_width": 0.2}])
+    data["particles"]["blocks"].append({"kind": "lattice", "lo": [-0.3, -0.3], "hi": [1.0, -0.05],
+                                        "boundary": True})
+    return data
+
+
 def cfg_of(data):
     return parse_config(copy.deepcopy(data), "<test>")
 

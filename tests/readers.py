@@ -20,16 +20,23 @@ import numpy as np
 import pytest
 
 
+def vtk_times(reader, path: Path) -> list[float]:
+    """Point a VTK reader at ``path`` and return the time steps it offers."""
+    import vtk
+
+    reader.SetFileName(str(path))
+    reader.UpdateInformation()
+    key = vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS()
+    info = reader.GetOutputInformation(0)
+    return [info.Get(key)[k] for k in range(info.Length(key))]
+
+
 def read_vtk(path: Path):
     vtk = pytest.importorskip("vtk")
     from vtk.util.numpy_support import vtk_to_numpy
 
     r = vtk.vtkXdmfReader()
-    r.SetFileName(str(path))
-    r.UpdateInformation()
-    key = vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS()
-    info = r.GetOutputInformation(0)
-    times = [info.Get(key)[k] for k in range(info.Length(key))]
+    times = vtk_times(r, path)
     frames = []
     for t in times:
         r.UpdateTimeStep(t)

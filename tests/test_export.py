@@ -12,20 +12,15 @@ import pytest
 import sphrun
 from sphrun.export import export
 
-from conftest import cfg_of, scene
-from readers import paraview_available
+from conftest import cfg_of, funnel_scene
+from readers import paraview_available, vtk_times
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """2D: gravity, a funnel wall (two segments) and a floor of boundary particles."""
-    data = scene(2, particles__spacing=0.1, physics={"gravity": [0.0, -9.81]}, time__end=0.01, output__frames=2,
-                 boundaries=[{"kind": "funnel", "axis": [0.5], "top": 1.8, "bottom": 1.3, "top_half_width": 0.6,
-                              "bottom_half_width": 0.2}])
-    data["particles"]["blocks"].append({"kind": "lattice", "lo": [-0.3, -0.3], "hi": [1.0, -0.05],
-                                        "boundary": True})
     out = tmp_path_factory.mktemp("export") / "r"
-    assert sphrun.run(cfg_of(data), out).status == "completed"
+    assert sphrun.run(cfg_of(funnel_scene()), out).status == "completed"
     return sphrun.load(out)
 
 
@@ -58,11 +53,7 @@ def test_vtkhdf_holds_every_step(run, tmp_path):
 
     (path, walls) = export(run.path, "vtkhdf", tmp_path)
     r = vtk.vtkHDFReader()
-    r.SetFileName(str(path))
-    r.UpdateInformation()
-    key = vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS()
-    info = r.GetOutputInformation(0)
-    times = [info.Get(key)[k] for k in range(info.Length(key))]
+    times = vtk_times(r, path)
     assert np.allclose(times, run.time, rtol=1e-15)
     for k, t in enumerate(times):
         r.UpdateTimeStep(t)

@@ -13,20 +13,15 @@ import sphrun
 from sphrun import player
 from sphrun.report import report_run
 
-from conftest import cfg_of, scene
+from conftest import cfg_of, funnel_scene
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    data = scene(2, particles__spacing=0.1, physics={"gravity": [0.0, -9.81]}, time__end=0.01, output__frames=4,
-                 boundaries=[{"kind": "funnel", "axis": [0.5], "top": 1.8, "bottom": 1.3, "top_half_width": 0.6,
-                              "bottom_half_width": 0.2}])
-    data["particles"]["blocks"].append({"kind": "lattice", "lo": [-0.3, -0.3], "hi": [1.0, -0.05],
-                                        "boundary": True})
     out = tmp_path_factory.mktemp("player") / "r"
-    sphrun.run(cfg_of(data), out)
+    sphrun.run(cfg_of(funnel_scene(frames=4)), out)
     report_run(out)
     return sphrun.load(out)
 
