@@ -203,7 +203,8 @@ def _stage(sim) -> str:
 
 
 def _summary(r) -> None:
-    colour = {"completed": "green", "stopped": "yellow", "unstable": "red", "interrupted": "yellow"}.get(r.status, "red")
+    colour = {"completed": "green", "stopped": "yellow", "unstable": "red",
+              "interrupted": "yellow"}.get(r.status, "red")
     lines = [
         f"[bold]run[/]           {r.outdir}",
         f"[bold]status[/]        [{colour}]{r.status}[/]" + (f"  ({r.reason})" if r.reason else ""),

@@ -47,7 +47,8 @@ from .threads import ThreadGovernor
 from .verdict import energy_drift
 
 EXIT_CODES = {"completed": 0, "stopped": 0, "unstable": 3, "interrupted": 130, "failed": 1}
-OUTPUT_FILES = ("trajectory.h5", "trajectory.xdmf", "trajectory.xmf", "config.yaml", "summary.json")  # .xmf: older sphrun
+#: a run's files (trajectory.xmf: the sidecar's name before sphrun wrote .xdmf)
+OUTPUT_FILES = ("trajectory.h5", "trajectory.xdmf", "trajectory.xmf", "config.yaml", "summary.json")
 
 
 @dataclass
