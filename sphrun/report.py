@@ -115,7 +115,8 @@ def energy_note(cfg: C.SceneConfig) -> str:
     if inelastic:
         r = sorted({b.response.restitution for b in inelastic})
         fr = sorted({b.response.friction for b in inelastic})
-        kinds = ", ".join(b.kind for b in inelastic)
+        names = [b.kind for b in inelastic]
+        kinds = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
         losses.append(f"its {kinds} walls (restitution {', '.join(f'{x:g}' for x in r)}, friction "
                       f"{', '.join(f'{x:g}' for x in fr)}) take kinetic energy at each bounce")
     if not isinstance(cfg.material.eos, C.IdealGas):
