@@ -20,11 +20,11 @@ import numpy as np
 from . import config as C
 from .boundaries import Walls, build_walls
 from .engine import codes as L
-from .engine.build import compiled_before, engine_module
+from .engine.build import CacheRefused, compiled_before, engine_module
 from .engine.kernels import SUPPORT
 from .engine.state import GridArrays, Pushes, Scratch, State
 from .engine.terms import ARRAY, AV_SWITCH_CD, EngineSpec, Params, _lookup, pack_params, switches_of
-from .errors import ConfigError
+from .errors import ConfigError, SphrunError
 from .neighbours import make_grid
 from .scenes import ParticleSet
 
@@ -141,7 +141,10 @@ class Simulation:
         self.walls = walls if walls is not None else build_walls(cfg, source)
         self.spec, self.params, self.X = engine_inputs(cfg, particles)
         self.grid = _grid(cfg, self.params, particles.n, source)  # before the compile: a bad scene fails at once
-        self.engine = engine_module(self.spec)
+        try:
+            self.engine = engine_module(self.spec)
+        except CacheRefused as exc:
+            raise SphrunError(str(exc)) from None
         self.engine_cached = compiled_before(self.engine)  # else initialize() compiles it
         sp = self.spec
         d = cfg.dimension

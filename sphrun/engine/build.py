@@ -25,7 +25,6 @@ from importlib import resources
 from pathlib import Path
 from types import ModuleType
 
-from ..errors import SphrunError
 from .terms import variant
 
 #: the end of the body's switch import, replaced by the variant's constants
@@ -34,8 +33,9 @@ MARK = "# noqa: F401,F403  sphrun: variant switches"
 _loaded: dict = {}
 
 
-class CacheRefused(SphrunError):
-    """The engine cache folder is not one only this user can write: loading code from it is refused."""
+class CacheRefused(Exception):
+    """The engine cache folder is not one only this user can write: loading code from it is refused
+    (sphrun.simulation turns it into a one-line SphrunError; the engine imports nothing else of sphrun)."""
 
 
 def unsafe_reason(path: Path) -> str:
