@@ -33,7 +33,10 @@ def test_every_paper_run_has_its_figures_and_report(paper):
         for f in ("snapshots.png", "timeseries.png", "report.md", "report.html", "summary.json"):
             assert (d / f).stat().st_size > 1000 or f == "summary.json", (d, f)
         html = (d / "report.html").read_text()
-        assert html.count("data:image/png;base64,") == 2  # self-contained
+        probes = (d / "probes.png").exists()  # the funnel samples its outflow
+        assert probes == (rep.metrics.name == "funnel"), d
+        assert html.count("data:image/png;base64,") == 2 + probes  # self-contained
+        assert (d / "player.html").stat().st_size > 1000 and 'href="player.html"' in html
         md = (d / "report.md").read_text()
         for col in ("max CFL", "energy drift", "escaped", "NaN-free", "particle-steps/s", "verdict"):
             assert col in md
