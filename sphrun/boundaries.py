@@ -46,6 +46,16 @@ class Walls:
     def count(self) -> int:
         return int(self.point.shape[0])
 
+    def polygons(self, pad3: bool = False) -> list[np.ndarray]:
+        """The finite walls' vertices (segments in 2D, polygons in 3D), in wall
+        order; with ``pad3`` every vertex has three components (zeros past D)."""
+        out = []
+        for w in range(self.count):
+            v = self.verts[w, : self.nvert[w]]
+            if v.shape[0]:
+                out.append(np.hstack([v, np.zeros((v.shape[0], 3 - v.shape[1]))]) if pad3 else v)
+        return out
+
     def as_tuple(self) -> WallArrays:
         """The arrays the compiled collision code reads."""
         return WallArrays(*(getattr(self, name) for name in WallArrays._fields))

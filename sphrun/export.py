@@ -199,11 +199,10 @@ def walls_vtp(run: _Run, path: Path) -> Path | None:
 
     text = run.config.decode() if isinstance(run.config, bytes) else run.config
     walls = build_walls(parse_config(yaml.safe_load(text), str(run.path)), str(run.path))
-    polys = [walls.verts[w, : walls.nvert[w]] for w in range(walls.count) if walls.nvert[w] > 0]
+    polys = walls.polygons(pad3=True)
     if not polys:
         return None
     pts = np.vstack(polys)
-    pts = np.hstack([pts, np.zeros((pts.shape[0], 3 - pts.shape[1]))])
     conn = np.arange(pts.shape[0], dtype=np.int64)
     offsets = np.cumsum([p.shape[0] for p in polys]).astype(np.int64)
     kind = "Polys" if run.dim == 3 else "Lines"

@@ -49,7 +49,8 @@ def player_data(tr: Trajectory, cfg) -> dict:
 
     fluid = pick < tr.fluid
     # the view: what the particles of every frame and the walls span (not the whole domain)
-    pts = [pos.reshape(-1, 3)] + polys_of(cfg, tr)
+    walls = build_walls(cfg, str(tr.path)).polygons(pad3=True)
+    pts = [pos.reshape(-1, 3)] + walls
     if tr.dim == 3:
         pts += [np.array(container_box(cfg))]
     allp = np.vstack(pts)
@@ -59,17 +60,11 @@ def player_data(tr: Trajectory, cfg) -> dict:
         f = v[:, fluid] if fluid.any() else v
         f = f[np.isfinite(f)]
         ranges[name] = [float(f.min()), float(f.max())] if f.size else [0.0, 1.0]
-    walls = build_walls(cfg, str(tr.path))
     polys = []
     if tr.dim == 3:  # the container box's edges
         blo, bhi = container_box(cfg)
         polys += [np.array([p, q]).round(9).tolist() for p, q in _box_edges(blo, bhi)]
-    for w in range(walls.count):
-        k = int(walls.nvert[w])
-        if k > 0:
-            p = walls.verts[w, :k]
-            p = np.hstack([p, np.zeros((k, 3 - p.shape[1]))])
-            polys.append((np.vstack([p, p[:1]]) if k > 2 else p).round(9).tolist())
+    polys += [(np.vstack([p, p[:1]]) if len(p) > 2 else p).round(9).tolist() for p in walls]  # closed outlines
     return {
         "name": cfg.name, "dim": tr.dim, "n": int(pick.size), "total": int(tr.n), "stride": int(stride),
         "times": [float(tr.time[k]) for k in frames], "frames_total": int(nf),
@@ -77,18 +72,6 @@ def player_data(tr: Trajectory, cfg) -> dict:
         "fluid": base64.b64encode(fluid.astype(np.uint8).tobytes()).decode("ascii"),
         "walls": polys, "lo": lo.tolist(), "hi": hi.tolist(),
     }
-
-
-def polys_of(cfg, tr: Trajectory) -> list[np.ndarray]:
-    """The finite walls' vertices, padded to 3D."""
-    walls = build_walls(cfg, str(tr.path))
-    out = []
-    for w in range(walls.count):
-        k = int(walls.nvert[w])
-        if k > 0:
-            p = walls.verts[w, :k]
-            out.append(np.hstack([p, np.zeros((k, 3 - p.shape[1]))]))
-    return out
 
 
 def write_player(tr: Trajectory, cfg, path: Path) -> Path:

@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 
 from . import config as C  # noqa: E402
 from . import layout as L  # noqa: E402
-from .boundaries import Walls, build_walls  # noqa: E402
+from .boundaries import build_walls  # noqa: E402
 from .io import Trajectory, load  # noqa: E402
 from .pages import data_uri, html_page, html_table, link, md_table  # noqa: E402
 from .verdict import DENSITY_DEV_MAX, ENERGY_GROWTH_MAX, VERDICT_RULES, energy_drift  # noqa: E402, F401
@@ -133,11 +133,6 @@ def energy_note(cfg: C.SceneConfig) -> str:
 
 
 # ------------------------------------------------------------------ geometry
-def _wall_polys(walls: Walls) -> list[np.ndarray]:
-    """Finite walls as vertex arrays (segments in 2D, polygons in 3D)."""
-    return [walls.verts[w, : walls.nvert[w]] for w in range(walls.count) if walls.nvert[w] > 0]
-
-
 def _box_edges(lo, hi):
     """The 12 edges of a 3D box as pairs of points."""
     corners = np.array([[lo[0] if i & 1 == 0 else hi[0], lo[1] if i & 2 == 0 else hi[1],
@@ -155,7 +150,7 @@ def _draw_geometry_2d(ax, cfg, walls, axes=(0, 1)):
     lo, hi = container_box(cfg)
     a, b = axes
     ax.add_patch(plt.Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], fill=False, lw=1.2, color="0.3"))
-    for poly in _wall_polys(walls):
+    for poly in walls.polygons():
         p = np.vstack([poly, poly[:1]]) if poly.shape[0] > 2 else poly
         ax.plot(p[:, a], p[:, b], color="0.2", lw=1.0)
 
@@ -185,7 +180,7 @@ def _draw_section_3d(ax, cfg, walls, at: float):
     rectangle), so a funnel shows as its two slanted walls with the opening between."""
     lo, hi = container_box(cfg)
     ax.add_patch(plt.Rectangle((lo[0], lo[2]), hi[0] - lo[0], hi[2] - lo[2], fill=False, lw=1.2, color="0.3"))
-    for poly in _wall_polys(walls):
+    for poly in walls.polygons():
         seg = _section(poly, 1, at)
         if seg is not None:
             ax.plot(seg[:, 0], seg[:, 2], color="0.2", lw=1.2)
@@ -204,7 +199,7 @@ def _draw_geometry_3d(ax, cfg, walls):
     lo, hi = container_box(cfg)
     for p, q in _box_edges(lo, hi):
         ax.plot(*zip(p, q), color="0.5", lw=0.6)
-    polys = _wall_polys(walls)
+    polys = walls.polygons()
     if polys:
         ax.add_collection3d(Poly3DCollection(polys, facecolor=(0.6, 0.6, 0.7, 0.18), edgecolor="0.25", lw=0.6))
 

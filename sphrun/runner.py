@@ -156,9 +156,7 @@ def lock_folder(outdir: Path) -> int:
     import fcntl
 
     outdir = Path(outdir)
-    if outdir.exists() and not outdir.is_dir():
-        raise OutputError(f"{outdir}: exists and is not a folder")
-    try:
+    try:  # (check_outdir has refused a path that is not a folder)
         outdir.mkdir(parents=True, exist_ok=True)
         fd = os.open(outdir / LOCK_NAME, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | os.O_CLOEXEC,
                      0o666)
