@@ -13,6 +13,7 @@ where the detection and response are described) reads.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -40,6 +41,11 @@ class Walls:
     two_sided: np.ndarray
     solid: np.ndarray
     exit_face: np.ndarray
+    mirror_point: np.ndarray
+    mirror_normal: np.ndarray
+    image_map: np.ndarray
+    image_shift: np.ndarray
+    image_walls: np.ndarray
     owner: np.ndarray
 
     @property
@@ -72,12 +78,12 @@ class _WallList:
         self.solids += 1
         return self.solids - 1
 
-    def add(self, owner, point, normal, verts, resp, two_sided=False, solid=-1):
+    def add(self, owner, point, normal, verts, resp, two_sided=False, solid=-1, mirror=False):
         normal = np.asarray(normal, dtype=float)
         normal = normal / np.linalg.norm(normal)
         verts = np.zeros((0, self.dim)) if verts is None else np.asarray(verts, dtype=float)
         self.rows.append((owner, np.asarray(point, float), normal, verts, resp.restitution,
-                          resp.friction, two_sided, solid))
+                          resp.friction, two_sided, solid, mirror))
 
     def error(self, path, msg):
         raise ConfigError(self.source, path, msg)
@@ -90,9 +96,11 @@ class _WallList:
             point=np.zeros((w, d)), normal=np.zeros((w, d)), nvert=np.zeros(w, np.int64),
             verts=np.zeros((w, maxv, d)), restitution=np.zeros(w), friction=np.zeros(w),
             two_sided=np.zeros(w, np.int8), solid=np.full(w, -1, np.int64),
-            exit_face=np.ones(w, np.int8), owner=np.zeros(w, np.int64),
+            exit_face=np.ones(w, np.int8),
+            **mirror_images([(r[1], r[2]) for r in self.rows if r[8]], d),
+            owner=np.zeros(w, np.int64),
         )
-        for k, (owner, p, n, v, e, f, two, solid) in enumerate(self.rows):
+        for k, (owner, p, n, v, e, f, two, solid, _) in enumerate(self.rows):
             out.point[k] = p
             out.normal[k] = n
             out.nvert[k] = v.shape[0]
@@ -113,6 +121,36 @@ class _WallList:
                         and abs(np.dot(out.point[k] - out.point[q], out.normal[q])) <= 1e-9 * scale:
                     out.exit_face[k] = 0
         return out
+
+
+def mirror_images(planes: list[tuple[np.ndarray, np.ndarray]], dim: int) -> dict[str, np.ndarray]:
+    """The images the engine adds for mirror walls (points q, unit normals n): the
+    reflection in each wall, x -> x - 2 ((x - q) . n) n, and the composition of
+    the reflections in every two or three mutually perpendicular walls, so a
+    particle in a box's corner sees its neighbours mirrored in both faces and
+    across the corner: the images and the particles are then the scene repeated
+    by the reflections, exactly (walls meeting at other angles get their single
+    images only).  Arrays as WallArrays' mirror_* and image_* fields."""
+    point = np.array([q for q, _ in planes], float).reshape(-1, dim)
+    normal = np.array([n for _, n in planes], float).reshape(-1, dim)
+    maps, shifts, walls = [], [], []
+    for size in range(1, min(dim, 3) + 1):
+        for combo in itertools.combinations(range(len(planes)), size):
+            if any(abs(float(np.dot(normal[a], normal[b]))) > 1e-12 for a, b in itertools.combinations(combo, 2)):
+                continue
+            A = np.eye(dim)
+            b = np.zeros(dim)
+            for w in combo:  # reflections in perpendicular planes commute
+                R = np.eye(dim) - 2.0 * np.outer(normal[w], normal[w])
+                A = R @ A
+                b = R @ b + 2.0 * float(np.dot(point[w], normal[w])) * normal[w]
+            maps.append(A)
+            shifts.append(b)
+            walls.append(list(combo) + [-1] * (3 - size))
+    return {"mirror_point": point, "mirror_normal": normal,
+            "image_map": np.array(maps, float).reshape(-1, dim, dim),
+            "image_shift": np.array(shifts, float).reshape(-1, dim),
+            "image_walls": np.array(walls, np.int64).reshape(-1, 3)}
 
 
 def _segment(wl: _WallList, owner, path, a, b, normal_hint, resp, two_sided, solid=-1):
@@ -190,13 +228,13 @@ def build_walls(cfg: C.SceneConfig, source: str = "<config>") -> Walls:
     for i, b in enumerate(cfg.boundaries):
         path = f"boundaries.{i}"
         if isinstance(b, C.PlaneBoundary):
-            wl.add(i, b.point, b.normal, None, b.response)
+            wl.add(i, b.point, b.normal, None, b.response, mirror=b.mirror)
         elif isinstance(b, C.BoxBoundary):
             for k in range(d):
                 e = np.zeros(d)
                 e[k] = 1.0
-                wl.add(i, b.lo, e, None, b.response)
-                wl.add(i, b.hi, -e, None, b.response)
+                wl.add(i, b.lo, e, None, b.response, mirror=b.mirror)
+                wl.add(i, b.hi, -e, None, b.response, mirror=b.mirror)
         elif isinstance(b, C.PolygonBoundary):
             v = np.asarray(b.vertices, float)
             area = 0.5 * float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))

@@ -235,16 +235,17 @@ class ArtificialViscosity(_Strict):
 class ArtificialConductivity(_Strict):
     """Artificial conductivity of thermal energy (Price 2008, J. Comput. Phys. 227):
     dE_i/dt += sum_j m_j alpha_u v_sig (E_i - E_j) / rhobar_ij  r^_ij . grad_i W_ij,
-    with v_sig = sqrt(|p_i - p_j| / rhobar_ij) (pressure, Price 2008) or
+    with v_sig = sqrt(|p_i - p_j| / rhobar_ij) (pressure, Price 2008),
     |u_ij . r^_ij| (velocity, Wadsley et al. 2008; for flows with gravity, where
-    a pressure gradient is in equilibrium).  It smooths the energy across a
+    a pressure gradient is in equilibrium) or (c_i + c_j)/2 (sound; Noh 1987).  It smooths the energy across a
     contact discontinuity, so the pressure there carries no blip; energy is
     exchanged in pairs, so the total is conserved."""
 
     alpha_u: float = Field(1.0, gt=0.0, le=10.0, description="alpha_u; Price 2008 uses 1")
-    signal: Literal["pressure", "velocity"] = Field(
-        "pressure", description="v_sig from the pressure jump (Price 2008) or the approach speed (Wadsley et al. "
-                                "2008)")
+    signal: Literal["pressure", "velocity", "sound"] = Field(
+        "pressure", description="v_sig from the pressure jump (Price 2008), the approach speed (Wadsley et al. "
+                                "2008) or the mean sound speed (sound: Noh 1987's heat flux; it acts where the "
+                                "pressure is even too, against wall heating, and widens contacts)")
 
 
 class Viscosity(_Strict):
@@ -362,6 +363,12 @@ class Response(_Strict):
     friction: float = Field(0.0, ge=0.0, le=1.0)
 
 
+MIRROR_DOC = ("a reflecting wall: every particle within the kernel's reach of the plane sees the mirror "
+              "images of its neighbours and of itself (position and normal velocity reflected, density, "
+              "pressure, energy and h the same), so the fluid up to the wall has full kernel support and the "
+              "wall is free slip; the collision response stays as a backstop")
+
+
 class PlaneBoundary(_Strict):
     """Infinite plane; the fluid is on the side ``normal`` points to."""
 
@@ -369,6 +376,7 @@ class PlaneBoundary(_Strict):
     point: Vec
     normal: Vec
     response: Response = Response()
+    mirror: bool = Field(False, description=MIRROR_DOC)
 
 
 class BoxBoundary(_Strict):
@@ -378,6 +386,7 @@ class BoxBoundary(_Strict):
     lo: Vec
     hi: Vec
     response: Response = Response()
+    mirror: bool = Field(False, description="every face " + MIRROR_DOC[2:])
 
 
 class PolygonBoundary(_Strict):
@@ -752,6 +761,27 @@ def check_rules(cfg: SceneConfig) -> None:
                                                           "physics.gravity")
     if ph.wall_slip != "no_slip" and not walls:
         raise RuleError("physics.wall_slip", "applies to boundary particles: the scene has none")
+    mirrors = [i for i, b in enumerate(cfg.boundaries) if getattr(b, "mirror", False)]
+    if mirrors:
+        at = f"boundaries.{mirrors[0]}.mirror"
+        for key, on in (("physics.transport_velocity", ph.transport_velocity is not None),
+                        ("physics.shifting", ph.shifting is not None),
+                        ("physics.density_diffusion.kind: antuono",
+                         ph.density_diffusion is not None and ph.density_diffusion.kind == "antuono")):
+            if on:
+                raise RuleError(at, f"mirror walls do not combine with {key}")
+        periodic = list(cfg.domain.periodic or [])
+        for i in mirrors:
+            b = cfg.boundaries[i]
+            normals = [b.normal] if isinstance(b, PlaneBoundary) else \
+                [[1.0 if k == d else 0.0 for k in range(cfg.dimension)] for d in range(cfg.dimension)]
+            for n in normals:
+                if any(k < len(periodic) and periodic[k] and n[k] != 0.0 for k in range(len(n))):
+                    raise RuleError(f"boundaries.{i}.mirror", "a mirror wall across a periodic axis")
+                if ph.gravity is not None and abs(sum(a * b for a, b in zip(n, ph.gravity))) > 0.0:
+                    raise RuleError(f"boundaries.{i}.mirror", "a mirror wall across gravity: the images carry "
+                                    "their particle's pressure, without the hydrostatic part a floor needs "
+                                    "(use boundary particles)")
     if ph.shifting is not None and cfg.kernel.adaptive:
         raise RuleError("physics.shifting", "does not combine with adaptive smoothing lengths")
     names = set()

@@ -209,8 +209,8 @@ class Simulation:
 
     def initialize(self) -> StepReport:
         """Sort, density, EOS, rates and the first dt at t = 0; compiles (or loads) the whole engine."""
-        status, bad, self.nb = self.engine.initialize(self.S, self.B, self.K, self.G, self.X, self.ns, self.nb,
-                                                      self.xref, self.params, self.counters, self.obs)
+        status, bad, self.nb = self.engine.initialize(self.S, self.B, self.K, self.G, self.W, self.X, self.ns,
+                                                      self.nb, self.xref, self.params, self.counters, self.obs)
         o = self.obs[0]
         cnt = self.counters
         cnt[L.C_E0] = o[L.O_EKIN] + o[L.O_ETHERM] + o[L.O_EPOT]

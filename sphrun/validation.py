@@ -191,6 +191,107 @@ def blast_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     return err, d
 
 
+# ----------------------------------------------------------------- wall shock
+#: x in [WALL_WINDOW, wall] is measured (the gas's far end stays outside it)
+WALL_WINDOW = 0.2
+#: PySPH 1.0b2's best scheme on the same work (its wallshock example, 500 particles over
+#: 0.2 m, t = 0.4, measured with benchmarks/pysph_wall_shock.py): ADKE, L1 0.0071 with the
+#: wall particle's density 0.29 % low (GSPH 0.0101 and 0.004 %, MPM 0.0099 and 14 %)
+WALL_TOLERANCE = 0.0071
+WALL_DIP = 0.003
+WALL_TOLERANCE_SOURCE = ("PySPH 1.0b2's best scheme on the same work, ADKE (its wallshock example at 500 "
+                         "particles per 0.2 m: 0.0071); also the wall particle's density within 0.3 % of rho* "
+                         "(ADKE 0.29 %; GSPH 0.004 %, MPM 14 %)")
+
+
+def _wall_shock_setup(cfg: C.SceneConfig):
+    """The inflow state, gamma and the wall's position; the exact solution is that
+    of two equal streams colliding at the wall (the symmetric Riemann problem)."""
+    from .riemann import State
+
+    b = cfg.particles.blocks[0]
+    inflow = State(b.density, (b.velocity or [0.0])[0], b.pressure)
+    return inflow, State(inflow.rho, -inflow.u, inflow.p), cfg.material.eos.gamma, float(cfg.boundaries[0].point[0])
+
+
+def wall_shock_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
+    """A cold gas streaming into a wall (the wall-shock problem, Noh 1987; PySPH's
+    ``wallshock`` example as two colliding streams): at the last frame, the L1
+    density error over the WALL_WINDOW next to the wall (length-weighted, as for
+    Sod), the density and thermal energy of the particle nearest the wall against
+    the post-shock state (the "wall heating" of Noh 1987 is a density dip and an
+    energy excess there; the dip is a second target, WALL_DIP), and the shock's
+    position (where the density crosses the mean of the two states).  Fails where
+    a particle is behind the wall."""
+    from .riemann import sample, star_state
+
+    inflow, mirrored, gamma, wall = _wall_shock_setup(cfg)
+    t = float(tr.time[-1])
+    x = tr.position[-1][:, 0]
+    rho = tr.density[-1]
+    e = tr.fields["internal_energy"][-1]
+    star = star_state(inflow, mirrored, gamma)
+    e_star = star.p / ((gamma - 1.0) * star.rho_left)
+    sel = x >= wall - WALL_WINDOW
+    re, _, _ = sample(inflow, mirrored, gamma, x, t, wall)
+    vol = tr.mass / rho
+    w = vol[sel] / vol[sel].sum()
+    order = np.argsort(x)
+    xs, rs = x[order], rho[order]
+    mid = 0.5 * (star.rho_left + inflow.rho)
+    shocked = np.nonzero(rs >= mid)[0]
+    k = int(np.argmax(x))  # the particle nearest the wall
+    d = {
+        "L1_density": float(np.sum(w * np.abs(rho - re)[sel])),
+        "wall_density": float(rho[k]),
+        "wall_energy": float(e[k]),
+        "post_shock_density": star.rho_left,
+        "post_shock_energy": e_star,
+        "wall_density_dip": float(1.0 - rho[k] / star.rho_left),
+        "wall_energy_excess": float(e[k] / e_star - 1.0),
+        "shock_position": float(xs[shocked[0]]) if shocked.size else float("nan"),
+        "shock_position_exact": wall - wall_shock_front(inflow, star, t),
+        "time": t,
+        "min_internal_energy": float(np.min(tr.fields["internal_energy"])),
+    }
+    d["fails"] = [f"a particle is behind the wall (x = {x.max():.6g} > {wall:g})"] if x.max() > wall else []
+    if not abs(d["wall_density_dip"]) <= WALL_DIP:
+        d["fails"].append(f"density at the wall {d['wall_density_dip']:.2%} off rho* (> {WALL_DIP:.1%})")
+    return d["L1_density"], d
+
+
+def wall_shock_front(inflow, star, t: float) -> float:
+    """The reflected shock's distance from the wall at time t: mass conservation
+    across it, rho_1 (u_1 + s) = rho* s, gives s = rho_1 u_1 / (rho* - rho_1)."""
+    return inflow.rho * inflow.u / (star.rho_left - inflow.rho) * t
+
+
+def wall_shock_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
+    from .riemann import sample
+
+    plt = pyplot()
+    inflow, mirrored, gamma, wall = _wall_shock_setup(cfg)
+    t = float(tr.time[-1])
+    xs = np.linspace(wall - 1.5 * WALL_WINDOW, wall, 1201)
+    re, _, pe = sample(inflow, mirrored, gamma, xs, t, wall)
+    x = tr.position[-1][:, 0]
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, field, exact, label in ((axs[0], tr.density[-1], re, "density [kg/m]"),
+                                    (axs[1], tr.fields["internal_energy"][-1],
+                                     pe / ((gamma - 1.0) * re), "thermal energy [J/kg]")):
+        ax.plot(xs, exact, "k-", lw=1, label="exact")
+        ax.plot(x, field, ".", ms=2.5, color="tab:red", label=f"sphrun, {tr.n} particles")
+        ax.set_xlim(xs[0], wall)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel(label)
+    axs[0].legend(fontsize=8)
+    axs[0].set_title(f"wall shock at t = {t:g} s (wall at x = {wall:g})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def sod_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     from .riemann import sample
 
@@ -800,6 +901,9 @@ CASES: dict[str, Case] = {c.name: c for c in (
          "Toro's test 3 at 400 particles per half metre: PySPH 1.0b2's best scheme on the same work (TSPH "
          "0.0121); every particle's thermal energy positive",
          blast_error, sod_figure, spacings=(0.005, 0.0025, 0.00125), reference="exact Riemann solution"),
+    Case("wall_shock", "L1 density error, the 0.2 m next to the wall", WALL_TOLERANCE,
+         WALL_TOLERANCE_SOURCE, wall_shock_error, wall_shock_figure, spacings=(0.0016, 0.0008, 0.0004),
+         reference="exact solution (symmetric Riemann problem)"),
     Case("sedov_2d", "relative error of the shock radius", 0.02,
          "the target at 100 x 100 particles; also the azimuthally averaged peak density at least 80 % of "
          "(gamma+1)/(gamma-1) (PySPH 1.0b2's MPM on the same work: 62 %)", sedov_error, sedov_figure,

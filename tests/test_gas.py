@@ -51,16 +51,19 @@ def test_conduction_pair_is_antisymmetric_and_runs_from_hot_to_cold():
     and there is no flux between equal energies or (pressure signal) equal pressures."""
     f, r = -3.0, 0.01  # grad_i W_ij = f r_ij, f < 0 for a decreasing kernel
     args = dict(mj=0.5, alpha_u=1.0, rhoi=1.0, rhoj=0.25, pi=1.0, pj=0.4, r=r, f=f)
-    for signal, udotr in ((True, 0.0), (False, -0.02)):
-        hot = pairs.conduction(Ei=2.5, Ej=1.0, udotr=udotr, pressure_signal=signal, **args)
-        back = pairs.conduction(Ei=1.0, Ej=2.5, udotr=udotr, pressure_signal=signal,
+    for signal, udotr in ((1, 0.0), (2, -0.02), (3, 0.0)):
+        hot = pairs.conduction(Ei=2.5, Ej=1.0, udotr=udotr, signal=signal, cbar=0.7, **args)
+        back = pairs.conduction(Ei=1.0, Ej=2.5, udotr=udotr, signal=signal, cbar=0.7,
                                 **{**args, "rhoi": 0.25, "rhoj": 1.0, "pi": 0.4, "pj": 1.0})
         assert hot < 0.0 and hot == pytest.approx(-back, rel=1e-14)
-        assert pairs.conduction(Ei=1.0, Ej=1.0, udotr=udotr, pressure_signal=signal, **args) == 0.0
-    assert pairs.conduction(Ei=2.0, Ej=1.0, udotr=0.0, pressure_signal=True, **{**args, "pj": 1.0}) == 0.0
+        assert pairs.conduction(Ei=1.0, Ej=1.0, udotr=udotr, signal=signal, cbar=0.7, **args) == 0.0
+    assert pairs.conduction(Ei=2.0, Ej=1.0, udotr=0.0, signal=1, cbar=0.7, **{**args, "pj": 1.0}) == 0.0
     # v_sig = sqrt(|p_i - p_j| / rhobar): 0.6 / 0.625
     expected = 0.5 * 1.0 * np.sqrt(0.6 / 0.625) * 1.5 / 0.625 * f * r
-    assert pairs.conduction(Ei=2.5, Ej=1.0, udotr=0.0, pressure_signal=True, **args) == pytest.approx(expected)
+    assert pairs.conduction(Ei=2.5, Ej=1.0, udotr=0.0, signal=1, cbar=0.7, **args) == pytest.approx(expected)
+    # the sound signal v_sig = cbar conducts between equal pressures too (a wall-heated gas at rest)
+    even = pairs.conduction(Ei=2.0, Ej=1.0, udotr=0.0, signal=3, cbar=0.7, **{**args, "pj": 1.0})
+    assert even == pytest.approx(0.5 * 0.7 * 1.0 / 0.625 * f * r)
 
 
 def test_conductivity_keeps_a_contact_in_pressure_equilibrium(tmp_path):

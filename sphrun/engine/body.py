@@ -115,6 +115,71 @@ def _position(x, i):
     return x[i, 0], x[i, 1] if DIM >= 2 else 0.0, x[i, 2] if DIM >= 3 else 0.0
 
 
+@njit(cache=True, inline="always")
+def _wall_distance(xi0, xi1, xi2, mp, mn, w):
+    """(x_i - q_w) . n_w: the signed distance of x_i from mirror wall w (positive on the fluid side)."""
+    s = (xi0 - mp[w, 0]) * mn[w, 0]
+    if DIM >= 2:
+        s += (xi1 - mp[w, 1]) * mn[w, 1]
+    if DIM >= 3:
+        s += (xi2 - mp[w, 2]) * mn[w, 2]
+    return s
+
+
+@njit(cache=True, inline="always")
+def _near_image(xi0, xi1, xi2, mp, mn, iw, k, sup2):
+    """Can image k (a reflection in one mirror wall, or in two or three
+    perpendicular ones at a corner) of any particle reach x_i?  The image lies
+    behind each of its walls, at least d_i from x_i; a particle behind a wall
+    sees none."""
+    for c in range(iw.shape[1]):
+        w = iw[k, c]
+        if w < 0:
+            break
+        di = _wall_distance(xi0, xi1, xi2, mp, mn, w)
+        if not (di >= 0.0 and di * di < sup2):
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _image_separation(xi0, xi1, xi2, x, j, iA, ib, k, L0, L1, L2):
+    """r_ij' = x_i - x_j' to image k of particle j, x_j' = A_k x_j + b_k (nearest
+    image along periodic axes, which a mirror wall never crosses), and r_ij'^2."""
+    xj0, xj1, xj2 = _position(x, j)
+    y0 = iA[k, 0, 0] * xj0 + ib[k, 0]
+    y1 = 0.0
+    y2 = 0.0
+    if DIM >= 2:
+        y0 += iA[k, 0, 1] * xj1
+        y1 = iA[k, 1, 0] * xj0 + iA[k, 1, 1] * xj1 + ib[k, 1]
+    if DIM >= 3:
+        y0 += iA[k, 0, 2] * xj2
+        y1 += iA[k, 1, 2] * xj2
+        y2 = iA[k, 2, 0] * xj0 + iA[k, 2, 1] * xj1 + iA[k, 2, 2] * xj2 + ib[k, 2]
+    d0 = nearest_image(xi0 - y0, L0, PERIODIC_X)
+    d1 = nearest_image(xi1 - y1, L1, PERIODIC_Y) if DIM >= 2 else 0.0
+    d2 = nearest_image(xi2 - y2, L2, PERIODIC_Z) if DIM >= 3 else 0.0
+    return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
+
+
+@njit(cache=True, inline="always")
+def _image_velocity(vp, j, iA, k):
+    """u_j' = A_k u_j: the velocity of j's image k (each reflection reverses the
+    normal component and keeps the tangential ones: free slip)."""
+    u0 = iA[k, 0, 0] * vp[j, 0]
+    u1 = 0.0
+    u2 = 0.0
+    if DIM >= 2:
+        u0 += iA[k, 0, 1] * vp[j, 1]
+        u1 = iA[k, 1, 0] * vp[j, 0] + iA[k, 1, 1] * vp[j, 1]
+    if DIM >= 3:
+        u0 += iA[k, 0, 2] * vp[j, 2]
+        u1 += iA[k, 1, 2] * vp[j, 2]
+        u2 = iA[k, 2, 0] * vp[j, 0] + iA[k, 2, 1] * vp[j, 1] + iA[k, 2, 2] * vp[j, 2]
+    return u0, u1, u2
+
+
 BLOCK = 512   # particles per reduction block (fixed: sums do not depend on threads)
 N_PART = 16   # partial observables per block
 
@@ -249,27 +314,35 @@ def _moved2(x, xref, prm):
 
 # ------------------------------------------------------------------ SPH sums
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _summation_density(x, m, rhop, hk, ns, nb, prm):
+def _summation_density(x, m, rhop, hk, ns, nb, mp, mn, iA, ib, iw, prm):
     """Density by summation, paper eq. (2): rho_i = sum_j m_j W_ij (self included);
-    with adaptive smoothing lengths W_ij = (W(r, h_i) + W(r, h_j)) / 2."""
+    with adaptive smoothing lengths W_ij = (W(r, h_i) + W(r, h_j)) / 2; with mirror
+    walls (MIRROR) also over the images of the neighbours and of i itself."""
     hinv = 1.0 / prm.h
     sup2 = prm.support2
     wn = prm.wnorm
     L0 = prm.period_x
     L1 = prm.period_y
     L2 = prm.period_z
+    nimg = iA.shape[0] if MIRROR else 0
     for i in prange(x.shape[0]):
         xi0, xi1, xi2 = _position(x, i)
         s = m[i] * _kernel_w(0.0, hk[i, 1] if ADAPTIVE_H else wn)
-        for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
-            j = nb[k]
-            d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
-            if r2 < sup2:  # (the list holds no particle twice and not i itself)
-                r = math.sqrt(r2)
-                if ADAPTIVE_H:
-                    s += m[j] * 0.5 * (_kernel_w(r * hk[i, 0], hk[i, 1]) + _kernel_w(r * hk[j, 0], hk[j, 1]))
+        for w in range(-1, nimg):  # -1: the particles; w >= 0: their images k = w
+            if MIRROR and w >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w, sup2):
+                continue
+            for k in range(ns[i] - 1 if MIRROR and w >= 0 else ns[i], ns[i + 1] - 1):  # the list (build_list)
+                j = nb[k] if k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
+                if MIRROR and w >= 0:
+                    d0, d1, d2, r2 = _image_separation(xi0, xi1, xi2, x, j, iA, ib, w, L0, L1, L2)
                 else:
-                    s += m[j] * _kernel_w(r * hinv, wn)
+                    d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
+                if r2 < sup2:  # (the list holds no particle twice and not i itself)
+                    r = math.sqrt(r2)
+                    if ADAPTIVE_H:
+                        s += m[j] * 0.5 * (_kernel_w(r * hk[i, 0], hk[i, 1]) + _kernel_w(r * hk[j, 0], hk[j, 1]))
+                    else:
+                        s += m[j] * _kernel_w(r * hinv, wn)
         rhop[i] = s
 
 
@@ -322,7 +395,7 @@ def _smoothing_lengths(m, rho, hk, prm):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
+def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, mp, mn, iA, ib, iw, prm):
     """Smoothing length and density solved together (Springel & Hernquist 2002,
     Mon. Not. R. Astron. Soc. 333; Price 2012, J. Comput. Phys. 231):
 
@@ -348,6 +421,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
     L1 = prm.period_y
     L2 = prm.period_z
     capped = 0
+    nimg = iA.shape[0] if MIRROR else 0
     for i in prange(x.shape[0]):
         xi0, xi1, xi2 = _position(x, i)
         mi = m[i]
@@ -364,15 +438,21 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, prm):
             s = mi * _kernel_w(0.0, wn)
             dsw = -DIM * s * hinv  # dW/dh at r = 0: -D W(0) / h
             sup = 4.0 * h * h
-            for k in range(ns[i], ns[i + 1] - 1):
-                j = nb[k]
-                d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
-                if r2 < sup:
-                    r = math.sqrt(r2)
-                    q = r * hinv
-                    w = _kernel_w(q, wn)
-                    s += m[j] * w
-                    dsw -= m[j] * (DIM * w + _kernel_f(q, r, gn, hinv) * r2) * hinv
+            for w_ in range(-1, nimg):  # -1: the particles; w_ >= 0: their images k = w_
+                if MIRROR and w_ >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w_, sup):
+                    continue
+                for k in range(ns[i] - 1 if MIRROR and w_ >= 0 else ns[i], ns[i + 1] - 1):
+                    j = nb[k] if k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
+                    if MIRROR and w_ >= 0:
+                        d0, d1, d2, r2 = _image_separation(xi0, xi1, xi2, x, j, iA, ib, w_, L0, L1, L2)
+                    else:
+                        d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
+                    if r2 < sup:
+                        r = math.sqrt(r2)
+                        q = r * hinv
+                        w = _kernel_w(q, wn)
+                        s += m[j] * w
+                        dsw -= m[j] * (DIM * w + (_kernel_f(q, r, gn, hinv) * r2 if r2 > 0.0 else 0.0)) * hinv
             rho_h = mi * wn / sig * hdx ** DIM  # m_i (hdx / h)^D
             dfdh = dsw + DIM * rho_h * hinv
             hn = h - (s - rho_h) / dfdh
@@ -679,7 +759,7 @@ def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
 def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn, al, dal, dc,
-           flo, fhi, ft0, ft1, facc, prm, t, dt):
+           flo, fhi, ft0, ft1, facc, mp, mn, iA, ib, iw, prm, t, dt):
     """Rates of change by gathering over each particle's neighbours.
 
     Momentum, eq. (14), with the symmetric pressure term (13) and Monaghan's
@@ -761,6 +841,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
     L0 = prm.period_x
     L1 = prm.period_y
     L2 = prm.period_z
+    nimg = iA.shape[0] if MIRROR else 0
     for i in prange(x.shape[0]):
         xi0, xi1, xi2 = _position(x, i)
         vi0 = vp[i, 0] if NEED_VP else 0.0
@@ -822,148 +903,162 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
         Ei = Ep[i] if ENERGY else 0.0
         pi_ = p[i] if CONDUCTIVITY == CONDUCTIVITY_PRESSURE else 0.0
         cnt = 0
-        for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
-            j = nb[k]
-            d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
-            if ADAPTIVE_H:
-                if r2 >= sup2:
-                    continue
-                hm = max(hk[i, 3], hk[j, 3])  # the pair's support is 2 max(h_i, h_j)
-                if r2 >= 4.0 * hm * hm:
-                    continue
-                cnt += 1
-                if r2 == 0.0:
-                    continue  # coincident particles: grad W = 0 by symmetry
-            else:
-                # No branch on the distance (random in a disordered flow): a list entry
-                # beyond the support gets f = 0 below, so it adds nothing; coincident
-                # particles (r = 0) have r_ij = 0 and add nothing either.
-                inside = r2 < sup2
-                cnt += inside
-            r = math.sqrt(r2)
-            u0 = vi0 - vp[j, 0] if NEED_VP else 0.0
-            u1 = vi1 - vp[j, 1] if NEED_VP and DIM >= 2 else 0.0
-            u2 = vi2 - vp[j, 2] if NEED_VP and DIM >= 3 else 0.0
-            udotr = u0 * d0 + u1 * d1 + u2 * d2
-            rhoj = rhop[j]
-            pij = pri + pr[j]
-            if ADAPTIVE_H:  # grad W_ij = (grad W(h_i) + grad W(h_j)) / 2, h_ij = (h_i + h_j) / 2
-                fi_ = _kernel_f(r * hk[i, 0], r, hk[i, 2], hk[i, 0])  # grad W(h_i) / r, grad W(h_j) / r
-                fj_ = _kernel_f(r * hk[j, 0], r, hk[j, 2], hk[j, 0])
-                f = 0.5 * (fi_ + fj_)
-                hij = 0.5 * (hk[i, 3] + hk[j, 3])
-                eta2 = eta_f2 * hij * hij
-            else:
-                hij = h
-                if KERNEL == WENDLAND_C2:  # grad_i W_ij = f * r_ij
-                    f = wendland_dwdr_over_r_in_support(r * hinv, gn, hinv, DIM)
-                elif KERNEL == CUBIC_SPLINE:  # both pieces computed and one selected
-                    f = cubic_dwdr_over_r_select(r * hinv, 1.0 / r, gn, hinv)
+        for w in range(-1, nimg):  # -1: the particles; w >= 0: their images k = w
+            if MIRROR and w >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w, sup2):
+                continue
+            for k in range(ns[i] - 1 if MIRROR and w >= 0 else ns[i], ns[i + 1] - 1):  # the list (build_list)
+                j = nb[k] if k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
+                if MIRROR and w >= 0:
+                    if BOUNDARY_PARTICLES and ids[j] >= nf:
+                        continue  # boundary particles have no images
+                    d0, d1, d2, r2 = _image_separation(xi0, xi1, xi2, x, j, iA, ib, w, L0, L1, L2)
+                    if r2 == 0.0:
+                        continue  # i on the wall: its own image coincides and adds nothing
+                    vj0, vj1, vj2 = _image_velocity(vp, j, iA, w) if NEED_VP else (0.0, 0.0, 0.0)
                 else:
-                    f = _kernel_f(r * hinv, r, gn, hinv)
-                f = f if inside else 0.0
-                fi_ = f
-                fj_ = f
-            if AV:
-                ur = udotr
-                if FREE_SLIP and ids[j] >= nf:  # against the wall: the normal approach only
-                    nj0 = bn[j, 0]
-                    nj1 = bn[j, 1] if DIM >= 2 else 0.0
-                    nj2 = bn[j, 2] if DIM >= 3 else 0.0
-                    ur = (vi0 * nj0 + vi1 * nj1 + vi2 * nj2) * (d0 * nj0 + d1 * nj1 + d2 * nj2)
-                if SWITCHED_AV:
-                    aij = 0.5 * (ali + al[j])
-                    piv = monaghan_pi(r2, eta2, rhoi, rhoj, hij, ur, ci, c[j], aij, b_per_a * aij)
+                    d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
+                    vj0 = vp[j, 0] if NEED_VP else 0.0
+                    vj1 = vp[j, 1] if NEED_VP and DIM >= 2 else 0.0
+                    vj2 = vp[j, 2] if NEED_VP and DIM >= 3 else 0.0
+                if ADAPTIVE_H:
+                    if r2 >= sup2:
+                        continue
+                    hm = max(hk[i, 3], hk[j, 3])  # the pair's support is 2 max(h_i, h_j)
+                    if r2 >= 4.0 * hm * hm:
+                        continue
+                    cnt += 1
+                    if r2 == 0.0:
+                        continue  # coincident particles: grad W = 0 by symmetry
                 else:
-                    piv = monaghan_pi(r2, eta2, rhoi, rhoj, hij, ur, ci, c[j], alpha, beta)
-                pij += piv
-            else:
-                piv = 0.0
-            if GRAD_SOLVE:  # each particle's pressure with its own h (pr = p / (Omega rho^2))
-                fac = m[j] * (pri * fi_ + pr[j] * fj_ + piv * f)
-            else:
-                fac = m[j] * pij * f
-            a0 -= fac * d0
-            a1 -= fac * d1
-            a2 -= fac * d2
-            if CONTINUITY:
-                dr += continuity(m[j], f, udotr)
-                if DENSITY_DIFFUSION != DIFFUSION_NONE:
-                    rij = rhoi - rhoj
-                    if DENSITY_DIFFUSION == DIFFUSION_ANTUONO:
-                        gi_r = gr[i, 0] * d0 + (gr[i, 1] * d1 if DIM >= 2 else 0.0) + (gr[i, 2] * d2 if DIM >= 3 else 0.0)
-                        gj_r = gr[j, 0] * d0 + (gr[j, 1] * d1 if DIM >= 2 else 0.0) + (gr[j, 2] * d2 if DIM >= 3 else 0.0)
-                        rij -= antuono_correction(gi_r, gj_r)
-                    elif DENSITY_DIFFUSION == DIFFUSION_FOURTAKAS:
-                        rij -= hydrostatic_difference(rho0, hydro_k, g0 * d0 + g1 * d1 + g2 * d2, inv_gamma)
-                    ddr = density_diffusion(diffusion, rij, m[j], rhoj, f, r2, eta2)
-                    if BOUNDARY_PARTICLES:  # between fluid particles only
-                        ddr = ddr if ids[j] < nf else 0.0
-                    dr += ddr
-            if ENERGY:
-                if ENERGY_ASYMMETRIC and GRAD_SOLVE:
-                    de += m[j] * (pri * fi_ + 0.5 * piv * f) * udotr
-                elif ENERGY_ASYMMETRIC:
-                    de += m[j] * (pri + 0.5 * piv) * f * udotr
+                    # No branch on the distance (random in a disordered flow): a list entry
+                    # beyond the support gets f = 0 below, so it adds nothing; coincident
+                    # particles (r = 0) have r_ij = 0 and add nothing either.
+                    inside = r2 < sup2
+                    cnt += inside
+                r = math.sqrt(r2)
+                u0 = vi0 - vj0
+                u1 = vi1 - vj1
+                u2 = vi2 - vj2
+                udotr = u0 * d0 + u1 * d1 + u2 * d2
+                rhoj = rhop[j]
+                pij = pri + pr[j]
+                if ADAPTIVE_H:  # grad W_ij = (grad W(h_i) + grad W(h_j)) / 2, h_ij = (h_i + h_j) / 2
+                    fi_ = _kernel_f(r * hk[i, 0], r, hk[i, 2], hk[i, 0])  # grad W(h_i) / r, grad W(h_j) / r
+                    fj_ = _kernel_f(r * hk[j, 0], r, hk[j, 2], hk[j, 0])
+                    f = 0.5 * (fi_ + fj_)
+                    hij = 0.5 * (hk[i, 3] + hk[j, 3])
+                    eta2 = eta_f2 * hij * hij
                 else:
-                    de += 0.5 * fac * udotr
-                if CONDUCTION:
-                    de += conduction(m[j], alpha_u, Ei, Ep[j], rhoi, rhoj, pi_, p[j], udotr, r,
-                                     f, CONDUCTIVITY == CONDUCTIVITY_PRESSURE)
-            if SWITCHED_AV:
-                dv += m[j] * f * udotr
-            if CD_SWITCH:
-                mf = m[j] * f
-                w2 += mf * (u0 * d1 - u1 * d0)
-                if DIM >= 3:
-                    w0 += mf * (u1 * d2 - u2 * d1)
-                    w1 += mf * (u2 * d0 - u0 * d2)
-            if TRANSPORT:
-                abi_r = ab[i, 0] * d0 + (ab[i, 1] * d1 if DIM >= 2 else 0.0) + (ab[i, 2] * d2 if DIM >= 3 else 0.0)
-                abj_r = ab[j, 0] * d0 + (ab[j, 1] * d1 if DIM >= 2 else 0.0) + (ab[j, 2] * d2 if DIM >= 3 else 0.0)
-                kb, abi_g, abj_g = transport_stress(Vi2, m[j], rhoj, m[i], dt, abi_r, abj_r, f, rhoi)
-                b0 += kb * (vi0 * abi_g + vp[j, 0] * abj_g)
-                if DIM >= 2:
-                    b1 += kb * (vi1 * abi_g + vp[j, 1] * abj_g)
-                if DIM >= 3:
-                    b2 += kb * (vi2 * abi_g + vp[j, 2] * abj_g)
-            if SHIFTING:
-                # the particle concentration counts particles: V_j = m_j / rho0 (a summed density
-                # is low at a free surface, and m_j / rho_j would make the outer rows weigh more)
-                fc = f * m[j] * inv_rho0
-                sw = shifting_weight(_kernel_w(r * hinv, wn) if inside else 0.0, w_dx_inv, sh_r, sh_n) * fc
-                s0 += sw * d0
-                s1 += sw * d1
-                s2 += sw * d2
-                q0 += fc * d0
-                q1 += fc * d1
-                q2 += fc * d2
-                divr -= fc * r2
-                fv = f * m[j] / rhoj  # grad_i W_ij V_j = fv r_ij, V_j = m_j / rho_j
-                # grad u_i = sum_j (u_j - u_i) (x) grad_i W_ij V_j, with u_j - u_i = -u_ij
-                u00 -= u0 * fv * d0
-                u01 -= u0 * fv * d1
-                u02 -= u0 * fv * d2
-                u10 -= u1 * fv * d0
-                u11 -= u1 * fv * d1
-                u12 -= u1 * fv * d2
-                u20 -= u2 * fv * d0
-                u21 -= u2 * fv * d1
-                u22 -= u2 * fv * d2
+                    hij = h
+                    if KERNEL == WENDLAND_C2:  # grad_i W_ij = f * r_ij
+                        f = wendland_dwdr_over_r_in_support(r * hinv, gn, hinv, DIM)
+                    elif KERNEL == CUBIC_SPLINE:  # both pieces computed and one selected
+                        f = cubic_dwdr_over_r_select(r * hinv, 1.0 / r, gn, hinv)
+                    else:
+                        f = _kernel_f(r * hinv, r, gn, hinv)
+                    f = f if inside else 0.0
+                    fi_ = f
+                    fj_ = f
+                if AV:
+                    ur = udotr
+                    if FREE_SLIP and ids[j] >= nf:  # against the wall: the normal approach only
+                        nj0 = bn[j, 0]
+                        nj1 = bn[j, 1] if DIM >= 2 else 0.0
+                        nj2 = bn[j, 2] if DIM >= 3 else 0.0
+                        ur = (vi0 * nj0 + vi1 * nj1 + vi2 * nj2) * (d0 * nj0 + d1 * nj1 + d2 * nj2)
+                    if SWITCHED_AV:
+                        aij = 0.5 * (ali + al[j])
+                        piv = monaghan_pi(r2, eta2, rhoi, rhoj, hij, ur, ci, c[j], aij, b_per_a * aij)
+                    else:
+                        piv = monaghan_pi(r2, eta2, rhoi, rhoj, hij, ur, ci, c[j], alpha, beta)
+                    pij += piv
+                else:
+                    piv = 0.0
+                if GRAD_SOLVE:  # each particle's pressure with its own h (pr = p / (Omega rho^2))
+                    fac = m[j] * (pri * fi_ + pr[j] * fj_ + piv * f)
+                else:
+                    fac = m[j] * pij * f
+                a0 -= fac * d0
+                a1 -= fac * d1
+                a2 -= fac * d2
                 if CONTINUITY:
-                    drj = (rhoj - rhoi) * fv
-                    gr0 += drj * d0
-                    gr1 += drj * d1
-                    gr2 += drj * d2
-            if VISC:
-                kv = morris_viscosity(m[j], nu, rhoi, rhoj, f, r2, eta2)
-                if FREE_SLIP:
-                    kv = kv if ids[j] < nf else 0.0
-                a0 += kv * u0
-                a1 += kv * u1
-                a2 += kv * u2
+                    dr += continuity(m[j], f, udotr)
+                    if DENSITY_DIFFUSION != DIFFUSION_NONE:
+                        rij = rhoi - rhoj
+                        if DENSITY_DIFFUSION == DIFFUSION_ANTUONO:
+                            gi_r = gr[i, 0] * d0 + (gr[i, 1] * d1 if DIM >= 2 else 0.0) + (gr[i, 2] * d2 if DIM >= 3 else 0.0)
+                            gj_r = gr[j, 0] * d0 + (gr[j, 1] * d1 if DIM >= 2 else 0.0) + (gr[j, 2] * d2 if DIM >= 3 else 0.0)
+                            rij -= antuono_correction(gi_r, gj_r)
+                        elif DENSITY_DIFFUSION == DIFFUSION_FOURTAKAS:
+                            rij -= hydrostatic_difference(rho0, hydro_k, g0 * d0 + g1 * d1 + g2 * d2, inv_gamma)
+                        ddr = density_diffusion(diffusion, rij, m[j], rhoj, f, r2, eta2)
+                        if BOUNDARY_PARTICLES:  # between fluid particles only
+                            ddr = ddr if ids[j] < nf else 0.0
+                        dr += ddr
                 if ENERGY:
-                    de -= 0.5 * kv * (u0 * u0 + u1 * u1 + u2 * u2)
+                    if ENERGY_ASYMMETRIC and GRAD_SOLVE:
+                        de += m[j] * (pri * fi_ + 0.5 * piv * f) * udotr
+                    elif ENERGY_ASYMMETRIC:
+                        de += m[j] * (pri + 0.5 * piv) * f * udotr
+                    else:
+                        de += 0.5 * fac * udotr
+                    if CONDUCTION:
+                        de += conduction(m[j], alpha_u, Ei, Ep[j], rhoi, rhoj, pi_, p[j], udotr, r,
+                                         f, CONDUCTIVITY, 0.5 * (ci + c[j]))
+                if SWITCHED_AV:
+                    dv += m[j] * f * udotr
+                if CD_SWITCH:
+                    mf = m[j] * f
+                    w2 += mf * (u0 * d1 - u1 * d0)
+                    if DIM >= 3:
+                        w0 += mf * (u1 * d2 - u2 * d1)
+                        w1 += mf * (u2 * d0 - u0 * d2)
+                if TRANSPORT:
+                    abi_r = ab[i, 0] * d0 + (ab[i, 1] * d1 if DIM >= 2 else 0.0) + (ab[i, 2] * d2 if DIM >= 3 else 0.0)
+                    abj_r = ab[j, 0] * d0 + (ab[j, 1] * d1 if DIM >= 2 else 0.0) + (ab[j, 2] * d2 if DIM >= 3 else 0.0)
+                    kb, abi_g, abj_g = transport_stress(Vi2, m[j], rhoj, m[i], dt, abi_r, abj_r, f, rhoi)
+                    b0 += kb * (vi0 * abi_g + vp[j, 0] * abj_g)
+                    if DIM >= 2:
+                        b1 += kb * (vi1 * abi_g + vp[j, 1] * abj_g)
+                    if DIM >= 3:
+                        b2 += kb * (vi2 * abi_g + vp[j, 2] * abj_g)
+                if SHIFTING:
+                    # the particle concentration counts particles: V_j = m_j / rho0 (a summed density
+                    # is low at a free surface, and m_j / rho_j would make the outer rows weigh more)
+                    fc = f * m[j] * inv_rho0
+                    sw = shifting_weight(_kernel_w(r * hinv, wn) if inside else 0.0, w_dx_inv, sh_r, sh_n) * fc
+                    s0 += sw * d0
+                    s1 += sw * d1
+                    s2 += sw * d2
+                    q0 += fc * d0
+                    q1 += fc * d1
+                    q2 += fc * d2
+                    divr -= fc * r2
+                    fv = f * m[j] / rhoj  # grad_i W_ij V_j = fv r_ij, V_j = m_j / rho_j
+                    # grad u_i = sum_j (u_j - u_i) (x) grad_i W_ij V_j, with u_j - u_i = -u_ij
+                    u00 -= u0 * fv * d0
+                    u01 -= u0 * fv * d1
+                    u02 -= u0 * fv * d2
+                    u10 -= u1 * fv * d0
+                    u11 -= u1 * fv * d1
+                    u12 -= u1 * fv * d2
+                    u20 -= u2 * fv * d0
+                    u21 -= u2 * fv * d1
+                    u22 -= u2 * fv * d2
+                    if CONTINUITY:
+                        drj = (rhoj - rhoi) * fv
+                        gr0 += drj * d0
+                        gr1 += drj * d1
+                        gr2 += drj * d2
+                if VISC:
+                    kv = morris_viscosity(m[j], nu, rhoi, rhoj, f, r2, eta2)
+                    if FREE_SLIP:
+                        kv = kv if ids[j] < nf else 0.0
+                    a0 += kv * u0
+                    a1 += kv * u1
+                    a2 += kv * u2
+                    if ENERGY:
+                        de -= 0.5 * kv * (u0 * u0 + u1 * u1 + u2 * u2)
         if TRANSPORT:
             a0 += b0
             a1 += b1
@@ -1058,7 +1153,7 @@ def _cullen_dehnen(al, dal, dc, c, hk, ids, prm, dt):
 
 
 @njit(cache=True)
-def _evaluate(S, K, G, X, ns, nb, prm, counters, t, dt):
+def _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
     """Predict, then density, EOS and rates at time t on the sorted state.
 
     dt is the step that led to t (0 at the start: the predictor is the identity).
@@ -1066,14 +1161,16 @@ def _evaluate(S, K, G, X, ns, nb, prm, counters, t, dt):
     _predict(S.v, S.rho, S.E, S.a, S.drho, S.dE, K.vp, K.rhop, K.Ep, K.p, K.c, K.pr, S.al, S.dal, prm, dt)
     if ADAPTIVE_H:
         if GRAD_SOLVE:
-            capped = _grad_h_density(S.x, S.m, S.rho, K.rhop, K.hk, K.om, ns, nb, prm)
+            capped = _grad_h_density(S.x, S.m, S.rho, K.rhop, K.hk, K.om, ns, nb, W.mirror_point, W.mirror_normal,
+                                     W.image_map, W.image_shift, W.image_walls, prm)
         else:
             capped = _smoothing_lengths(S.m, S.rho, K.hk, prm)
         counters[C_HCAPPED] += capped
         counters[C_HMIN] = np.min(K.hk[:, 3])
     if SUMMATION:
         if not GRAD_SOLVE:
-            _summation_density(S.x, S.m, K.rhop, K.hk, ns, nb, prm)
+            _summation_density(S.x, S.m, K.rhop, K.hk, ns, nb, W.mirror_point, W.mirror_normal, W.image_map,
+                               W.image_shift, W.image_walls, prm)
         S.rho[:] = K.rhop
     if not EOS_IN_PREDICT:
         _equation_of_state(K.rhop, K.Ep, K.p, K.c, K.pr, K.om, prm)
@@ -1085,7 +1182,8 @@ def _evaluate(S, K, G, X, ns, nb, prm, counters, t, dt):
         _density_gradient(S.x, K.rhop, S.m, S.ids, ns, nb, K.gr, prm)
     _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.p, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb, K.ab,
            K.gr, K.ds, K.bn, S.al, S.dal, K.dc,
-           X.lo, X.hi, X.t_start, X.t_end, X.acceleration, prm, t, dt)
+           X.lo, X.hi, X.t_start, X.t_end, X.acceleration, W.mirror_point, W.mirror_normal, W.image_map,
+           W.image_shift, W.image_walls, prm, t, dt)
     if CD_SWITCH:
         _cullen_dehnen(S.al, S.dal, K.dc, K.c, K.hk, S.ids, prm, dt)
 
@@ -1266,7 +1364,7 @@ def next_dt(prm, counters, umax, cmax, amax):
 
 # ------------------------------------------------------------ time stepping
 @njit(cache=True)
-def initialize(S, B, K, G, X, ns, nb, xref, prm, counters, obs):
+def initialize(S, B, K, G, W, X, ns, nb, xref, prm, counters, obs):
     """Sort, neighbour list, density, EOS and rates at t = counters[C_TIME] and the
     first dt; obs[0] describes the initial state.  Returns (status, particle at
     fault, the neighbour list array nb)."""
@@ -1274,7 +1372,7 @@ def initialize(S, B, K, G, X, ns, nb, xref, prm, counters, obs):
     nb = build_list(B.x, B.cell, G, ns, nb, xref, prm)
     if BOUNDARY_PARTICLES:
         _boundary_normals(B.x, B.m, B.ids, K.bn, ns, nb, prm)
-    _evaluate(B, K, G, X, ns, nb, prm, counters, counters[C_TIME], 0.0)
+    _evaluate(B, K, G, W, X, ns, nb, prm, counters, counters[C_TIME], 0.0)
     _hand_back(B, S)
     status, bad, amax = observe(S, K, G, prm, obs, 0)
     dt, lim = next_dt(prm, counters, obs[0, O_UMAX], obs[0, O_CMAX], amax)
@@ -1426,7 +1524,7 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
             nb = build_list(cur.x, cur.cell, G, ns, nb, xref, prm)
             if BOUNDARY_PARTICLES:
                 _boundary_normals(cur.x, cur.m, cur.ids, K.bn, ns, nb, prm)
-        _evaluate(cur, K, G, X, ns, nb, prm, counters, t + dt, dt)  # 4
+        _evaluate(cur, K, G, W, X, ns, nb, prm, counters, t + dt, dt)  # 4
         _kick_only(cur, prm, dt)                    # 5
         t = t + dt if lim != LIMIT_END else t_end
         counters[C_TIME] = t

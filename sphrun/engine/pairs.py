@@ -116,21 +116,27 @@ def transport_stress(Vi2, mj, rhoj, mi, dt, abi_r, abj_r, f, rhoi):
 
 
 @njit(cache=True, inline="always")
-def conduction(mj, alpha_u, Ei, Ej, rhoi, rhoj, pi, pj, udotr, r, f, pressure_signal):
+def conduction(mj, alpha_u, Ei, Ej, rhoi, rhoj, pi, pj, udotr, r, f, signal, cbar):
     """Artificial conductivity of thermal energy (Price 2008, J. Comput. Phys. 227):
 
         dE_i/dt += m_j alpha_u v_sig (E_i - E_j) / rhobar_ij  r^_ij . grad_i W_ij,
-        v_sig = sqrt(|p_i - p_j| / rhobar_ij)   (pressure_signal; Price 2008)
-              = |u_ij . r^_ij|                  (else; Wadsley et al. 2008, for flows with gravity),
+        v_sig = sqrt(|p_i - p_j| / rhobar_ij)   (signal 1, pressure; Price 2008)
+              = |u_ij . r^_ij|                  (signal 2, velocity; Wadsley et al. 2008, for flows with gravity)
+              = cbar_ij = (c_i + c_j) / 2       (signal 3, sound; the heat flux of Noh 1987 and ADKE's
+                                                 g1 h c term, Sigalotti et al. 2006: it also acts where
+                                                 the pressure is even, as at a wall-heated gas, and
+                                                 so widens contacts),
 
     with r^_ij . grad_i W_ij = f r (negative: energy flows from the hotter
     particle).  The pair's term is antisymmetric in i and j, so sum_i m_i dE_i
     gets nothing from it: the total energy is kept."""
     rbar = 0.5 * (rhoi + rhoj)
-    if pressure_signal:
+    if signal == 1:
         vsig = (abs(pi - pj) / rbar) ** 0.5
-    else:
+    elif signal == 2:
         vsig = abs(udotr) / max(r, 1e-300)  # coincident particles: udotr = 0
+    else:
+        vsig = cbar
     return mj * alpha_u * vsig * (Ei - Ej) / rbar * f * r
 
 

@@ -78,6 +78,11 @@ class WallArrays(NamedTuple):
     two_sided: np.ndarray    # (W,) int8
     solid: np.ndarray        # (W,) int64 closed convex obstacle of the wall, -1 if none
     exit_face: np.ndarray    # (W,) int8 a solid's face particles may be pushed out through
+    mirror_point: np.ndarray   # (M, D) the mirror walls (planes, also among the W walls): a point
+    mirror_normal: np.ndarray  # (M, D) and the unit normal toward the fluid
+    image_map: np.ndarray      # (K, D, D) image k of a point x is A_k x + b_k: a reflection in one
+    image_shift: np.ndarray    # (K, D) mirror wall, or in two or three perpendicular ones (a corner)
+    image_walls: np.ndarray    # (K, 3) int64 the mirror walls of image k (-1: none)
 
 
 class Pushes(NamedTuple):

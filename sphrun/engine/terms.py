@@ -47,7 +47,12 @@ DIFFUSION_KINDS = {"molteni": DIFFUSION_MOLTENI, "antuono": DIFFUSION_ANTUONO, "
 CONDUCTIVITY_NONE = 0
 CONDUCTIVITY_PRESSURE = 1
 CONDUCTIVITY_VELOCITY = 2
-CONDUCTIVITY_SIGNALS = {"pressure": CONDUCTIVITY_PRESSURE, "velocity": CONDUCTIVITY_VELOCITY}
+CONDUCTIVITY_SOUND = 3
+CONDUCTIVITY_SIGNALS = {"pressure": CONDUCTIVITY_PRESSURE, "velocity": CONDUCTIVITY_VELOCITY,
+                        "sound": CONDUCTIVITY_SOUND}
+_SIGNAL_TEXT = {CONDUCTIVITY_PRESSURE: ("Price 2008", "sqrt(|p_i - p_j| / rhobar_ij)"),
+                CONDUCTIVITY_VELOCITY: ("Wadsley et al. 2008 signal", "|u_ij . r^_ij|"),
+                CONDUCTIVITY_SOUND: ("sound-speed signal (Noh 1987)", "(c_i + c_j) / 2")}
 # artificial-viscosity switch kinds, the values of the av_switch switch
 AV_SWITCH_NONE = 0
 AV_SWITCH_MM = 1
@@ -220,6 +225,8 @@ BOUNDARY_PARTICLES = Switch("boundary_particles", "particles.blocks", of=lambda 
 SHIFTING = Switch("shifting", "physics.shifting", of=_present, doc="particle shifting")
 FREE_SLIP = Switch("free_slip", "physics.wall_slip", of=lambda v: v == "free_slip",
                    doc="free-slip boundary particles (no viscous term between fluid and wall)")
+MIRROR = Switch("mirror", "boundaries", of=lambda bs: any(getattr(b, "mirror", False) for b in (bs or [])),
+                doc="mirror walls: particles near them see their neighbours' and their own images")
 TRANSPORT = Switch("transport", "physics.transport_velocity", of=_present, doc="transport velocity")
 PERIODIC = Switch("periodic", "domain.periodic", (False, False, False),
                   lambda v: tuple(bool(f) for f in (list(v or []) + [False] * 3)[:3]), doc="periodic axes")
@@ -375,13 +382,13 @@ TERMS = (
              Param("beta_per_alpha", "beta / alpha, the quadratic term's share",
                    derive=lambda v: v["beta"] / v["alpha"] if v["alpha"] > 0.0 else 0.0),
          )),
-    Term("conductivity", lambda s: "artificial conductivity: " + (
-        "Price 2008" if s.conductivity == CONDUCTIVITY_PRESSURE else "Wadsley et al. 2008 signal"),
+    Term("conductivity", lambda s: "artificial conductivity: " + _SIGNAL_TEXT[s.conductivity][0],
          "Price 2008",
-         lambda s: "dE_i/dt += sum_j m_j alpha_u v_sig (E_i - E_j) / rhobar_ij r^_ij . grad_i W_ij, v_sig = " + (
-             "sqrt(|p_i - p_j| / rhobar_ij)" if s.conductivity == CONDUCTIVITY_PRESSURE else "|u_ij . r^_ij|"),
+         lambda s: "dE_i/dt += sum_j m_j alpha_u v_sig (E_i - E_j) / rhobar_ij r^_ij . grad_i W_ij, v_sig = "
+         + _SIGNAL_TEXT[s.conductivity][1],
          "Price 2008, J. Comput. Phys. 227; Wadsley, Veeravalli & Couchman 2008, Mon. Not. R. Astron. Soc. 387 "
-         "(velocity signal)", switch=CONDUCTIVITY, active=lambda s: s.energy and s.conductivity != CONDUCTIVITY_NONE,
+         "(velocity signal); Noh 1987, J. Comput. Phys. 72 and Sigalotti et al. 2006, J. Comput. Phys. 212 "
+         "(sound signal)", switch=CONDUCTIVITY, active=lambda s: s.energy and s.conductivity != CONDUCTIVITY_NONE,
          params=(
              Param("alpha_u", "alpha_u, the conductivity's coefficient", "physics.artificial_conductivity.alpha_u",
                    default=1.0, lo=0.0, hi=10.0, open=True),
@@ -460,6 +467,16 @@ TERMS = (
          "normal approach only, u_ij . r_ij -> (u_i . n_w)(r_ij . n_w); p_w = max(p_w, 0): a wall pushes "
          "the fluid and never pulls it",
          "Adami, Hu & Adams 2012, J. Comput. Phys. 231 (section 2.3)", switch=FREE_SLIP),
+    Term("mirror", "mirror walls (ghost particles)", "-",
+         "for particle i with 0 <= d_i = (x_i - q).n < reach of a mirror plane (q, n), every neighbour j "
+         "and i itself also act through the image j': x_j' = x_j - 2 ((x_j - q).n) n, u_j' = u_j - 2 (u_j.n) n, "
+         "m, rho, p, E, h and alpha of j; in the density sum, the momentum and energy equations, the "
+         "artificial viscosity, conductivity and the switches; where two or three perpendicular mirror "
+         "walls meet, also the images across the corner (the reflections composed); the flow is that of "
+         "the scene mirrored across the walls: reflecting, free-slip walls with full kernel support, and "
+         "total energy is kept (images carry the particle's pressure: no hydrostatic correction)",
+         "Libersky, Petschek, Carney, Hipp & Allahdadi 1993, J. Comput. Phys. 109 (ghost particles); "
+         "Colagrossi & Landrini 2003, J. Comput. Phys. 191", switch=MIRROR),
     Term("transport", "transport velocity: Adami, Hu & Adams 2013", "their eqs. 13-14",
          "x += dt (u + dt/2 a_b), a_b,i = -(p_b/m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij, V = m/rho "
          "(without their artificial-stress term)",
@@ -580,7 +597,8 @@ def general_spec(dim: int = 3, **overrides) -> "EngineSpec":
     on = dict(dim=dim, summation=False, energy=True, eos=TAIT, av=True, av_switch=AV_SWITCH_MM,
               conductivity=CONDUCTIVITY_PRESSURE, energy_asymmetric=False, visc=True,
               density_diffusion=DIFFUSION_MOLTENI, gravity=True, buoyancy=True, external=True, walls=True,
-              adaptive_h=False, grad_h=False, boundary_particles=True, shifting=True, free_slip=True, transport=True, periodic=(True, True, True),
+              adaptive_h=False, grad_h=False, boundary_particles=True, shifting=True, free_slip=True, mirror=True,
+              transport=True, periodic=(True, True, True),
               kernel=WENDLAND_C2, float32=False)
     on.update(overrides)
     return EngineSpec(**on)

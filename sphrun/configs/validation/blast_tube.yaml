@@ -9,9 +9,11 @@
 # dE_i = p_i/rho_i^2 drho_i, keeps every particle's energy positive.  What to
 # look at: the L1 density error over x in [-0.4, 0.4], the shell density and
 # the shock position against the exact Riemann solution (sphrun.riemann).
-# Measured here: L1 0.0078 with h solved with the density (grad-h, hdx 1.2);
-# 0.0180 with the lagged h at hdx 2; with the symmetric eq. 16 the run stops
-# within its first steps (thermal energy <= 0 next to the contact).
+# Measured here: L1 0.0055 with h solved with the density (grad-h) at hdx 1
+# (0.0078 at hdx 1.2, where a lattice's summed density is 0.18 % high: the
+# cubic B-spline sums to 1 over a lattice only at h = dx or dx/2); 0.0180 with
+# the lagged h at hdx 2; with the symmetric eq. 16 the run stops within its
+# first steps (thermal energy <= 0 next to the contact).
 name: blast_tube
 description: "1D strong blast (Toro test 3), ideal gas, t = 0.012"
 dimension: 1
@@ -22,7 +24,7 @@ particles:
   blocks:
     - {kind: lattice, lo: [-1.0], hi: [0.0], density: 1.0, pressure: 1000.0}
     - {kind: lattice, lo: [0.0], hi: [1.0], density: 1.0, pressure: 0.01}
-kernel: {kind: cubic_spline, hdx: 1.2, adaptive: true, grad_h: true}   # h solved with rho, grad-h terms
+kernel: {kind: cubic_spline, hdx: 1.0, adaptive: true, grad_h: true}   # h solved with rho, grad-h terms
 material:
   rho0: 1.0
   eos: {kind: ideal_gas, gamma: 1.4}

@@ -1,0 +1,124 @@
+"""Mirror walls (ghost particles): next to a mirror wall the flow is the scene
+mirrored across it.  A gas shocked against the wall is the left half of two
+colliding streams, to round-off; a gas at rest in a box of mirror walls stays
+at rest with the bulk density up to the walls and into the corners."""
+
+import copy
+
+import numpy as np
+import pytest
+import yaml
+
+import sphrun
+from sphrun import validation as V
+from sphrun.errors import ConfigError
+
+from conftest import cfg_of
+
+
+def wall_shock(kind: str, dx: float = 0.002, end: float = 0.2) -> dict:
+    """The shipped wall-shock case at spacing dx until ``end``: ``mirror`` (as shipped),
+    ``plane`` (the same wall without images: particles bounce off it) or ``collide``
+    (no wall at x = 0: the stream meets its mirror image, a second stream at u = -1;
+    planes far off at -+0.9 that no particle reaches)."""
+    d = yaml.safe_load(V.case("wall_shock").config.read_text())
+    d["particles"]["spacing"] = dx
+    d["time"]["end"] = end
+    d["output"]["frames"] = 2
+    if kind == "plane":
+        d["boundaries"][0]["mirror"] = False
+    elif kind == "collide":
+        left = d["particles"]["blocks"][0]
+        d["particles"]["blocks"].append({**copy.deepcopy(left), "lo": [0.0], "hi": [0.8], "velocity": [-1.0]})
+        d["domain"] = {"lo": [-1.0], "hi": [1.0]}
+        d["boundaries"] = [{"kind": "plane", "point": [-0.9], "normal": [1.0], "response": {"restitution": 1.0}},
+                           {"kind": "plane", "point": [0.9], "normal": [-1.0], "response": {"restitution": 1.0}}]
+    return d
+
+
+def _left_half(run):
+    """Position, density and thermal energy of the particles at x <= 0, last frame, by x."""
+    x = run.position[-1][:, 0]
+    sel = np.nonzero(x <= 0.0)[0]
+    o = sel[np.argsort(x[sel])]
+    return x[o], run.density[-1][o], run.fields["internal_energy"][-1][o]
+
+
+def test_a_mirror_wall_is_the_mirrored_flow_and_a_bare_plane_is_not(tmp_path):
+    """The wall shock against a mirror wall equals the left half of the two colliding
+    streams (the same particles, the images in place of the right-hand stream) to
+    round-off: positions, densities and energies to 1e-9 relative.  The same wall
+    without images (a bare plane) leaves the gas at the wall at half the density
+    or less.  The mirror run's shock is where the exact solution puts it and the
+    plateau is at rho* = 6."""
+    runs = {k: sphrun.run(cfg_of(wall_shock(k)), tmp_path / k) for k in ("mirror", "collide", "plane")}
+    assert all(r.status == "completed" for r in runs.values())
+    tr = {k: sphrun.load(tmp_path / k) for k in runs}
+    xm, rm, em = _left_half(tr["mirror"])
+    xc, rc, ec = _left_half(tr["collide"])
+    assert xm.size == xc.size == tr["mirror"].n
+    assert np.max(np.abs(xm - xc)) < 1e-9
+    assert np.max(np.abs(rm - rc) / rc) < 1e-9
+    assert np.max(np.abs(em - ec) / np.maximum(ec, 1e-3)) < 1e-9
+    err, d = V.wall_shock_error(tr["mirror"], V.C.parse_config(wall_shock("mirror")))
+    assert abs(d["shock_position"] - d["shock_position_exact"]) < 2 * 0.002
+    assert d["post_shock_density"] == pytest.approx(6.0, rel=1e-4)
+    plateau = (xm > d["shock_position_exact"] + 0.005) & (xm < -0.01)
+    assert np.all(np.abs(rm[plateau] / 6.0 - 1.0) < 0.01)
+    _, dp = V.wall_shock_error(tr["plane"], V.C.parse_config(wall_shock("plane")))
+    assert dp["wall_density_dip"] > 0.5 > 0.2 > d["wall_density_dip"]
+
+
+def box_at_rest(mirror: bool) -> dict:
+    return {"name": "box", "dimension": 2, "domain": {"lo": [-0.1, -0.1], "hi": [1.1, 1.1]},
+            "particles": {"spacing": 0.1, "blocks": [
+                {"kind": "lattice", "lo": [0.0, 0.0], "hi": [1.0, 1.0], "density": 1.0, "pressure": 1.0}]},
+            "kernel": {"kind": "cubic_spline", "hdx": 1.3},
+            "material": {"rho0": 1.0, "eos": {"kind": "ideal_gas", "gamma": 1.4}},
+            "physics": {"density": "summation", "energy_equation": True,
+                        "artificial_viscosity": {"alpha": 1.0, "beta": 2.0}},
+            "boundaries": [{"kind": "box", "lo": [0.0, 0.0], "hi": [1.0, 1.0], "response": {"restitution": 1.0},
+                            "mirror": mirror}],
+            "time": {"end": 0.2}, "output": {"frames": 2}}
+
+
+def test_a_gas_at_rest_in_a_box_of_mirror_walls_stays_at_rest_with_the_bulk_density(tmp_path):
+    """A lattice of gas at rest filling a box of mirror walls: every particle, at a
+    face or in a corner (where the images in both faces and across the corner
+    complete its neighbourhood), has the density of the infinite lattice,
+    m sum_j W(r_ij) over a lattice that does not end (summed here in numpy), to
+    1e-12; and nothing moves (|u| below 1e-12 of the sound speed).  A bare box
+    would cut the kernel: its corner particle's sum is 58 % of that."""
+    sphrun.run(cfg_of(box_at_rest(True)), tmp_path / "mirror")
+    tr = sphrun.load(tmp_path / "mirror")
+    dx, hdx = 0.1, 1.3
+    h = hdx * dx
+    g = (np.arange(-6, 16) + 0.5) * dx
+    X, Y = np.meshgrid(g, g)
+    q = np.hypot(X - 0.05, Y - 0.05).ravel() / h  # from the corner particle at (dx/2, dx/2)
+    w = np.where(q < 1, 1 - 1.5 * q**2 + 0.75 * q**3, np.where(q < 2, 0.25 * (2 - q) ** 3, 0.0))
+    infinite = tr.mass[0] * 10.0 / (7.0 * np.pi * h * h) * w.sum()
+    assert np.abs(tr.density / infinite - 1.0).max() < 1e-12
+    c = np.sqrt(1.4 * 1.0 / 1.0)
+    assert np.abs(tr.velocity).max() < 1e-12 * c
+    assert np.abs(tr.position[-1] - tr.position[0]).max() < 1e-12
+    inside = (X.ravel() > 0) & (Y.ravel() > 0)
+    assert 0.5 < w[inside].sum() / w.sum() < 0.6
+
+
+@pytest.mark.parametrize("physics, periodic, message", [
+    ({"shifting": {"coefficient": 2.0}}, None, "mirror walls do not combine with physics.shifting"),
+    ({}, [True, False], "a mirror wall across a periodic axis"),
+    ({"gravity": [0.0, -9.81]}, None, "a mirror wall across gravity"),
+])
+def test_mirror_walls_refuse_what_they_do_not_support(physics, periodic, message):
+    d = box_at_rest(True)
+    d["material"] = {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 10.0, "gamma": 7.0}}
+    d["particles"]["blocks"][0].pop("pressure")
+    d["physics"] = {"artificial_viscosity": {"alpha": 0.1}, **physics}
+    if periodic:
+        d["domain"]["periodic"] = periodic
+        d["domain"]["lo"], d["domain"]["hi"] = [0.0, -0.1], [1.0, 1.1]
+    with pytest.raises(ConfigError) as e:
+        cfg_of(d)
+    assert "boundaries.0.mirror" in str(e.value) and message in str(e.value)
