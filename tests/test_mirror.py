@@ -122,3 +122,28 @@ def test_mirror_walls_refuse_what_they_do_not_support(physics, periodic, message
     with pytest.raises(ConfigError) as e:
         cfg_of(d)
     assert "boundaries.0.mirror" in str(e.value) and message in str(e.value)
+
+
+def test_mirror_images_of_a_box_are_the_reflections_and_their_corner_compositions():
+    """A 3D box of mirror faces: 6 reflections, 12 edge and 8 corner compositions
+    (opposite faces are parallel and never compose), each an isometry A A^T = I that
+    maps the box onto a neighbouring copy: the box's centre goes to 26 distinct points
+    at distances 1, sqrt(2) and sqrt(3) box widths; an image's walls are the planes it
+    reflects in.  Two walls at 60 degrees get their single images only."""
+    from sphrun.boundaries import mirror_images
+
+    planes = [(np.array(q, float), np.array(n, float)) for d in range(3)
+              for q, n in (([0.0] * 3, np.eye(3)[d]), ([1.0] * 3, -np.eye(3)[d]))]
+    im = mirror_images(planes, 3)
+    A, b, walls = im["image_map"], im["image_shift"], im["image_walls"]
+    assert A.shape == (26, 3, 3) and b.shape == (26, 3) and walls.shape == (26, 3)
+    assert np.allclose(np.einsum("kij,klj->kil", A, A), np.eye(3))
+    centre = np.full(3, 0.5)
+    images = np.einsum("kij,j->ki", A, centre) + b
+    dist = np.sort(np.linalg.norm(images - centre, axis=1))
+    assert np.allclose(dist, [1.0] * 6 + [np.sqrt(2.0)] * 12 + [np.sqrt(3.0)] * 8)
+    assert len({tuple(np.round(p, 12)) for p in images}) == 26
+    assert sorted((w >= 0).sum() for w in walls) == [1] * 6 + [2] * 12 + [3] * 8
+    tilted = mirror_images([(np.zeros(2), np.array([1.0, 0.0])),
+                            (np.zeros(2), np.array([0.5, np.sqrt(3.0) / 2.0]))], 2)
+    assert tilted["image_map"].shape == (2, 2, 2)
