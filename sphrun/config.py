@@ -767,7 +767,8 @@ def check_rules(cfg: SceneConfig) -> None:
         for key, on in (("physics.transport_velocity", ph.transport_velocity is not None),
                         ("physics.shifting", ph.shifting is not None),
                         ("physics.density_diffusion.kind: antuono",
-                         ph.density_diffusion is not None and ph.density_diffusion.kind == "antuono")):
+                         ph.density_diffusion is not None and ph.density_diffusion.kind == "antuono"),
+                        (f"boundary particles (particles.blocks.{walls[0] if walls else 0}.boundary)", bool(walls))):
             if on:
                 raise RuleError(at, f"mirror walls do not combine with {key}")
         periodic = list(cfg.domain.periodic or [])
