@@ -237,9 +237,10 @@ class ArtificialConductivity(_Strict):
     dE_i/dt += sum_j m_j alpha_u v_sig (E_i - E_j) / rhobar_ij  r^_ij . grad_i W_ij,
     with v_sig = sqrt(|p_i - p_j| / rhobar_ij) (pressure, Price 2008),
     |u_ij . r^_ij| (velocity, Wadsley et al. 2008; for flows with gravity, where
-    a pressure gradient is in equilibrium) or (c_i + c_j)/2 (sound; Noh 1987).  It smooths the energy across a
-    contact discontinuity, so the pressure there carries no blip; energy is
-    exchanged in pairs, so the total is conserved."""
+    a pressure gradient is in equilibrium) or (c_i + c_j)/2 (sound; Noh 1987's
+    heat flux, which also acts where the pressure is even, as in a wall-heated
+    gas).  It smooths the energy across a contact discontinuity, so the pressure
+    there carries no blip; energy is exchanged in pairs, so the total is conserved."""
 
     alpha_u: float = Field(1.0, gt=0.0, le=10.0, description="alpha_u; Price 2008 uses 1")
     signal: Literal["pressure", "velocity", "sound"] = Field(
@@ -386,7 +387,8 @@ class BoxBoundary(_Strict):
     lo: Vec
     hi: Vec
     response: Response = Response()
-    mirror: bool = Field(False, description="every face " + MIRROR_DOC[2:])
+    mirror: bool = Field(False, description="every face is a mirror wall (as plane.mirror; where two or three "
+                                            "faces meet, the images across the corner too)")
 
 
 class PolygonBoundary(_Strict):
@@ -779,7 +781,7 @@ def check_rules(cfg: SceneConfig) -> None:
             for n in normals:
                 if any(k < len(periodic) and periodic[k] and n[k] != 0.0 for k in range(len(n))):
                     raise RuleError(f"boundaries.{i}.mirror", "a mirror wall across a periodic axis")
-                if ph.gravity is not None and abs(sum(a * b for a, b in zip(n, ph.gravity))) > 0.0:
+                if ph.gravity is not None and abs(sum(nk * gk for nk, gk in zip(n, ph.gravity))) > 0.0:
                     raise RuleError(f"boundaries.{i}.mirror", "a mirror wall across gravity: the images carry "
                                     "their particle's pressure, without the hydrostatic part a floor needs "
                                     "(use boundary particles)")
