@@ -332,7 +332,7 @@ def _summation_density(x, m, rhop, hk, ns, nb, mp, mn, iA, ib, iw, prm):
             if MIRROR and w >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w, sup2):
                 continue
             for k in range(ns[i] - 1 if MIRROR and w >= 0 else ns[i], ns[i + 1] - 1):  # the list (build_list)
-                j = nb[k] if k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
+                j = nb[k] if not MIRROR or k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
                 if MIRROR and w >= 0:
                     d0, d1, d2, r2 = _image_separation(xi0, xi1, xi2, x, j, iA, ib, w, L0, L1, L2)
                 else:
@@ -442,7 +442,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, mp, mn, iA, ib, iw, prm):
                 if MIRROR and w_ >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w_, sup):
                     continue
                 for k in range(ns[i] - 1 if MIRROR and w_ >= 0 else ns[i], ns[i + 1] - 1):
-                    j = nb[k] if k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
+                    j = nb[k] if not MIRROR or k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
                     if MIRROR and w_ >= 0:
                         d0, d1, d2, r2 = _image_separation(xi0, xi1, xi2, x, j, iA, ib, w_, L0, L1, L2)
                     else:
@@ -907,7 +907,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
             if MIRROR and w >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w, sup2):
                 continue
             for k in range(ns[i] - 1 if MIRROR and w >= 0 else ns[i], ns[i + 1] - 1):  # the list (build_list)
-                j = nb[k] if k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
+                j = nb[k] if not MIRROR or k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
                 if MIRROR and w >= 0:
                     if BOUNDARY_PARTICLES and ids[j] >= nf:
                         continue  # boundary particles have no images
