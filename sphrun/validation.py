@@ -223,7 +223,7 @@ def wall_shock_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     energy excess there; the dip is a second target, WALL_DIP), and the shock's
     position (where the density crosses the mean of the two states).  Fails where
     a particle is behind the wall."""
-    from .riemann import sample, star_state
+    from .riemann import sample, shock_speed, star_state
 
     inflow, mirrored, gamma, wall = _wall_shock_setup(cfg)
     t = float(tr.time[-1])
@@ -250,7 +250,7 @@ def wall_shock_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
         "wall_density_dip": float(1.0 - rho[k] / star.rho_left),
         "wall_energy_excess": float(e[k] / e_star - 1.0),
         "shock_position": float(xs[shocked[0]]) if shocked.size else float("nan"),
-        "shock_position_exact": wall - wall_shock_front(inflow, star, t),
+        "shock_position_exact": wall + shock_speed(inflow, star.p, gamma, -1.0) * t,
         "time": t,
         "min_internal_energy": float(np.min(tr.fields["internal_energy"])),
     }
@@ -258,12 +258,6 @@ def wall_shock_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     if not abs(d["wall_density_dip"]) <= WALL_DIP:
         d["fails"].append(f"density at the wall {d['wall_density_dip']:.2%} off rho* (> {WALL_DIP:.1%})")
     return d["L1_density"], d
-
-
-def wall_shock_front(inflow, star, t: float) -> float:
-    """The reflected shock's distance from the wall at time t: mass conservation
-    across it, rho_1 (u_1 + s) = rho* s, gives s = rho_1 u_1 / (rho* - rho_1)."""
-    return inflow.rho * inflow.u / (star.rho_left - inflow.rho) * t
 
 
 def wall_shock_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:

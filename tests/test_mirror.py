@@ -106,20 +106,20 @@ def test_a_gas_at_rest_in_a_box_of_mirror_walls_stays_at_rest_with_the_bulk_dens
     assert 0.5 < w[inside].sum() / w.sum() < 0.6
 
 
-@pytest.mark.parametrize("physics, periodic, message", [
-    ({"shifting": {"coefficient": 2.0}}, None, "mirror walls do not combine with physics.shifting"),
-    ({}, [True, False], "a mirror wall across a periodic axis"),
-    ({"gravity": [0.0, -9.81]}, None, "a mirror wall across gravity"),
-    ({}, "walls", "mirror walls do not combine with boundary particles (particles.blocks.1.boundary)"),
+@pytest.mark.parametrize("physics, periodic, walls, message", [
+    ({"shifting": {"coefficient": 2.0}}, None, False, "mirror walls do not combine with physics.shifting"),
+    ({}, [True, False], False, "a mirror wall across a periodic axis"),
+    ({"gravity": [0.0, -9.81]}, None, False, "a mirror wall across gravity"),
+    ({}, None, True, "mirror walls do not combine with boundary particles (particles.blocks.1.boundary)"),
 ])
-def test_mirror_walls_refuse_what_they_do_not_support(physics, periodic, message):
+def test_mirror_walls_refuse_what_they_do_not_support(physics, periodic, walls, message):
     d = box_at_rest(True)
     d["material"] = {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 10.0, "gamma": 7.0}}
     d["particles"]["blocks"][0].pop("pressure")
     d["physics"] = {"artificial_viscosity": {"alpha": 0.1}, **physics}
-    if periodic == "walls":
+    if walls:
         d["particles"]["blocks"].append({"kind": "lattice", "lo": [-0.1, -0.1], "hi": [1.1, 0.0], "boundary": True})
-    elif periodic:
+    if periodic:
         d["domain"]["periodic"] = periodic
         d["domain"]["lo"], d["domain"]["hi"] = [0.0, -0.1], [1.0, 1.1]
     with pytest.raises(ConfigError) as e:
