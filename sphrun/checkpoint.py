@@ -6,7 +6,9 @@ the slot that is not the committed one and flushes; :func:`commit` names it
 the valid one only after the slot and the frame that goes with it are flushed,
 so a kill at any point leaves one consistent checkpoint.  Each slot also
 records the file's extent (frames and observed steps) at its checkpoint, so
-a resume can drop what was written after it.  Paths: :mod:`sphrun.h5layout`.
+a resume can drop what was written after it, and the CRC-32 of its arrays and
+scalars (:func:`sphrun.integrity.state_digest`), so a resume refuses a state
+that changed on disk.  Paths: :mod:`sphrun.h5layout`.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import h5py
 import numpy as np
 
 from . import h5layout as H
+from .integrity import state_digest
 
 
 def write(f: h5py.File, arrays: dict[str, np.ndarray], attrs: dict[str, Any], *, frames: int,
@@ -38,6 +41,8 @@ def write(f: h5py.File, arrays: dict[str, np.ndarray], attrs: dict[str, Any], *,
         g.attrs[k] = v
     g.attrs[H.CHECKPOINT_FRAMES] = frames
     g.attrs[H.CHECKPOINT_OBSERVED] = observed_steps
+    g.attrs[H.CHECKPOINT_DIGEST] = np.int64(state_digest(arrays, {k: v for k, v in g.attrs.items()
+                                                                  if k != H.CHECKPOINT_DIGEST}))
     f.flush()
     return slot
 
@@ -58,13 +63,22 @@ def current(f: h5py.File) -> h5py.Group:
     top = f[H.CHECKPOINT]
     if H.CHECKPOINT_CURRENT not in top.attrs:
         raise KeyError("no complete checkpoint")
-    return f[H.checkpoint_slot(int(top.attrs[H.CHECKPOINT_CURRENT]))]
+    slot = top.attrs[H.CHECKPOINT_CURRENT]
+    if not isinstance(slot, (int, np.integer)) or int(slot) not in (0, 1):
+        raise ValueError(f"{H.CHECKPOINT} current is {slot!r}, not slot 0 or 1")
+    return f[H.checkpoint_slot(int(slot))]
 
 
 def read(f: h5py.File) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """(arrays, attributes) of the committed checkpoint."""
+    """(arrays, attributes) of the committed checkpoint; ValueError where they do not
+    match the CRC-32 written with them (a file written before sphrun kept one
+    has none, and is read unchecked)."""
     ck = current(f)
-    return {k: ck[k][...] for k in ck}, dict(ck.attrs)
+    arrays, attrs = {k: ck[k][...] for k in ck}, dict(ck.attrs)
+    stored = attrs.pop(H.CHECKPOINT_DIGEST, None)
+    if stored is not None and int(stored) != state_digest(arrays, attrs):
+        raise ValueError(f"the checkpoint ({ck.name}) does not match the checksum written with it")
+    return arrays, attrs
 
 
 def extent(f: h5py.File) -> tuple[int, int]:

@@ -335,8 +335,8 @@ def info(run_path: Path = typer.Argument(..., help="a run folder or its trajecto
         raise _fail(SphrunError(f"{run_path}: no trajectory.h5 here"))
     try:
         tr = load(path)
-    except (OSError, KeyError, ValueError, IndexError) as exc:  # a damaged file: one line, what is wrong
-        raise _fail(SphrunError(f"{path}: cannot read ({type(exc).__name__}: {exc})"))
+    except SphrunError as exc:  # a damaged file (sphrun.integrity): one line, what is wrong
+        raise _fail(exc)
     out.print(f"{path}: status {tr.status}" + (f" ({tr.status_reason})" if tr.status_reason else ""))
     span = f"t = {tr.time[0]:.4g} .. {tr.time[-1]:.4g} s" if len(tr.time) else "no frame written"
     out.print(f"  {tr.dim}D, {tr.n} particles, {len(tr.time)} frames, {span}, "

@@ -31,6 +31,8 @@ import numpy as np
 
 from . import h5layout as H
 from .errors import SphrunError
+from .integrity import check_layout, reading, text
+from .safe_yaml import parse as parse_yaml
 
 FORMATS = ("vtu", "vtkhdf", "csv")
 
@@ -43,18 +45,19 @@ class _Run:
         if not path.is_file():
             raise SphrunError(f"{run}: no trajectory.h5 here")
         self.path = path
-        with h5py.File(path, "r", locking=False) as f:
+        with reading(path, "export"), h5py.File(path, "r", locking=False) as f:
+            check_layout(f)
             self.dim = int(f[H.BOX].attrs[H.BOX_DIMENSION])
             self.n = int(f[H.MASS].shape[0])
             self.time = f[H.field(H.POSITION)][H.TIME][...]
             self.fields = sorted(n for n in f[H.FLUID] if n not in H.NOT_FIELDS)
             fluid = int(f[H.PARAMETERS].attrs.get(H.FLUID_PARTICLES, self.n))
-            self.config = f[H.CONFIG][()]
+            self.config = text(f[H.CONFIG][()], H.CONFIG)
         self.species = (np.arange(self.n) >= fluid).astype(np.int32)
 
     def frames(self) -> Iterator[tuple[int, float, dict[str, np.ndarray]]]:
         """(index, time, {field: values}) per frame; position and velocity as [N][3]."""
-        with h5py.File(self.path, "r", locking=False) as f:
+        with reading(self.path, "export"), h5py.File(self.path, "r", locking=False) as f:
             for k, t in enumerate(self.time):
                 data = {}
                 for name in self.fields:
@@ -192,13 +195,12 @@ def _write_csv(run: _Run, out: Path) -> list[Path]:
 # ------------------------------------------------------------------ walls
 def walls_vtp(run: _Run, path: Path) -> Path | None:
     """The scene's finite walls as VTK polydata (polygons in 3D, lines in 2D); None without any."""
-    import yaml
-
     from .boundaries import build_walls
     from .config import parse_config
 
-    text = run.config.decode() if isinstance(run.config, bytes) else run.config
-    walls = build_walls(parse_config(yaml.safe_load(text), str(run.path)), str(run.path))
+    with reading(run.path, "export"):
+        scene = parse_yaml(run.config)
+    walls = build_walls(parse_config(scene, str(run.path)), str(run.path))
     polys = walls.polygons(pad3=True)
     if not polys:
         return None

@@ -29,7 +29,8 @@ name the file's parts through this module.  The layout is H5MD 1.1
         summary                the run summary as attributes (warnings: a string array)
     /checkpoint                current = the committed slot; 0/, 1/: the engine state
                                (datasets) and its scalars (attributes), plus frames and
-                               observed_steps, the extent of the file at that checkpoint
+                               observed_steps, the extent of the file at that checkpoint,
+                               and crc32, the checksum of the slot's arrays and attributes
     /probes/<name>/{step,time,value}   one row per sample of a probe (sphrun.probes):
                                value [k] or [k][D] (velocity); attributes quantity, at,
                                span, points, every, smoothing_length.  Not H5MD: the
@@ -90,6 +91,7 @@ WARNINGS = "warnings"                # summary attribute
 CHECKPOINT_CURRENT = "current"
 CHECKPOINT_FRAMES = "frames"
 CHECKPOINT_OBSERVED = "observed_steps"
+CHECKPOINT_DIGEST = "crc32"            # of the slot's arrays and other attributes (sphrun.integrity)
 PROBE_QUANTITY = "quantity"          # on probes/<name>: pressure | density | velocity
 PROBE_AT = "at"                      # the probe's point [m]
 PROBE_SPAN = "span"                  # a sensor's extent [m] (zeros: a point)

@@ -35,6 +35,8 @@ from . import checkpoint
 from . import h5layout as H
 from . import layout as L
 from . import probes as P
+from .errors import OutputError
+from .integrity import check_layout, reading, text
 from .h5layout import UNITS  # noqa: F401 - the units of the stored quantities, also read from here
 from .xdmf import drop_frames_from, link_frame, write_xdmf, xdmf_text  # noqa: F401 - xdmf_text: also read from here
 
@@ -85,6 +87,31 @@ def _field_names(f: h5py.File) -> list[str]:
     return [n for n in f[H.FLUID] if n not in H.NOT_FIELDS]
 
 
+class NoCheckpoint(OutputError):
+    """A trajectory with no committed checkpoint: stopped before its first frame."""
+
+
+def resumable(f: h5py.File, path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The committed checkpoint of an open trajectory, once the file is found whole
+    enough to continue: its layout (sphrun.integrity.check_layout), the checkpoint's
+    checksum, its positions' shape and the frames it counts.  NoCheckpoint where
+    the run stopped before its first frame; ValueError or KeyError where damaged."""
+    if not (checkpoint.exists(f) and H.CHECKPOINT_CURRENT in f[H.CHECKPOINT].attrs):
+        raise NoCheckpoint(f"{path}: cannot resume (no checkpoint: the run stopped before its first frame "
+                           "was written; run it again with --overwrite)")
+    check_layout(f)
+    arrays, attrs = checkpoint.read(f)
+    x = arrays.get("x")
+    n, dim = int(f[H.MASS].shape[0]), int(f[H.BOX].attrs[H.BOX_DIMENSION])
+    if x is None or x.shape != (n, dim):
+        raise ValueError(f"the checkpoint's positions have shape {None if x is None else x.shape}, not ({n}, {dim})")
+    frames, _ = checkpoint.extent(f)
+    held = f[H.field(H.POSITION)][H.TIME].shape[0]
+    if not 1 <= frames <= held:
+        raise ValueError(f"the checkpoint counts {frames} frames; the file holds {held}")
+    return arrays, attrs
+
+
 class TrajectoryWriter:
     """Incremental H5MD writer for one run."""
 
@@ -114,8 +141,12 @@ class TrajectoryWriter:
         n, d = self.n, dim
         chunk_frames = max(1, min(64, (1 << 20) // max(1, n * d * 8)))
         pos = f.create_group(H.field(H.POSITION))
-        self._step = pos.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
-        self._time = pos.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
+        # Fletcher-32 on every chunk: HDF5 checks it on each read, so bytes damaged on disk are an
+        # error (sphrun.integrity), not wrong numbers
+        self._step = pos.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(256,),
+                                        fletcher32=True)
+        self._time = pos.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(256,),
+                                        fletcher32=True)
         self._time.attrs[H.UNIT] = _ascii(H.UNITS["time"])
         self._value: dict[str, h5py.Dataset] = {}
         for name in self.fields:
@@ -125,7 +156,7 @@ class TrajectoryWriter:
                 g[H.TIME] = self._time
             shape = (n, d) if name in ("position", "velocity") else (n,)
             ds = g.create_dataset(H.VALUE, (0, *shape), maxshape=(None, *shape), dtype=np.float64,
-                                  chunks=(chunk_frames, *shape))
+                                  chunks=(chunk_frames, *shape), fletcher32=True)
             ds.attrs[H.UNIT] = _ascii(H.UNITS.get(name, ""))
             self._value[name] = ds
         box = f.create_group(H.BOX)
@@ -169,14 +200,17 @@ class TrajectoryWriter:
     def _obs_group(self, name, shape):
         g = self.f.create_group(H.observable(name))
         if self._obs_step is None:
-            self._obs_step = g.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(4096,))
-            self._obs_time = g.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(4096,))
+            self._obs_step = g.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(4096,),
+                                              fletcher32=True)
+            self._obs_time = g.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(4096,),
+                                              fletcher32=True)
             self._obs_time.attrs[H.UNIT] = _ascii(H.UNITS["time"])
         else:
             g[H.STEP] = self._obs_step
             g[H.TIME] = self._obs_time
         dtype = np.int32 if name == H.DT_LIMIT else np.float64
-        ds = g.create_dataset(H.VALUE, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape))
+        ds = g.create_dataset(H.VALUE, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape),
+                              fletcher32=True)
         ds.attrs[H.UNIT] = _ascii(H.OBS_UNITS.get(name, ""))
         return ds
 
@@ -294,14 +328,11 @@ class TrajectoryWriter:
         self.path = Path(path)
         self.f = h5py.File(self.path, "r+")
         f = self.f
-        try:
-            committed = checkpoint.exists(f) and checkpoint.extent(f)[0] > 0
-        except KeyError:
-            committed = False
-        if not committed:  # killed, or stopped, before its first frame
+        try:  # nothing is changed in a file that does not hold together
+            self._checkpoint = resumable(f, path)
+        except BaseException:
             f.close()
-            raise KeyError("no checkpoint: the run stopped before its first frame was written; run it again "
-                           "with --overwrite")
+            raise
         pos = f[H.field(H.POSITION)]
         self._step, self._time = pos[H.STEP], pos[H.TIME]
         self.fields = _field_names(f)
@@ -335,7 +366,8 @@ class TrajectoryWriter:
         return self
 
     def read_checkpoint(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        return checkpoint.read(self.f)
+        """The committed checkpoint, as :meth:`reopen` read and checked it."""
+        return self._checkpoint
 
     def read_observables(self) -> np.ndarray:
         """The observables written so far, as rows in the engine's obs layout."""
@@ -409,11 +441,12 @@ class Trajectory:
 
     def scene(self):
         """The run's resolved scene config (sphrun.config.SceneConfig)."""
-        import yaml
-
         from .config import parse_config
+        from .safe_yaml import parse as parse_yaml
 
-        return parse_config(yaml.safe_load(self.config), str(self.path))
+        with reading(self.path, "read the scene"):
+            scene = parse_yaml(self.config)
+        return parse_config(scene, str(self.path))
 
     @property
     def fluid(self) -> int:
@@ -444,7 +477,7 @@ class Trajectory:
 
 
 def _s(v: Any) -> Any:
-    return v.decode() if isinstance(v, bytes) else v
+    return v.decode("utf-8", "replace") if isinstance(v, bytes) else v
 
 
 def read_status(path: str | Path) -> str:
@@ -452,7 +485,7 @@ def read_status(path: str | Path) -> str:
     path = Path(path)
     if path.is_dir():
         path = path / "trajectory.h5"
-    with h5py.File(path, "r", locking=False) as f:
+    with reading(path), h5py.File(path, "r", locking=False) as f:
         return str(_s(f[H.PARAMETERS].attrs.get(H.STATUS, "unknown")))
 
 
@@ -461,11 +494,13 @@ def load(path: str | Path) -> Trajectory:
 
     Readers open without HDF5's file lock (``locking=False``), so ``info`` and
     ``report`` read a run that is still writing (it flushes after each frame);
-    writers are kept apart by the run folder's own lock (sphrun.runner.lock_folder)."""
+    writers are kept apart by the run folder's own lock (sphrun.runner.lock_folder).
+    A damaged file is one :class:`sphrun.integrity.DamagedTrajectory` naming it."""
     path = Path(path)
     if path.is_dir():
         path = path / "trajectory.h5"
-    with h5py.File(path, "r", locking=False) as f:
+    with reading(path), h5py.File(path, "r", locking=False) as f:
+        check_layout(f)
         pos = f[H.field(H.POSITION)]
         # a running run appends as this reads: take the frames and steps every series already holds
         nf = min([pos[H.STEP].shape[0], pos[H.TIME].shape[0]]
@@ -482,9 +517,9 @@ def load(path: str | Path) -> Trajectory:
         return Trajectory(
             path=path, dim=int(f[H.BOX].attrs[H.BOX_DIMENSION]), n=int(f[H.MASS].shape[0]),
             step=pos[H.STEP][:nf], time=pos[H.TIME][:nf], fields=fields, mass=f[H.MASS][...],
-            observables=obs, config=_s(f[H.CONFIG][()]),
-            terms=[_s(t) for t in f[H.TERMS][...]], status=attrs.get(H.STATUS, "unknown"),
-            status_reason=attrs.get(H.STATUS_REASON, ""), status_step=int(attrs.get(H.STATUS_STEP, -1)),
+            observables=obs, config=text(f[H.CONFIG][()], H.CONFIG),
+            terms=[text(t, H.TERMS) for t in f[H.TERMS][...]], status=str(attrs.get(H.STATUS, "unknown")),
+            status_reason=str(attrs.get(H.STATUS_REASON, "")), status_step=int(attrs.get(H.STATUS_STEP, -1)),
             status_time=float(attrs.get(H.STATUS_TIME, float("nan"))),
             status_particles=np.asarray(pa.attrs.get(H.STATUS_PARTICLES, []), dtype=np.int64),
             parameters=attrs, summary=summary,

@@ -40,7 +40,9 @@ from .boundaries import Walls, build_walls
 from .engine import EngineSpec, bytes_per_particle
 from .simulation import Simulation, engine_spec, neighbour_list_entries
 from .errors import OutputError, SphrunError
-from .io import TrajectoryWriter
+from .integrity import reading, text
+from .io import TrajectoryWriter, _s, resumable
+from .safe_yaml import parse as parse_yaml
 from .probes import ProbeSampler, Schedule, check_probes
 from .scenes import build_particles, check_memory, count_particles
 from .threads import ThreadGovernor
@@ -459,8 +461,6 @@ def resume(run_dir: str | Path, *, max_steps: Optional[int] = None,
 
 def config_changes(before: str, after: str) -> list[str]:
     """The dotted keys whose values differ between two configs' YAML texts."""
-    import yaml
-
     def flat(d, pre=""):
         out = {}
         if isinstance(d, dict):
@@ -473,7 +473,7 @@ def config_changes(before: str, after: str) -> list[str]:
             out[pre[:-1]] = d
         return out
 
-    a, b = flat(yaml.safe_load(before)), flat(yaml.safe_load(after))
+    a, b = flat(parse_yaml(before)), flat(parse_yaml(after))
     same_result = {"run.threads"}  # the files are the same with any thread count
     return sorted(k for k in (set(a) | set(b)) - same_result if a.get(k, "<absent>") != b.get(k, "<absent>"))
 
@@ -504,38 +504,31 @@ def _check_same_config(run_dir: Path, cfg_text: str, expect_config: Optional[str
 
 def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seconds, t_wall0,
                    expect_config: Optional[str] = None, ignore_config: bool = False) -> RunResult:
-    try:
-        writer = TrajectoryWriter.reopen(path)
-    except (OSError, KeyError) as exc:
-        raise OutputError(f"{path}: cannot resume ({exc.args[0] if isinstance(exc, KeyError) and exc.args else exc})") \
-            from None
-    pa = writer.f["parameters"]
-    import yaml
-
-    cfg_text = pa["config"][()]
-    cfg_text = cfg_text.decode() if isinstance(cfg_text, bytes) else cfg_text
+    # everything is checked read-only first: a refused resume leaves the file as it was
+    with reading(path, "resume"), h5py.File(path, "r") as f:
+        arrays, attrs = resumable(f, path)
+        cfg_text = text(f[H.CONFIG][()], H.CONFIG)
+        scene = parse_yaml(cfg_text)
+        completed = _s(f[H.PARAMETERS].attrs.get(H.STATUS)) == "completed"
     source = str(run_dir / "config.yaml")
     if not ignore_config:
-        try:
-            _check_same_config(run_dir, cfg_text, expect_config)
-        except BaseException:
-            writer.close()
-            raise
-    try:
-        cfg = C.parse_config(yaml.safe_load(cfg_text), source)
-        governor = ThreadGovernor(cfg.run.threads)
-        sim = Simulation(cfg, build_particles(cfg, source), source=source)
-        t0 = _time.perf_counter()
-        sim.initialize()
-        compile_time = _time.perf_counter() - t0
-        arrays, attrs = writer.read_checkpoint()
-        if attrs["time"] >= cfg.time.end * (1 - 1e-12) and writer.f[H.PARAMETERS].attrs.get(H.STATUS) in (
-                "completed", b"completed"):
-            raise OutputError(f"{run_dir}: the run has reached its end time; nothing to resume")
-        # at its end but not marked completed (killed between the last checkpoint and the final
-        # status): the run loop below ends at once and writes the status and summary
+        _check_same_config(run_dir, cfg_text, expect_config)
+    cfg = C.parse_config(scene, source)
+    if attrs["time"] >= cfg.time.end * (1 - 1e-12) and completed:
+        raise OutputError(f"{run_dir}: the run has reached its end time; nothing to resume")
+    # at its end but not marked completed (killed between the last checkpoint and the final
+    # status): the run loop below ends at once and writes the status and summary
+    governor = ThreadGovernor(cfg.run.threads)
+    sim = Simulation(cfg, build_particles(cfg, source), source=source)
+    t0 = _time.perf_counter()
+    sim.initialize()
+    compile_time = _time.perf_counter() - t0
+    with reading(path, "resume"):
         sim.restore(arrays, attrs)
-        obs_before = writer.read_observables()
+        writer = TrajectoryWriter.reopen(path)
+    try:
+        with reading(path, "resume"):
+            obs_before = writer.read_observables()
         sim.raise_energy_scale(float(obs_before[:, L.O_EKIN].max()))
         sampler = _probe_sampler(cfg, sim, writer, source)
     except BaseException:

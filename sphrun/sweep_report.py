@@ -20,6 +20,7 @@ Repeats of a point are averaged: wall time is the mean over its completed runs.
 
 from __future__ import annotations
 
+import csv
 import html
 import json
 import math
@@ -135,17 +136,46 @@ def _value(s: str) -> Any:
     return int(f) if f.is_integer() and "." not in s and "e" not in s.lower() else f
 
 
-def load_points(folder: Path) -> tuple[list[str], list[SweepPoint]]:
-    """Varied keys and the points of a sweep folder's sweep.csv."""
+def _bad_row(r: dict, keys: list[str]) -> Optional[str]:
+    """Why a sweep.csv row cannot be used (a missing cell, a point that is not a whole
+    number, a status that is not one sphrun writes), or None."""
+    missing = [c for c in ("point", "status", *keys) if r.get(c) is None]
+    if missing or None in r:
+        return f"{'missing ' + ', '.join(missing) if missing else 'more cells than columns'}"
+    if not r["point"].isdigit():
+        return f"point {r['point']!r} is not a whole number"
+    if r["status"] not in STATUSES:
+        return f"status {r['status']!r} is not one of {', '.join(STATUSES)}"
+    return None
+
+
+#: the statuses a sweep writes in its rows
+STATUSES = ("pending", "running", "completed", "stopped", "unstable", "failed", "interrupted")
+
+
+def load_points(folder: Path, bad: Optional[list[str]] = None) -> tuple[list[str], list[SweepPoint]]:
+    """Varied keys and the points of a sweep folder's sweep.csv.  Rows that cannot
+    be used are left out, each described in ``bad`` ("line N: why")."""
     path = Path(folder) / "sweep.csv"
     if not path.is_file():
         raise SphrunError(f"{folder}: no sweep.csv here")
-    keys, rows = read_csv(path)
-    if rows and "point" not in rows[0]:
-        raise SphrunError(f"{path}: not a sweep table (no point column)")
+    try:
+        keys, rows = read_csv(path)
+    except (OSError, UnicodeError, csv.Error) as exc:
+        raise SphrunError(f"{path}: cannot read the sweep table ({exc})") from None
+    if not rows or "point" not in rows[0]:
+        raise SphrunError(f"{path}: not a sweep table (no rows, or no point column)")
     by: dict[int, list[dict[str, str]]] = {}
-    for r in rows:
+    for line, r in enumerate(rows, start=2):
+        why = _bad_row(r, keys)
+        if why is not None:
+            if bad is not None:
+                bad.append(f"line {line}: {why}")
+            continue
         by.setdefault(int(r["point"]), []).append(r)
+    if not by:
+        raise SphrunError(f"{path}: no row of the sweep table can be read"
+                          + (f" ({bad[0]})" if bad else ""))
     points = []
     for p, rs in sorted(by.items()):
         done = [r for r in rs if r["status"] in ("completed", "stopped")]  # stopped: at the sweep's max_steps
@@ -295,7 +325,8 @@ def tolerance_line(rep: SweepReport) -> Optional[str]:
 def report_sweep(folder: str | Path, tolerance: Optional[float] = None) -> SweepReport:
     """Write the figures, sweep.md and sweep.html of a sweep folder."""
     folder = Path(folder)
-    keys, points = load_points(folder)
+    bad: list[str] = []
+    keys, points = load_points(folder, bad)
     meta = {}
     try:
         meta = json.loads((folder / "sweep.json").read_text())
@@ -303,6 +334,9 @@ def report_sweep(folder: str | Path, tolerance: Optional[float] = None) -> Sweep
         pass
     name = meta.get("name") or folder.name
     notes: list[str] = []
+    if bad:
+        notes.append(f"{len(bad)} row(s) of sweep.csv left out: " + "; ".join(bad[:5])
+                     + (f"; and {len(bad) - 5} more" if len(bad) > 5 else "") + ".")
     have_error = any(p.ok for p in points)
     front: list[SweepPoint] = []
     if have_error:

@@ -15,9 +15,6 @@ replaces the file atomically, so a reader never sees half of it.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import secrets
 from pathlib import Path
 from xml.sax.saxutils import escape
 
@@ -25,6 +22,7 @@ import h5py
 import numpy as np
 
 from . import h5layout as H
+from .atomic import replace_text
 
 
 def frame_group(k: int) -> str:
@@ -95,31 +93,8 @@ def xdmf_text(h5name: str, n: int, times: np.ndarray, fields: list[str]) -> str:
     return "\n".join(out)
 
 
-def _new_file(folder: Path, prefix: str, suffix: str) -> tuple[int, str]:
-    """A new file of a random name in ``folder``, opened for writing; O_EXCL makes
-    it fail rather than open an existing file or follow a link.  Mode 0666 less
-    the umask, as a plain open would give (mkstemp gives 0600)."""
-    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
-    for _ in range(100):
-        name = os.path.join(folder, f"{prefix}{secrets.token_hex(6)}{suffix}")
-        try:
-            return os.open(name, flags, 0o666), name
-        except FileExistsError:
-            continue
-    raise FileExistsError(f"{folder}: no free temporary name")
-
-
 def write_xdmf(path: Path, h5name: str, n: int, times: np.ndarray, fields: list[str]) -> None:
     """(Re)write the sidecar at ``path`` atomically: a new temporary file of a
     unique name (created exclusively, so never a user's file or a link), then a
     rename over ``path``."""
-    path = Path(path)
-    fd, tmp = _new_file(path.parent, f".{path.name}.", ".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(xdmf_text(h5name, n, times, fields))
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    replace_text(path, xdmf_text(h5name, n, times, fields))

@@ -717,3 +717,34 @@ def test_a_run_stopped_before_its_first_frame_is_refused_in_one_line(tmp_path):
     assert p.returncode == 2 and len(lines) == 1 and "stopped before its first frame" in lines[0], p.stderr
     p = subprocess.run([*cmd, "report", str(out)], capture_output=True, text=True, timeout=300)
     assert "Traceback" not in p.stderr and "skipped" in p.stderr, p.stderr
+
+
+def test_a_sweep_on_a_full_disk_says_so_in_its_rows_and_keeps_its_table(tmp_path, small_disk):
+    """Runs that outgrow the disk are rows failed with the reason (the sweep goes on);
+    when not even sweep.csv fits, one line, exit 2, and the table written before stays."""
+    import csv
+    import subprocess
+    import sys
+
+    write_yaml(tmp_path / "base.yaml", scene(2, particles__spacing=0.02, time__end=0.2, output__frames=100))
+    sweep = write_yaml(tmp_path / "big.yaml", {"name": "big", "base": "base.yaml",
+                                               "grid": {"kernel.hdx": [1.2, 1.3]}})
+    cmd = [sys.executable, "-m", "sphrun.cli", "sweep", str(sweep), "--results", str(small_disk / "res"), "-q",
+           "--serial"]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
+    table = small_disk / "res" / "big" / "sweep.csv"
+    rows = list(csv.DictReader(table.open()))
+    assert [r["status"] for r in rows] == ["failed", "failed"] and all("disk full" in r["reason"] for r in rows)
+    before = table.read_bytes()
+    with open(small_disk / "filler", "wb") as f:  # the rest of the disk
+        try:
+            while True:
+                f.write(bytes(1 << 16))
+                f.flush()
+        except OSError:
+            pass
+    p = subprocess.run([*cmd, "--rerun"], capture_output=True, text=True, timeout=600)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert p.returncode == 2 and len(lines) == 1 and "No space left on device" in lines[0], p.stderr
+    assert table.read_bytes() == before

@@ -226,6 +226,144 @@ def test_dask_local_cluster_gives_the_serial_table(tmp_path):
     assert len({r["host"] for r in b}) == 2 and {r["host"] for r in a} != {r["host"] for r in b}
 
 
+# ------------------------------------------------------------- signals, lost workers, bad tables
+def _sweep_process(tmp_path, path, *extra):
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, "-m", "sphrun.cli", "sweep", str(path), "--results",
+                             str(tmp_path / "res"), "-q", *extra], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _rows_when(csv_path, ready, timeout=120.0):
+    import time
+
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            rows = table(csv_path)
+            if ready(rows):
+                return rows
+        except OSError:
+            pass
+        time.sleep(0.002)
+    raise TimeoutError(csv_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
+@pytest.mark.parametrize("when", ["as the table is first written", "while the cluster starts",
+                                  "after the first row"])
+def test_a_signal_at_any_moment_of_a_dask_sweep_stops_it_with_the_rest_interrupted(tmp_path, sig, code, when):
+    """A batch scheduler's cancel (SIGTERM) or Ctrl-C (SIGINT), at start-up or while
+    results arrive: exit 143 / 130 at once, every row finished or ``interrupted``,
+    never ``failed`` or ``pending``; the interrupted runs rerun next time."""
+    import signal
+    import time
+
+    path = make_sweep(tmp_path, grid={"particles.spacing": [0.2, 0.1, 0.05], "kernel.hdx": [1.3, 2.0]},
+                      set={"time.end": 0.2})
+    proc = _sweep_process(tmp_path, path, "--workers", "2")
+    csv_path = tmp_path / "res" / "sw" / "sweep.csv"
+    try:
+        if when == "after the first row":
+            _rows_when(csv_path, lambda rows: any(r["status"] == "completed" for r in rows))
+        else:
+            _rows_when(csv_path, lambda rows: len(rows) == 6)
+            if when == "while the cluster starts":
+                time.sleep(0.3)
+        proc.send_signal(getattr(signal, sig))
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == code and "Traceback" not in err, (proc.returncode, err)
+    rows = table(csv_path)
+    assert {r["status"] for r in rows} <= {"completed", "interrupted"} and \
+        any(r["status"] == "interrupted" for r in rows), [r["status"] for r in rows]
+    for r in rows:
+        assert (tmp_path / "res" / "sw" / r["run_dir"] / "row.json").exists() == (r["status"] == "completed")
+
+
+def _kill_workers_as_they_start(proc, count, seconds=60.0):
+    """SIGKILL the first ``count`` dask worker processes of ``proc`` (the children of
+    its fork server) as soon as they appear; returns how many were killed."""
+    import time
+
+    import psutil
+
+    me, killed, deadline = psutil.Process(proc.pid), set(), time.time() + seconds
+    while proc.poll() is None and len(killed) < count and time.time() < deadline:
+        try:
+            for c in me.children(recursive=True):
+                parent = c.parent()
+                if c.pid not in killed and parent is not None and parent.pid != proc.pid \
+                        and "forkserver" in " ".join(parent.cmdline()):
+                    c.kill()
+                    killed.add(c.pid)
+                    if len(killed) == count:
+                        break
+        except psutil.Error:
+            pass
+        time.sleep(0.001)
+    return len(killed)
+
+
+@pytest.mark.slow
+def test_a_worker_killed_as_it_starts_is_replaced_and_the_sweep_ends(tmp_path):
+    path = make_sweep(tmp_path, grid={"particles.spacing": [0.2, 0.1]})
+    proc = _sweep_process(tmp_path, path, "--workers", "2")
+    try:
+        assert _kill_workers_as_they_start(proc, 1) == 1, proc.communicate()
+        _, err = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    assert [r["status"] for r in table(tmp_path / "res" / "sw" / "sweep.csv")] == ["completed", "completed"]
+
+
+@pytest.mark.slow
+def test_workers_that_never_start_are_one_line_and_the_table_stays(tmp_path):
+    path = make_sweep(tmp_path, grid={"particles.spacing": [0.2, 0.1]})
+    proc = _sweep_process(tmp_path, path, "--workers", "2")
+    try:
+        _kill_workers_as_they_start(proc, 100, seconds=120)
+        _, err = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert proc.returncode == 2 and len(lines) == 1 and "did not start twice" in lines[0], err
+    assert [r["status"] for r in table(tmp_path / "res" / "sw" / "sweep.csv")] == ["pending", "pending"]
+
+
+def _write_rows(path, header, rows):
+    path.write_text("\n".join([header, *rows]) + "\n")
+
+
+def test_bad_rows_in_sweep_csv_are_reported_not_raised(tmp_path):
+    path = make_sweep(tmp_path, grid={"particles.spacing": [0.2, 0.1]}, metric="test_sweep:final_kinetic_energy")
+    out = S.run_sweep(S.load_sweep(path), tmp_path / "res", serial=True)
+    header, *good = out.csv.read_text().splitlines()
+    bad = [good[0].replace(",0,0,completed,", ",zero,0,completed,", 1),        # point not a number
+           good[0].replace(",completed,", ",finished,", 1),                  # unknown status
+           "0.3,2",                                                           # cells missing
+           good[1] + ",extra,cells"]                                          # too many cells
+    _write_rows(out.csv, header, [*good, *bad])
+    res = CliRunner().invoke(app, ["report", str(out.folder)])
+    assert res.exit_code == 0 and res.exception is None, res.output
+    text = " ".join(res.output.split())
+    assert "4 row(s) of sweep.csv left out: line 4: point 'zero' is not a whole number; line 5: status " \
+           "'finished' is not one of" in text and "line 6: missing" in text and "line 7: more cells" in text
+    assert "2 points" in text  # the good rows still make the report
+    _write_rows(out.csv, header, bad)
+    res = CliRunner().invoke(app, ["report", str(out.folder)])
+    assert res.exit_code == 2 and "no row of the sweep table can be read (line 2: point 'zero'" in res.output
+    out.csv.write_bytes(b"\xff\xfe" + header.encode())
+    res = CliRunner().invoke(app, ["report", str(out.folder)])
+    assert res.exit_code == 2 and "cannot read the sweep table" in res.output and res.exception is not None \
+        and isinstance(res.exception, SystemExit)
+
+
 # ----------------------------------------------------------------------------- analysis
 def test_pareto_front_keeps_only_non_dominated_points():
     cost = [1, 2, 3, 4, 2, 5, np.nan, 1]

@@ -12,10 +12,12 @@ import json
 import os
 import signal
 import time as _time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional
 
+from ..atomic import replace_text
 from ..errors import SphrunError
 from .metrics import check_metric
 from .points import digest
@@ -107,20 +109,21 @@ def run_sweep(sweep: Sweep, results: str | Path = DEFAULT_RESULTS, *, serial: bo
         else:
             todo.append(r.index)
     cluster = client = None
-    if todo and not serial:  # connect first: a cluster that cannot be reached leaves the table as it was
-        client, cluster = _open_dask(scheduler, scheduler_file, workers, threads, len(todo))
+    outcome = SweepOutcome(sweep, folder, table.rows, reused=reused)
+    update = on_update or (lambda t: None)
     try:
-        _write_meta(sweep, folder)
-        table.write()
-        outcome = SweepOutcome(sweep, folder, table.rows, reused=reused)
-        update = on_update or (lambda t: None)
-        update(table)
-        if not todo:
-            outcome.workers = "nothing to run: every row reused"
-            return outcome
-        tasks = {i: make_task(sweep, sweep.runs[i], folder, threads) for i in todo}
         try:
-            with _Interrupt():
+            with _Interrupt() as guard:  # from here on a stop at any moment leaves sweep.csv
+                _write_meta(sweep, folder)
+                _write_table(table)  # before the cluster starts
+                update(table)
+                if not todo:
+                    outcome.workers = "nothing to run: every row reused"
+                    return outcome
+                tasks = {i: make_task(sweep, sweep.runs[i], folder, threads) for i in todo}
+                if not serial:
+                    with guard.deferred():  # a cluster half started is not left behind by a signal
+                        client, cluster = _open_dask(scheduler, scheduler_file, workers, threads, len(todo))
                 if serial:
                     outcome.workers = "serial (this process)"
                     if on_start:
@@ -141,16 +144,31 @@ def run_sweep(sweep: Sweep, results: str | Path = DEFAULT_RESULTS, *, serial: bo
     if outcome.interrupted:
         for i in todo:
             if table.rows[i]["status"] in ("pending", "running"):
-                table.rows[i] = {**table.rows[i], "status": "interrupted",
-                                 "reason": "sweep interrupted before this run finished"}
-        table.write()
+                r = sweep.runs[i]  # a run a worker finished as the stop came: its own row.json says so
+                done = read_row_json(folder / r.folder / "row.json")
+                table.rows[i] = done if done is not None and done.get("status") in DONE and \
+                    done.get("key") == r.key else {**table.rows[i], "status": "interrupted",
+                                                   "reason": "sweep interrupted before this run finished"}
+        _write_table(table)
         update(table)
     outcome.rows = table.rows
     outcome.wall_time = _time.perf_counter() - t0
     return outcome
 
 
-class _Stopped(Exception):
+def _write_table(table: Table) -> None:
+    """Rewrite sweep.csv (atomically: a full disk leaves the previous one); one line if it cannot."""
+    try:
+        table.write()
+    except OSError as exc:
+        raise SphrunError(f"{table.path}: cannot write the sweep table ({exc.strerror or exc}); the rows "
+                          "written before are kept, and so are the runs' own row.json files") from None
+
+
+class _Stopped(BaseException):
+    """SIGINT or SIGTERM while the sweep waits (a BaseException: no ``except Exception``
+    around a run or a result fetch can swallow it)."""
+
     def __init__(self, signum: int):
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
@@ -161,6 +179,8 @@ class _Interrupt:
 
     def __enter__(self):
         self._old = None
+        self._defer = False
+        self._pending = None
         try:
             self._old = signal.signal(signal.SIGTERM, self._term)
         except ValueError:  # not the main thread
@@ -168,7 +188,29 @@ class _Interrupt:
         return self
 
     def _term(self, signum, frame):
+        if self._defer:
+            return self._hold(signum, frame)
         raise _Stopped(signal.SIGTERM)
+
+    def _hold(self, signum, frame):
+        self._pending = signum
+
+    @contextmanager
+    def deferred(self):
+        """Within: SIGINT and SIGTERM are held until the block ends (then :class:`_Stopped`)."""
+        self._defer = True
+        try:
+            old_int = signal.signal(signal.SIGINT, self._hold)
+        except ValueError:  # not the main thread
+            old_int = None
+        try:
+            yield
+        finally:
+            self._defer = False
+            if old_int is not None:
+                signal.signal(signal.SIGINT, old_int)
+        if self._pending is not None:
+            raise _Stopped(self._pending)
 
     def __exit__(self, kind, exc, tb):
         if self._old is not None:
@@ -185,7 +227,8 @@ def _run_serial(tasks: dict[int, dict], table: Table, update) -> None:
         update(table)
         row = run_one(task)  # the runner turns a first Ctrl-C into status interrupted
         table.running = 0
-        table.set(i, row)
+        table.rows[i] = row
+        _write_table(table)
         update(table)
         if row["status"] == "interrupted":
             raise _Stopped(signal.SIGINT)
@@ -200,20 +243,36 @@ def _open_dask(scheduler, scheduler_file, workers, threads, runs):
         return _connect(address, scheduler_file), None
     from distributed import Client, LocalCluster
 
+    import dask
+    import multiprocessing.forkserver as forkserver
+
     n = min(workers or default_workers(threads), runs)
-    # worker processes start with SIGINT ignored: Ctrl-C reaches this process only, which
-    # cancels the runs and closes the cluster (instead of every worker printing a traceback)
+    # Worker processes ignore SIGINT: Ctrl-C reaches this process only, which cancels the runs
+    # and closes the cluster (instead of every worker printing a traceback).  They are forked
+    # from multiprocessing's fork server, started here with SIGINT ignored (which its children
+    # keep), so that this process itself ignores SIGINT only for the few ms that start takes,
+    # not for the whole cluster start.
     try:
         old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     except ValueError:  # not the main thread
         old = None
     try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               scheduler_kwargs={"dashboard_address": ":0"},  # no dashboard, any free port
-                               silence_logs=logging.ERROR)
+        forkserver.ensure_running()
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)
+    for attempt in (1, 2):  # a worker that dies as it starts (killed, out of memory) fails the
+        try:                # whole start ("Nanny failed to start"): try once more, then say so
+            with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                       scheduler_kwargs={"dashboard_address": ":0"},  # no dashboard, any port
+                                       silence_logs=logging.ERROR)
+            break
+        except Exception as exc:  # noqa: BLE001 - RuntimeError, OSError, TimeoutError from distributed
+            if attempt == 2:
+                raise SphrunError(f"the dask LocalCluster of {n} worker(s) did not start twice "
+                                  f"({exc_line(exc)}); sweep.csv keeps the rows not run as pending: "
+                                  "run the sweep again, or with --serial") from None
     try:
         return Client(cluster), cluster
     except BaseException:
@@ -257,7 +316,8 @@ def _run_dask(sweep, tasks, table, update, outcome, client, cluster, threads, on
                 write_row_json(Path(tasks[i]["outdir"]), row)
             remaining -= 1
             table.running = min(slots(), remaining)
-            table.set(i, row)
+            table.rows[i] = row
+            _write_table(table)
             update(table)
     except BaseException:
         try:
@@ -273,4 +333,8 @@ def _write_meta(sweep: Sweep, folder: Path) -> None:
             "max_steps": sweep.spec.max_steps, "runs": len(sweep.runs),
             "base": str((sweep.path.resolve().parent / sweep.spec.base).resolve()),
             "fixed": sweep.spec.fixed}
-    (folder / "sweep.json").write_text(json.dumps(json_safe(meta), indent=1, default=str) + "\n")
+    try:  # atomically: a full disk leaves the previous file
+        replace_text(folder / "sweep.json", json.dumps(json_safe(meta), indent=1, default=str) + "\n")
+    except OSError as exc:
+        raise SphrunError(f"{folder / 'sweep.json'}: cannot write the sweep's description "
+                          f"({exc.strerror or exc})") from None

@@ -13,9 +13,10 @@ import csv
 import io
 import json
 import math
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional
+
+from ..atomic import replace_text
 
 if TYPE_CHECKING:
     from .schema import Sweep, SweepRun
@@ -61,9 +62,7 @@ def write_csv(path: Path, keys: list[str], rows: list[dict]) -> None:
     for row in rows:
         w.writerow([_cell(row["values"].get(k)) if k in row["values"] else "" for k in keys]
                    + [_cell(row.get(c)) for c in COLUMNS])
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(buf.getvalue())
-    os.replace(tmp, path)
+    replace_text(path, buf.getvalue())
 
 
 def read_csv(path: Path) -> tuple[list[str], list[dict[str, str]]]:
@@ -90,9 +89,7 @@ def json_safe(v):
 def write_row_json(outdir: Path, row: dict) -> None:
     try:
         outdir.mkdir(parents=True, exist_ok=True)
-        tmp = outdir / "row.json.tmp"
-        tmp.write_text(json.dumps(json_safe(row), indent=1, default=str) + "\n")
-        os.replace(tmp, outdir / "row.json")
+        replace_text(outdir / "row.json", json.dumps(json_safe(row), indent=1, default=str) + "\n")
     except OSError:
         pass
 
@@ -128,10 +125,6 @@ class Table:
         self.path = folder / "sweep.csv"
         self.rows = [base_row(sweep, r) for r in sweep.runs]
         self.running = 0
-
-    def set(self, i: int, row: dict) -> None:
-        self.rows[i] = row
-        self.write()
 
     def write(self) -> None:
         write_csv(self.path, self.sweep.keys, self.rows)
