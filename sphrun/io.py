@@ -41,6 +41,10 @@ from .h5layout import UNITS  # noqa: F401 - the units of the stored quantities, 
 from .xdmf import drop_frames_from, link_frame, write_xdmf, xdmf_text  # noqa: F401 - xdmf_text: also read from here
 
 _STR = h5py.string_dtype()
+#: HDF5's chunk cache per dataset of a writer, set explicitly: with h5py's default the resident
+#: memory of a long run grew with the observables written (about 1 byte in memory per byte
+#: written, benchmarks/output_memory.py); with an explicit 1 MiB it stays flat
+CHUNK_CACHE = 1 << 20
 #: the sidecar is rewritten at most this often while a run writes frames (and at close)
 XDMF_SECONDS = 2.0
 _clock = time.monotonic
@@ -125,7 +129,7 @@ class TrajectoryWriter:
         self.domain_lo = np.asarray(domain_lo, float)
         self.domain_hi = np.asarray(domain_hi, float)
         self.frames = 0
-        self.f = h5py.File(self.path, "w", libver=("earliest", "latest"))
+        self.f = h5py.File(self.path, "w", libver=("earliest", "latest"), rdcc_nbytes=CHUNK_CACHE)
         f = self.f
         h5 = f.create_group(H.H5MD)
         h5.attrs[H.VERSION] = np.array([1, 1], dtype=np.int32)
@@ -326,7 +330,7 @@ class TrajectoryWriter:
         samples after the checkpoint's step (the step of its frame)."""
         self = cls.__new__(cls)
         self.path = Path(path)
-        self.f = h5py.File(self.path, "r+")
+        self.f = h5py.File(self.path, "r+", rdcc_nbytes=CHUNK_CACHE)
         f = self.f
         try:  # nothing is changed in a file that does not hold together
             self._checkpoint = resumable(f, path)

@@ -295,11 +295,40 @@ class _StopFlag:
         return False
 
 
-def _energy_metrics(obs: np.ndarray) -> tuple[float, float, float, float]:
-    """(relative drift, change [J], |dP|, max |rho - rho0|/rho0) over all rows of obs."""
-    drift, de = energy_drift(obs[:, L.O_EKIN], obs[:, L.O_ETHERM], obs[:, L.O_EPOT])
-    dp = float(np.linalg.norm(obs[-1, L.O_MOM:L.O_MOM + 3] - obs[0, L.O_MOM:L.O_MOM + 3]))
-    return drift, de, dp, float(np.max(obs[:, L.O_RHO_DEV]))
+class ObsTally:
+    """What the summary needs of the per-step observables, as running totals: the
+    first and last rows, the largest kinetic energy and density deviation, the sum
+    of the mean neighbour counts and how often each time-step limit set dt.  The
+    rows themselves go to the file, so a long run's memory stays flat."""
+
+    def __init__(self, first: np.ndarray):
+        self.first = np.array(first[0], dtype=float)
+        self.last = self.first.copy()
+        self.rows = 0
+        self.ekin_max = -math.inf
+        self.rho_dev_max = -math.inf
+        self.neighbours = 0.0
+        self.limits = np.zeros(len(L.LIMIT_NAMES), np.int64)
+        self.add(first, limits_from=1)  # the first row is the start, set by no limit
+
+    def add(self, obs: np.ndarray, limits_from: int = 0) -> None:
+        if not len(obs):
+            return
+        self.last = np.array(obs[-1], dtype=float)
+        self.rows += len(obs)
+        self.ekin_max = max(self.ekin_max, float(obs[:, L.O_EKIN].max()))
+        self.rho_dev_max = max(self.rho_dev_max, float(obs[:, L.O_RHO_DEV].max()))
+        self.neighbours += float(obs[:, L.O_NEIGHBOURS].sum())
+        self.limits += np.bincount(obs[limits_from:, L.O_LIMIT].astype(int),
+                                   minlength=len(L.LIMIT_NAMES))[:len(L.LIMIT_NAMES)]
+
+    def energy_metrics(self) -> tuple[float, float, float, float]:
+        """(relative drift, change [J], |dP|, max |rho - rho0|/rho0) over every row."""
+        ends = np.stack([self.first, self.last])
+        drift, de = energy_drift(ends[:, L.O_EKIN], ends[:, L.O_ETHERM], ends[:, L.O_EPOT],
+                                 ekin_max=self.ekin_max)
+        dp = float(np.linalg.norm(self.last[L.O_MOM:L.O_MOM + 3] - self.first[L.O_MOM:L.O_MOM + 3]))
+        return drift, de, dp, self.rho_dev_max
 
 
 class DiskFull(OutputError):
@@ -557,7 +586,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     failed = {"step": None, "time": None, "particles": []}
     if initial is not None:
         status, reason, failed = initial
-    obs_all: list[np.ndarray] = [obs_before]
+    tally = ObsTally(obs_before)
     max_cfl = float(obs_before[:, L.O_CFL].max())
     step0 = sim.step
     schedule = Schedule(sampler.specs if sampler is not None else [], sim.time)
@@ -590,7 +619,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
                     per_step = elapsed / rep.steps
                     chunk = int(max(1, min(sim.obs.shape[0], chunk_seconds / max(per_step, 1e-9))))
                 writer.append_observables(sim.step - rep.steps + 1, rep.obs)
-                obs_all.append(rep.obs)
+                tally.add(rep.obs)
                 if rep.steps:
                     max_cfl = max(max_cfl, float(rep.obs[:, L.O_CFL].max()))
                 if rep.status != L.S_OK:
@@ -632,10 +661,8 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
         raise
     finally:
         governor.restore()
-    obs = np.concatenate(obs_all)
-    drift, de, dp, rdev = _energy_metrics(obs)
-    counts = np.bincount(obs[1:, L.O_LIMIT].astype(int), minlength=len(L.LIMIT_NAMES)) if len(obs) > 1 \
-        else np.zeros(len(L.LIMIT_NAMES), int)
+    drift, de, dp, rdev = tally.energy_metrics()
+    counts = tally.limits
     exit_code = 128 + int(signum) if status == "interrupted" else EXIT_CODES[status]
     for code in range(1, L.N_STATUS):
         count, t_first, who = sim.warnings[code]
@@ -654,7 +681,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
         particle_steps_per_second=sim.n * steps_here / run_wall if run_wall > 0 and steps_here else 0.0,
         max_cfl=max_cfl, cfl_bound=cfg.checks.cfl_max, energy_drift=float(drift), energy_change=float(de),
         momentum_drift=dp, max_density_deviation=rdev,
-        mean_neighbours=float(np.mean(obs[:, L.O_NEIGHBOURS])),
+        mean_neighbours=tally.neighbours / tally.rows,
         limit_counts={L.LIMIT_NAMES[k]: int(c) for k, c in enumerate(counts) if c},
         failed_step=failed["step"], failed_time=failed["time"], failed_particles=failed["particles"],
         compile_time=compile_time, engine_cached=sim.engine_cached, warnings=warnings,

@@ -62,14 +62,16 @@ VERDICT_RULES = {r.key: r.text for r in RULES}
 _FAILURE = {r.key: r.failure for r in RULES}
 
 
-def energy_drift(ekin: np.ndarray, etherm: np.ndarray, epot: np.ndarray) -> tuple[float, float]:
+def energy_drift(ekin: np.ndarray, etherm: np.ndarray, epot: np.ndarray,
+                 ekin_max: Optional[float] = None) -> tuple[float, float]:
     """(relative drift, change [J]) of the total energy between the first and last entries.
 
     The drift is relative to the larger of |E_0| and the largest kinetic energy
-    seen, so a scene starting at rest with E_0 ~ 0 still gets a meaningful scale
-    (the engine's energy-growth check uses the same scale)."""
+    seen (``ekin_max``, else the largest entry of ``ekin``), so a scene starting
+    at rest with E_0 ~ 0 still gets a meaningful scale (the engine's
+    energy-growth check uses the same scale)."""
     e = ekin + etherm + epot
-    scale = max(abs(float(e[0])), float(np.max(ekin)), 1e-300)
+    scale = max(abs(float(e[0])), float(np.max(ekin)) if ekin_max is None else ekin_max, 1e-300)
     return float(e[-1] - e[0]) / scale, float(e[-1] - e[0])
 
 

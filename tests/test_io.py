@@ -7,6 +7,7 @@ import pytest
 import sphrun
 from sphrun import checkpoint
 from sphrun import h5layout as H
+from sphrun import layout as L
 from sphrun.config import parse_config
 from sphrun.xdmf import xdmf_text
 
@@ -95,6 +96,32 @@ def test_load_matches_the_summary_and_physics(run2d):
     assert ke == pytest.approx(tr.observables["kinetic_energy"][-1], rel=1e-12)
     assert tr.observables["time"][-1] == pytest.approx(res.time)
     assert tr.summary["steps"] == res.steps
+
+
+def test_the_summary_is_the_observables_written(tmp_path):
+    """The summary's totals (kept as running totals, not as a list of every step)
+    equal what the file's per-step observables give, in a run and in a resumed run."""
+    from sphrun.runner import resume
+    from sphrun.verdict import energy_drift
+
+    data = scene(2, particles__blocks__0__perturb={"velocity": 0.3}, physics={"gravity": [0.0, -9.81]},
+                 time__end=0.05, output__frames=5)
+    for stop in (None, 7):
+        out = tmp_path / f"run{stop}"
+        res = sphrun.run(cfg_of(data), out, max_steps=stop)
+        if stop:
+            res = resume(out)
+        ob = sphrun.load(out).observables
+        drift, de = energy_drift(ob["kinetic_energy"], ob["thermal_energy"], ob["potential_energy"])
+        assert res.energy_drift == pytest.approx(drift, rel=1e-12, abs=1e-300) and de == pytest.approx(
+            res.energy_change, rel=1e-12, abs=1e-300)
+        assert res.mean_neighbours == pytest.approx(np.mean(ob["mean_neighbours"]), rel=1e-12)
+        assert res.max_density_deviation == np.max(ob["max_density_deviation"])
+        names = L.LIMIT_NAMES
+        counts = np.bincount(ob["dt_limit"][1:].astype(int), minlength=len(names))
+        assert res.limit_counts == {names[k]: int(c) for k, c in enumerate(counts) if c}
+        assert res.momentum_drift == pytest.approx(np.linalg.norm(ob["momentum"][-1] - ob["momentum"][0]),
+                                                   rel=1e-12, abs=1e-300)
 
 
 def test_unstable_run_keeps_a_readable_partial_file(tmp_path):
