@@ -64,3 +64,38 @@ def test_an_unwritable_cache_falls_back_to_a_new_private_folder(tmp_path, monkey
     assert build.cache_dir() == path  # one folder for the process
     monkeypatch.setattr(build, "_fallback", None)
     assert build.cache_dir() != path  # a new one for the next: never a shared, predictable name
+
+
+def test_bytecode_planted_beside_an_engine_module_never_runs(tmp_path, monkeypatch):
+    """A .pyc whose header matches the module's mtime and size is what Python's import
+    system would run instead of the source; sphrun runs the source it generated."""
+    import importlib.util
+    from importlib._bootstrap_external import _code_to_timestamp_pyc
+
+    from sphrun.simulation import engine_spec
+
+    from conftest import cfg_of
+
+    monkeypatch.setenv("SPHRUN_CACHE_DIR", str(tmp_path / "c"))
+    monkeypatch.setattr(build, "_loaded", {})
+    spec = engine_spec(cfg_of(scene(2)))
+    mod = build.engine_module(spec)
+    path = mod.__file__
+    marker = tmp_path / "payload-ran"
+    payload = compile(f"open({str(marker)!r}, 'w').write('ran')", path, "exec")
+    st = os.stat(path)
+    pyc = importlib.util.cache_from_source(path)
+    os.makedirs(os.path.dirname(pyc), exist_ok=True)
+    with open(pyc, "wb") as f:
+        f.write(_code_to_timestamp_pyc(payload, st.st_mtime, st.st_size))
+    # the import system trusts it: this is the attack
+    probe = importlib.util.spec_from_file_location("probe_module", path)
+    probe.loader.exec_module(importlib.util.module_from_spec(probe))
+    assert marker.exists()
+    marker.unlink()
+    monkeypatch.setattr(build, "_loaded", {})
+    sys.modules.pop(mod.__name__, None)
+    again = build.engine_module(spec)
+    assert not marker.exists() and again is not mod and again.__file__ == path
+    assert sorted(n for n in vars(again) if not n.startswith("_")) == sorted(
+        n for n in vars(mod) if not n.startswith("_"))

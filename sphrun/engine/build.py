@@ -145,9 +145,12 @@ def engine_module(spec) -> ModuleType:
         with os.fdopen(fd, "w") as f:
             f.write(source)
         os.replace(tmp, path)
+    # The module runs from the source just generated and compared, compiled here (~30 ms):
+    # never from a .pyc beside it, which the import system would trust on its recorded
+    # mtime and size alone.  numba finds its cache from the code's file name (path).
     spec_ = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec_)
     sys.modules[name] = mod
-    spec_.loader.exec_module(mod)
+    exec(compile(source, str(path), "exec"), mod.__dict__)  # noqa: S102 - sphrun's own generated source
     _loaded[key] = mod
     return mod
