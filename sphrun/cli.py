@@ -12,15 +12,18 @@ import time
 from pathlib import Path
 from typing import List, Optional
 
-import typer
-from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+try:  # Ctrl-C while the CLI starts (these imports take about a second): a clean exit, no traceback
+    import typer
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from . import __version__
-from .config import SceneConfig
-from .errors import SphrunError
-from .loading import load_config
-from .safe_yaml import YamlRefused, parse as parse_yaml
+    from . import __version__
+    from .config import SceneConfig
+    from .errors import SphrunError
+    from .loading import load_config
+    from .safe_yaml import YamlRefused, parse as parse_yaml
+except KeyboardInterrupt:
+    sys.exit(130)
 
 # rich_markup_mode=None: click's plain help, which shows a flag without a value placeholder
 # (typer's rich panels print "<bool>" beside every flag, as if it took a value)

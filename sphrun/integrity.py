@@ -3,9 +3,8 @@
 A trajectory can be damaged in many ways: flipped bytes on disk, a file cut
 short by a full disk or a copy, a group or attribute removed or rewritten by
 hand.  HDF5 itself notices some of them (a bad signature, a truncated file, a
-metadata checksum, the Fletcher-32 checksum of each frame chunk) and h5py
-raises ``OSError`` or ``KeyError``; others leave a file that opens but does not
-hold together (a mass array shorter than the frames, a dimension of 9, a
+metadata checksum) and h5py raises ``OSError`` or ``KeyError``; others leave
+a file that opens but does not hold together (a mass array shorter than the frames, a dimension of 9, a
 config that is not text).  Here:
 
 * :func:`reading` turns whatever HDF5, h5py, numpy or decoding raise while a
@@ -16,6 +15,15 @@ config that is not text).  Here:
 * :func:`state_digest` is the CRC-32 of a checkpoint's arrays and scalars,
   stored with it and compared before a resume trusts it, so that a changed,
   NaN-filled or reshaped engine state is refused rather than carried on.
+
+The frames carry no checksum of their own (HDF5's Fletcher-32 filter was tried):
+HDF5 rewrites a chunk of several frames, or of 4096 observable rows, each time
+one is added, and a kill in the middle of that write leaves a chunk whose
+checksum no longer matches, so that the frames before the checkpoint become
+unreadable and the run is lost (tests/test_resume.py, kills at random moments).
+Without a checksum such a chunk still holds the committed frames as they were,
+and resume overwrites the rest; bytes flipped on disk inside frame data read as
+wrong numbers, as in any HDF5 file without filters.
 """
 
 from __future__ import annotations

@@ -145,12 +145,8 @@ class TrajectoryWriter:
         n, d = self.n, dim
         chunk_frames = max(1, min(64, (1 << 20) // max(1, n * d * 8)))
         pos = f.create_group(H.field(H.POSITION))
-        # Fletcher-32 on every chunk: HDF5 checks it on each read, so bytes damaged on disk are an
-        # error (sphrun.integrity), not wrong numbers
-        self._step = pos.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(256,),
-                                        fletcher32=True)
-        self._time = pos.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(256,),
-                                        fletcher32=True)
+        self._step = pos.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
+        self._time = pos.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
         self._time.attrs[H.UNIT] = _ascii(H.UNITS["time"])
         self._value: dict[str, h5py.Dataset] = {}
         for name in self.fields:
@@ -160,7 +156,7 @@ class TrajectoryWriter:
                 g[H.TIME] = self._time
             shape = (n, d) if name in ("position", "velocity") else (n,)
             ds = g.create_dataset(H.VALUE, (0, *shape), maxshape=(None, *shape), dtype=np.float64,
-                                  chunks=(chunk_frames, *shape), fletcher32=True)
+                                  chunks=(chunk_frames, *shape))
             ds.attrs[H.UNIT] = _ascii(H.UNITS.get(name, ""))
             self._value[name] = ds
         box = f.create_group(H.BOX)
@@ -204,17 +200,14 @@ class TrajectoryWriter:
     def _obs_group(self, name, shape):
         g = self.f.create_group(H.observable(name))
         if self._obs_step is None:
-            self._obs_step = g.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(4096,),
-                                              fletcher32=True)
-            self._obs_time = g.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(4096,),
-                                              fletcher32=True)
+            self._obs_step = g.create_dataset(H.STEP, (0,), maxshape=(None,), dtype=np.int64, chunks=(4096,))
+            self._obs_time = g.create_dataset(H.TIME, (0,), maxshape=(None,), dtype=np.float64, chunks=(4096,))
             self._obs_time.attrs[H.UNIT] = _ascii(H.UNITS["time"])
         else:
             g[H.STEP] = self._obs_step
             g[H.TIME] = self._obs_time
         dtype = np.int32 if name == H.DT_LIMIT else np.float64
-        ds = g.create_dataset(H.VALUE, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape),
-                              fletcher32=True)
+        ds = g.create_dataset(H.VALUE, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape))
         ds.attrs[H.UNIT] = _ascii(H.OBS_UNITS.get(name, ""))
         return ds
 

@@ -34,6 +34,7 @@ import numpy as np  # noqa: E402
 from . import config as C  # noqa: E402
 from . import layout as L  # noqa: E402
 from .boundaries import build_walls  # noqa: E402
+from .errors import SphrunError  # noqa: E402
 from .io import Trajectory, load  # noqa: E402
 from .pages import data_uri, html_page, html_table, link, md_table  # noqa: E402
 from .verdict import DENSITY_DEV_MAX, ENERGY_GROWTH_MAX, VERDICT_RULES, energy_drift  # noqa: E402, F401
@@ -483,6 +484,9 @@ def report_run(run_dir: str | Path, animate: bool = False, colour: str = "speed"
     coloured by ``colour``: speed, pressure or density)."""
     run_dir = Path(run_dir)
     tr = load(run_dir)
+    if not len(tr.time):
+        raise SphrunError(f"{run_dir}: no frame written (status {tr.status}"
+                          + (f": {tr.status_reason}" if tr.status_reason else "") + ")")
     cfg = tr.scene()
     m = metrics(tr, cfg)
     snap = snapshot_figure(tr, cfg, run_dir / "snapshots.png", colour)

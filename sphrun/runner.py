@@ -150,7 +150,7 @@ def provenance(cfg: C.SceneConfig, config_path: Optional[Path]) -> dict:
 LOCK_NAME = ".sphrun.lock"
 
 
-def lock_folder(outdir: Path) -> int:
+def lock_folder(outdir: Path, what: str = "run") -> int:
     """Take the run folder's lock (``.sphrun.lock``, an exclusive flock held until
     the run ends; the kernel drops it when the process dies, so a killed run
     leaves nothing to clean up).  A folder another sphrun run or resume holds is
@@ -169,8 +169,8 @@ def lock_folder(outdir: Path) -> int:
     except OSError:
         holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
         os.close(fd)
-        raise OutputError(f"{outdir}: in use by another sphrun run (pid {holder}); wait for it to end or "
-                          "choose another folder with -o") from None
+        raise OutputError(f"{outdir}: in use by another sphrun {what} (pid {holder}); wait for it to end or "
+                          f"choose another folder with {'-o' if what == 'run' else '--results'}") from None
     os.ftruncate(fd, 0)
     os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
     return fd
@@ -295,6 +295,51 @@ class _StopFlag:
         return False
 
 
+class StoppedAtStart(OutputError):
+    """SIGINT or SIGTERM during a run's start-up (the set-up, the engine's compile,
+    the first evaluation), before its first frame: exit 130 / 143, one line."""
+
+    def __init__(self, message: str, signum: int):
+        super().__init__(message)
+        self.exit_code = 128 + int(signum)
+
+
+class _Signalled(BaseException):
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _StartSignals:
+    """While a run starts: SIGINT and SIGTERM raise :class:`_Signalled` (the run
+    loop's :class:`_StopFlag` takes over from its first step)."""
+
+    def __enter__(self):
+        self._old = {}
+        try:
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._old[s] = signal.signal(s, self._raise)
+        except ValueError:  # not in the main thread
+            self._old.clear()
+        return self
+
+    @staticmethod
+    def _raise(signum, frame):
+        raise _Signalled(signum)
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        return False
+
+
+def _start_stop(exc: BaseException) -> Optional[int]:
+    """The signal number of a stop during start-up (None for any other exception)."""
+    if isinstance(exc, _Signalled):
+        return exc.signum
+    return signal.SIGINT if isinstance(exc, KeyboardInterrupt) else None
+
+
 class ObsTally:
     """What the summary needs of the per-step observables, as running totals: the
     first and last rows, the largest kinetic energy and density deviation, the sum
@@ -411,33 +456,52 @@ def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progr
     cfg_text = C.dump_config(cfg)
     (outdir / "config.yaml").write_text(CONFIG_HEADER + cfg_text)
 
-    try:
-        sim = Simulation(cfg, particles, walls=walls, source=source)
-    except (OverflowError, ZeroDivisionError) as exc:
-        raise SphrunError(f"{source}: scene parameters overflow float64 ({exc}); check the magnitudes of "
-                          "particles.spacing, material and physics values") from None
-    writer = TrajectoryWriter(
-        outdir / "trajectory.h5", dim=cfg.dimension, mass=particles.mass, domain_lo=cfg.domain.lo,
-        domain_hi=cfg.domain.hi, fields=sim.frame_fields(), config_text=cfg_text,
-        terms=sim.spec.active_terms(), provenance={**provenance(cfg, config_path), "fluid_particles": particles.fluid},
-        creator_version=__version__, periodic=cfg.domain.periodic,
-    )
-    if on_start is not None:
-        on_start(sim)
-    try:
-        sampler = _probe_sampler(cfg, sim, writer, source)
-        t0 = _time.perf_counter()
-        rep = sim.initialize()
-        compile_time = _time.perf_counter() - t0
-        writer.append_observables(0, rep.obs)
-        _sample_probes(writer, sim, sampler, list(range(len(cfg.probes))))  # t = 0
-        _frame_with_checkpoint(writer, sim)
-    except OSError as exc:
-        _mark_failed(writer, exc, sim)
-        raise OutputError(f"{outdir}: writing failed ({exc.strerror or exc})") from None
-    except BaseException as exc:
-        _mark_failed(writer, exc, sim)
-        raise
+    with _StartSignals():
+        try:
+            sim = Simulation(cfg, particles, walls=walls, source=source)
+            writer = TrajectoryWriter(
+                outdir / "trajectory.h5", dim=cfg.dimension, mass=particles.mass, domain_lo=cfg.domain.lo,
+                domain_hi=cfg.domain.hi, fields=sim.frame_fields(), config_text=cfg_text,
+                terms=sim.spec.active_terms(),
+                provenance={**provenance(cfg, config_path), "fluid_particles": particles.fluid},
+                creator_version=__version__, periodic=cfg.domain.periodic,
+            )
+        except (OverflowError, ZeroDivisionError) as exc:
+            raise SphrunError(f"{source}: scene parameters overflow float64 ({exc}); check the magnitudes of "
+                              "particles.spacing, material and physics values") from None
+        except BaseException as exc:
+            signum = _start_stop(exc)
+            if signum is None:
+                raise
+            (outdir / "trajectory.h5").unlink(missing_ok=True)  # half created: nothing in it yet
+            raise StoppedAtStart(f"{outdir}: stopped by {signal.Signals(signum).name} while the run was set "
+                                 "up, before any frame; run it again (--overwrite)", signum) from None
+        if on_start is not None:
+            on_start(sim)
+        try:
+            sampler = _probe_sampler(cfg, sim, writer, source)
+            t0 = _time.perf_counter()
+            rep = sim.initialize()
+            compile_time = _time.perf_counter() - t0
+            writer.append_observables(0, rep.obs)
+            _sample_probes(writer, sim, sampler, list(range(len(cfg.probes))))  # t = 0
+            _frame_with_checkpoint(writer, sim)
+        except OSError as exc:
+            _mark_failed(writer, exc, sim)
+            raise OutputError(f"{outdir}: writing failed ({exc.strerror or exc})") from None
+        except BaseException as exc:
+            signum = _start_stop(exc)
+            if signum is None:
+                _mark_failed(writer, exc, sim)
+                raise
+            name = signal.Signals(signum).name
+            reason = f"stopped by {name} during the engine's start-up, before the first frame"
+            try:
+                writer.set_status("interrupted", reason, 0, 0.0)
+            finally:
+                writer.close()
+            raise StoppedAtStart(f"{outdir}: {reason}; nothing to resume: run it again with --overwrite",
+                                 signum) from None
     warnings = []
     if cfg.time.dt is not None:
         o = rep.obs[0]
@@ -548,10 +612,18 @@ def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seco
     # at its end but not marked completed (killed between the last checkpoint and the final
     # status): the run loop below ends at once and writes the status and summary
     governor = ThreadGovernor(cfg.run.threads)
-    sim = Simulation(cfg, build_particles(cfg, source), source=source)
-    t0 = _time.perf_counter()
-    sim.initialize()
-    compile_time = _time.perf_counter() - t0
+    with _StartSignals():
+        try:
+            sim = Simulation(cfg, build_particles(cfg, source), source=source)
+            t0 = _time.perf_counter()
+            sim.initialize()
+            compile_time = _time.perf_counter() - t0
+        except BaseException as exc:
+            signum = _start_stop(exc)
+            if signum is None:
+                raise
+            raise StoppedAtStart(f"{run_dir}: resume stopped by {signal.Signals(signum).name} during the "
+                                 "engine's start-up; the file is as it was: resume it again", signum) from None
     with reading(path, "resume"):
         sim.restore(arrays, attrs)
         writer = TrajectoryWriter.reopen(path)

@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from sphrun.engine import build
 
@@ -99,3 +100,21 @@ def test_bytecode_planted_beside_an_engine_module_never_runs(tmp_path, monkeypat
     assert not marker.exists() and again is not mod and again.__file__ == path
     assert sorted(n for n in vars(again) if not n.startswith("_")) == sorted(
         n for n in vars(mod) if not n.startswith("_"))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(mode=st.integers(0o700, 0o777), where=st.sampled_from(["engines", "__pycache__"]))
+def test_any_permission_mode_is_refused_exactly_when_others_could_write(tmp_path_factory, monkeypatch, mode, where):
+    """The cache (or numba's __pycache__ in it) is used when only this user, or this
+    user's own group, can write it, and refused in one CacheRefused otherwise."""
+    base = tmp_path_factory.mktemp("modes")
+    engines = base / "c" / "engines"
+    (engines / "__pycache__").mkdir(parents=True)
+    target = engines if where == "engines" else engines / "__pycache__"
+    os.chmod(target, mode)
+    monkeypatch.setenv("SPHRUN_CACHE_DIR", str(base / "c"))
+    others = bool(mode & 0o002) or (bool(mode & 0o020) and target.stat().st_gid != os.getgid())
+    try:
+        assert build.cache_dir() == engines and not others
+    except build.CacheRefused as exc:
+        assert others and str(target) in str(exc)

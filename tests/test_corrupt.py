@@ -152,7 +152,7 @@ DAMAGE = {
     "empty": (_raw(lambda b: b.clear()), {"info", "resume", "export"}),
     "20 bytes flipped in the metadata": (_flip(1, 20, 0.0, 0.05), {"info", "resume", "export"}),
     "200 bytes flipped": (_flip(2, 200, 0.0, 0.2), {"info", "resume", "export"}),
-    "50 bytes flipped in the frames": (_flip(5, 50, 0.8, 1.0), {"info", "export"}),
+    "50 bytes flipped near the end": (_flip(5, 50, 0.8, 1.0), set()),
 }
 
 
@@ -231,7 +231,9 @@ def _frames(h5):
 @given(where=st.lists(st.tuples(st.floats(0, 1, exclude_max=True), st.integers(1, 255)), min_size=1, max_size=8))
 def test_random_flipped_bytes_never_traceback_nor_carry_on(tmp_path_factory, runs, where):
     """Bytes flipped anywhere: each command answers in one line or cleanly; a resume
-    that succeeds writes the frames an undamaged resume writes, bit for bit."""
+    that succeeds writes the frames an undamaged resume writes, bit for bit (the
+    frames before the checkpoint are as the damage left them: they carry no
+    checksum, sphrun.integrity)."""
     stopped, done = runs
     tmp = tmp_path_factory.mktemp("flip")
     for cmd in ("info", "export", "resume"):
@@ -250,6 +252,7 @@ def test_random_flipped_bytes_never_traceback_nor_carry_on(tmp_path_factory, run
         if cmd == "resume" and r.exit_code == 0:
             got, ref = _frames(h5), _frames(done / "trajectory.h5")
             assert len(got) == len(ref)
-            for k, (a, e) in enumerate(zip(got, ref)):
-                assert a is None or np.array_equal(a, e), f"frame {k} differs after the resume"
-            assert got[-1] is not None  # the frames the resume wrote read back
+            with h5py.File(stopped / "trajectory.h5", "r") as f:
+                first = int(f[f"checkpoint/{int(f['checkpoint'].attrs['current'])}"].attrs["frames"])
+            for k in range(first, len(ref)):  # the frames the resume wrote
+                assert got[k] is not None and np.array_equal(got[k], ref[k]), f"frame {k} differs after the resume"

@@ -115,6 +115,9 @@ def test_huge_scene_is_refused_before_allocating(tmp_path):
     _clean(r, {2})
     assert "10,000,000,000 particles need about" in r.output and "GiB" in r.output
     assert not (tmp_path / "h").exists()
+    r = runner.invoke(app, ["check", str(f)])  # check refuses what run refuses
+    _clean(r, {2})
+    assert "10,000,000,000 particles need about" in r.output
 
 
 def test_full_disk_is_a_clean_error_and_the_file_says_failed(tmp_path, monkeypatch):
@@ -748,3 +751,80 @@ def test_a_sweep_on_a_full_disk_says_so_in_its_rows_and_keeps_its_table(tmp_path
     lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert p.returncode == 2 and len(lines) == 1 and "No space left on device" in lines[0], p.stderr
     assert table.read_bytes() == before
+
+
+# ------------------------------------------------- property-based: names and --set paths
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=st.text(st.characters(blacklist_categories=("Cs",)), min_size=0, max_size=12)
+       | st.sampled_from(["..", ".", "a/..", "~", "-", "results", " x ", "a\\b"]))
+def test_any_scene_name_is_one_folder_inside_results_or_one_line(tmp_path_factory, name):
+    """Whatever the scene's name, a run writes into exactly one new folder directly
+    inside --results, named as given, or is refused in one line writing nothing."""
+    top = tmp_path_factory.mktemp("names")
+    res = top / "results"
+    res.mkdir()
+    f = top / "c.yaml"
+    f.write_text(yaml.safe_dump({**scene(2, time__end=0.001), "name": name}, allow_unicode=True))
+    r = runner.invoke(app, ["run", str(f), "--results", str(res), "-q", "--max-steps", "1"])
+    _clean(r, {0, 2})
+    assert sorted(p.name for p in top.iterdir()) == ["c.yaml", "results"]
+    made = list(res.iterdir())
+    if r.exit_code == 0:
+        assert len(made) == 1 and made[0].name == name and made[0].parent == res
+        assert (made[0] / "trajectory.h5").is_file() and not made[0].is_symlink()
+    else:
+        assert made == [] and "name: " in r.output
+
+
+_KEYS = st.sampled_from(["particles", "blocks", "0", "1", "9", "-1", "lo", "hi", "spacing", "x", "time", "end",
+                         "output", "frames", "material", "eos", "kind", "name", "kernel", "hdx", "", "99999999999"])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(path=st.lists(_KEYS, min_size=1, max_size=5), value=st.sampled_from(
+    ["1", "0.5", "-1", "[0, 1]", "{}", "null", "true", "abc", "'0.05'", "1e400", "[", "{a: 1, a: 2}"]))
+def test_any_set_path_and_value_is_ok_or_one_line(tmp_path, path, value):
+    """`--set` with any dotted path and value: check either accepts the scene or
+    names the key in one line (exit 2); never a traceback."""
+    f = tmp_path / "s.yaml"
+    if not f.exists():
+        write_yaml(f, scene(2))
+    key = ".".join(path)
+    r = runner.invoke(app, ["check", str(f), "--set", f"{key}={value}"])
+    _clean(r, {0, 2})
+    if r.exit_code == 2:
+        assert len([line for line in r.output.splitlines() if line.strip()]) == 1, r.output
+
+
+@pytest.mark.slow
+def test_a_long_runs_memory_stays_flat(tmp_path):
+    """A run of tens of thousands of steps a second: resident memory between 4 s and
+    14 s grows by less than 1.5 MiB/s (it grew by 9 MiB/s when every step's
+    observables stayed in memory and HDF5's chunk cache was left at h5py's default;
+    0.1 MiB/s now, benchmarks/output_memory.py)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import psutil
+
+    f = write_yaml(tmp_path / "long.yaml", scene(2, particles__spacing=0.25, time={"end": 1.0e6, "dt": 0.001},
+                                                 output__frames=1))
+    proc = subprocess.Popen([sys.executable, "-m", "sphrun.cli", "run", str(f), "-o", str(tmp_path / "r"), "-q"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        me = psutil.Process(proc.pid)
+        deadline = time.time() + 120
+        while not (tmp_path / "r" / "trajectory.h5").exists() and time.time() < deadline:
+            time.sleep(0.05)
+        time.sleep(4)
+        r1, t1 = me.memory_info().rss, time.time()
+        time.sleep(10)
+        r2, t2 = me.memory_info().rss, time.time()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=120)
+    steps = sphrun.load(tmp_path / "r").summary["steps"]
+    assert steps > 50_000, steps
+    assert (r2 - r1) / 2**20 / (t2 - t1) < 1.5, ((r2 - r1) / 2**20, t2 - t1)

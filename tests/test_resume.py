@@ -182,3 +182,118 @@ def test_a_run_killed_after_its_last_checkpoint_is_finished_by_resume(tmp_path):
     assert all(np.array_equal(before[k], after[k]) for k in before)
     with pytest.raises(OutputError, match="end time"):
         resume(out)  # now it is marked completed
+
+
+def _same_as_reference(got, reference):
+    """Every frame and step of the reference, bit for bit, plus at most the one frame
+    written where a SIGINT or SIGTERM stopped the run."""
+    idx = np.searchsorted(got["step"], reference["step"])
+    assert np.array_equal(got["step"][np.minimum(idx, len(got["step"]) - 1)], reference["step"])
+    assert len(got["step"]) - len(reference["step"]) in (0, 1)
+    for key in ("position", "velocity", "density", "pressure", "internal_energy", "time"):
+        assert np.array_equal(got[key][idx], reference[key]), key
+    for key in ("obs_kinetic_energy", "obs_dt", "obs_cfl", "obs_thermal_energy"):
+        assert np.array_equal(got[key], reference[key]), key
+
+
+TRIALS = 15
+
+
+def test_signals_at_random_moments_resume_bit_for_bit_or_refuse_in_one_line(tmp_path, reference):
+    """SIGKILL, SIGINT or SIGTERM at a random moment (uniform over the run's
+    wall time as a process: the interpreter's start, the engine's start-up, frame and
+    checkpoint writes, the final status): the run's folder is one that `sphrun resume`
+    continues to the reference trajectory bit for bit, or one it refuses in one line,
+    after which `sphrun run --overwrite` gives the reference."""
+    import time
+
+    from conftest import write_yaml
+
+    cfg_path = write_yaml(tmp_path / "s.yaml", _scene())
+    t0 = time.perf_counter()
+    full = subprocess.run([*SPHRUN, "run", str(cfg_path), "-o", str(tmp_path / "full"), "-q"], capture_output=True,
+                          timeout=600)
+    wall = time.perf_counter() - t0
+    assert full.returncode == 0
+    rng = random.Random(20261217)
+    outcomes = {}
+    for trial in range(TRIALS):
+        sig = rng.choice([signal.SIGKILL, signal.SIGINT, signal.SIGTERM])
+        delay = rng.uniform(0.0, wall)
+        out = tmp_path / f"t{trial}"
+        proc = subprocess.Popen([*SPHRUN, "run", str(cfg_path), "-o", str(out), "-q"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=300)
+        what = f"trial {trial}: {signal.Signals(sig).name} at {delay:.2f} s, exit {proc.returncode}"
+        assert "Traceback" not in err, (what, err)
+        # -2 / -15: the signal's default action, in the moments the interpreter starts or exits
+        # without Python's handlers (the run's folder must be as good as ever)
+        expected = {signal.SIGKILL: {-9}, signal.SIGINT: {130, -2}, signal.SIGTERM: {143, -15}}[sig] | {0}
+        assert proc.returncode in expected, (what, err)
+        p = subprocess.run([*SPHRUN, "resume", str(out), "-q"], capture_output=True, text=True, timeout=600)
+        lines = [line for line in p.stderr.splitlines() if line.strip()]
+        if p.returncode == 0:
+            kind = "resumed"
+        else:
+            assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, (what, p.stderr)
+            if "reached its end time" in lines[0]:
+                kind = "finished before the signal"
+            else:
+                assert any(w in lines[0] for w in ("no trajectory.h5", "before its first frame", "run it again")), \
+                    (what, lines[0])
+                kind = "refused, then run again"
+                again = subprocess.run([*SPHRUN, "run", str(cfg_path), "-o", str(out), "-q", "--overwrite"],
+                                       capture_output=True, text=True, timeout=600)
+                assert again.returncode == 0, (what, again.stderr)
+        _same_as_reference(_frames(out / "trajectory.h5"), reference)
+        outcomes[kind] = outcomes.get(kind, 0) + 1
+    print(f"\n{TRIALS} trials, all passed: " + ", ".join(f"{v} {k}" for k, v in sorted(outcomes.items())))
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGKILL, -9), (signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_in_the_engines_start_up_leaves_a_folder_every_command_reads(tmp_path, sig, code):
+    """Signalled once the file exists but before its first frame (the engine's
+    start-up): info reads it, resume refuses it in one line, report over the parent
+    folder skips it and still reports the good run beside it; a new run replaces it."""
+    import time
+
+    from conftest import write_yaml
+
+    cfg_path = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.01))
+    good = tmp_path / "runs" / "good"
+    assert subprocess.run([*SPHRUN, "run", str(cfg_path), "-o", str(good), "-q"], capture_output=True,
+                          timeout=600).returncode == 0
+    out = tmp_path / "runs" / "cut"
+    proc = subprocess.Popen([*SPHRUN, "run", str(cfg_path), "-o", str(out), "-q"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline:  # the file complete with its status, no frame yet
+        try:
+            with h5py.File(out / "trajectory.h5", "r", locking=False) as f:
+                if "status" in f["parameters"].attrs:
+                    break
+        except (OSError, KeyError):
+            pass
+        time.sleep(0.0005)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == code and "Traceback" not in err, err
+    frames = len(sphrun.load(out).time)
+    if sig != signal.SIGKILL and frames == 0:
+        assert sphrun.load(out).status == "interrupted"
+        assert f"stopped by {signal.Signals(sig).name} during the engine's start-up" in err
+    p = subprocess.run([*SPHRUN, "info", str(out)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
+    p = subprocess.run([*SPHRUN, "resume", str(out), "-q"], capture_output=True, text=True, timeout=300)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    if frames == 0:
+        assert p.returncode == 2 and len(lines) == 1 and "before its first frame" in lines[0], p.stderr
+    else:  # the first frame was out before the signal landed: it resumes
+        assert p.returncode == 0, p.stderr
+    p = subprocess.run([*SPHRUN, "report", str(tmp_path / "runs")], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
+    assert (good / "report.html").is_file()
+    assert subprocess.run([*SPHRUN, "run", str(cfg_path), "-o", str(out), "-q", "--overwrite"], capture_output=True,
+                          timeout=600).returncode == 0

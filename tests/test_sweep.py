@@ -336,6 +336,24 @@ def test_workers_that_never_start_are_one_line_and_the_table_stays(tmp_path):
     assert [r["status"] for r in table(tmp_path / "res" / "sw" / "sweep.csv")] == ["pending", "pending"]
 
 
+@pytest.mark.slow
+def test_a_second_sweep_into_a_folder_in_use_is_refused(tmp_path):
+    path = make_sweep(tmp_path, grid={"particles.spacing": [0.2, 0.1, 0.05]}, set={"time.end": 0.5})
+    first = _sweep_process(tmp_path, path, "--serial")
+    try:
+        _rows_when(tmp_path / "res" / "sw" / "sweep.csv", lambda rows: len(rows) == 3)
+        res = CliRunner().invoke(app, ["sweep", str(path), "--results", str(tmp_path / "res"), "--serial", "-q"])
+        assert first.poll() is None, "the first sweep ended before the second started: make it longer"
+        lines = [line for line in res.output.splitlines() if line.strip()]
+        assert res.exit_code == 2 and len(lines) == 1, res.output
+        assert f"in use by another sphrun sweep (pid {first.pid})" in lines[0]
+        _, err = first.communicate(timeout=300)
+    finally:
+        first.kill()
+    assert first.returncode == 0, err
+    assert [r["status"] for r in table(tmp_path / "res" / "sw" / "sweep.csv")] == ["completed"] * 3
+
+
 def _write_rows(path, header, rows):
     path.write_text("\n".join([header, *rows]) + "\n")
 

@@ -98,6 +98,18 @@ def run_sweep(sweep: Sweep, results: str | Path = DEFAULT_RESULTS, *, serial: bo
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise SphrunError(f"{folder}: cannot create the sweep folder ({exc.strerror or exc})") from None
+    from ..runner import lock_folder
+
+    lock = lock_folder(folder, "sweep")  # a second sweep into this folder is refused in one line
+    try:
+        return _run_sweep_locked(sweep, folder, serial, workers, threads, scheduler, scheduler_file, rerun,
+                                 on_update, on_start, t0)
+    finally:
+        os.close(lock)
+
+
+def _run_sweep_locked(sweep, folder, serial, workers, threads, scheduler, scheduler_file, rerun, on_update,
+                      on_start, t0) -> SweepOutcome:
     table = Table(sweep, folder)
     reused = 0
     todo: list[int] = []
