@@ -221,13 +221,15 @@ def written_by_sphrun(path: Path) -> bool:
     """Is this output-named file one sphrun wrote (so --overwrite may replace it)?
 
     trajectory.h5: an HDF5 file whose H5MD creator is sphrun, or one too damaged to
-    open (a crashed run's); the XDMF sidecar: its grid is sphrun's; config.yaml:
+    open (a crashed run's), or an empty one (killed as it was created); the XDMF sidecar: its grid is sphrun's; config.yaml:
     it starts with :data:`CONFIG_HEADER` or is the config the run's trajectory
     holds; summary.json: a run summary's keys.  A user's file of the same name
     (a commented config, notes) is none of these."""
     name = path.name
     try:
         if name == "trajectory.h5":
+            if path.stat().st_size == 0:
+                return True  # killed as the file was created: nothing in it to lose
             with open(path, "rb") as fh:
                 if fh.read(8) != _HDF5_SIGNATURE:
                     return False

@@ -541,6 +541,16 @@ def test_overwrite_replaces_only_files_sphrun_wrote(tmp_path, name, text):
     assert (out / name).read_text() == text and sorted(p.name for p in out.iterdir()) == [name]
 
 
+def test_overwrite_replaces_an_empty_trajectory_left_by_a_kill_at_its_creation(tmp_path):
+    f = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.001))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "trajectory.h5").write_bytes(b"")
+    r = runner.invoke(app, ["run", str(f), "-o", str(out), "-q", "--overwrite"])
+    assert r.exit_code == 0, r.output
+    assert sphrun.load(out).status == "completed"
+
+
 def test_overwrite_replaces_an_earlier_run_including_an_older_unmarked_config(tmp_path):
     """A run's own files are replaced; a config.yaml written before it carried the
     header counts as sphrun's where it is the config its trajectory holds."""
