@@ -80,10 +80,12 @@ def _fail(what: str) -> None:
     raise ValueError(what)
 
 
-def check_layout(f: h5py.File) -> None:
+def check_layout(f: h5py.File, every_observable: bool = False) -> None:
     """ValueError (or KeyError) naming the first part of an open trajectory that is
     missing or does not agree with the rest: creator, box dimension, mass, every
-    field's frames and time, the observables, the config and terms."""
+    field's frames and time, the observables, the config and terms.  With
+    ``every_observable`` (to resume), each observable this sphrun writes must be
+    there; a reader takes what a file of an older sphrun has."""
     creator = f[H.CREATOR].attrs.get(H.NAME)
     if creator is None or text(creator, "h5md/creator name") != "sphrun":
         _fail(f"its H5MD creator is {creator!r}, not sphrun")
@@ -113,7 +115,7 @@ def check_layout(f: h5py.File) -> None:
         _fail(f"{H.BOX} sphrun_origin has shape {origin.shape}, not [{dim}]")
     obs = f[H.OBSERVABLES]
     missing = [name for name in [*L.OBS_NAMES.values(), H.MOMENTUM] if name != "time" and name not in obs]
-    if missing:
+    if missing and (every_observable or len(missing) == len(L.OBS_NAMES)):
         _fail(f"{H.OBSERVABLES} lacks {', '.join(missing)}")
     for name, g in obs.items():
         want = (dim,) if name == H.MOMENTUM else ()

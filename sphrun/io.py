@@ -103,7 +103,7 @@ def resumable(f: h5py.File, path: Path) -> tuple[dict[str, np.ndarray], dict[str
     if not (checkpoint.exists(f) and H.CHECKPOINT_CURRENT in f[H.CHECKPOINT].attrs):
         raise NoCheckpoint(f"{path}: cannot resume (no checkpoint: the run stopped before its first frame "
                            "was written; run it again with --overwrite)")
-    check_layout(f)
+    check_layout(f, every_observable=True)
     arrays, attrs = checkpoint.read(f)
     x = arrays.get("x")
     n, dim = int(f[H.MASS].shape[0]), int(f[H.BOX].attrs[H.BOX_DIMENSION])
