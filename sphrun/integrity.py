@@ -110,7 +110,7 @@ def check_layout(f: h5py.File, every_observable: bool = False) -> None:
     edges = f[H.EDGES][H.VALUE]
     if edges.shape[1:] != (dim,):
         _fail(f"{H.EDGES}/value has shape {edges.shape}, not [frames][{dim}]")
-    origin = np.asarray(f[H.BOX].attrs[H.BOX_ORIGIN])
+    origin = np.asarray(f[H.BOX].attrs.get(H.BOX_ORIGIN, np.zeros(dim)))  # older files: none
     if origin.shape != (dim,):
         _fail(f"{H.BOX} sphrun_origin has shape {origin.shape}, not [{dim}]")
     obs = f[H.OBSERVABLES]
