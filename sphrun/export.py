@@ -31,7 +31,7 @@ import numpy as np
 
 from . import h5layout as H
 from .errors import SphrunError
-from .integrity import check_layout, reading, text
+from .integrity import check_layout, open_for_reading, reading, text
 from .safe_yaml import parse as parse_yaml
 
 FORMATS = ("vtu", "vtkhdf", "csv")
@@ -45,7 +45,7 @@ class _Run:
         if not path.is_file():
             raise SphrunError(f"{run}: no trajectory.h5 here")
         self.path = path
-        with reading(path, "export"), h5py.File(path, "r", locking=False) as f:
+        with reading(path, "export"), open_for_reading(path) as f:
             check_layout(f)
             self.dim = int(f[H.BOX].attrs[H.BOX_DIMENSION])
             self.n = int(f[H.MASS].shape[0])
@@ -57,7 +57,7 @@ class _Run:
 
     def frames(self) -> Iterator[tuple[int, float, dict[str, np.ndarray]]]:
         """(index, time, {field: values}) per frame; position and velocity as [N][3]."""
-        with reading(self.path, "export"), h5py.File(self.path, "r", locking=False) as f:
+        with reading(self.path, "export"), open_for_reading(self.path) as f:
             for k, t in enumerate(self.time):
                 data = {}
                 for name in self.fields:

@@ -28,6 +28,8 @@ wrong numbers, as in any HDF5 file without filters.
 
 from __future__ import annotations
 
+import os
+import time
 import zlib
 from contextlib import contextmanager
 from pathlib import Path
@@ -65,6 +67,29 @@ def reading(path: str | Path, doing: str = "read") -> Iterator[None]:
     except DAMAGE as exc:
         raise DamagedTrajectory(f"{path}: cannot {doing}: the file is damaged or not a sphrun trajectory "
                                 f"({_why(exc)})") from None
+
+
+def open_for_reading(path: str | Path, tries: int = 40, wait: float = 0.05) -> h5py.File:
+    """``h5py.File(path, "r")`` without HDF5's file lock, for a file a run may be
+    writing.  HDF5 records a new end of file before the data that fills it is out,
+    so a reader can catch a running run's file looking cut short ("truncated
+    file"); where the file changes while it waits, the open is tried again (up to
+    ``tries`` times, ``wait`` s apart).  A file that does not change is damaged:
+    the error is raised at once."""
+    path = Path(path)
+    for attempt in range(tries):
+        try:
+            return h5py.File(path, "r", locking=False)
+        except OSError:
+            try:
+                before = os.stat(path)
+                time.sleep(wait)
+                after = os.stat(path)
+            except OSError:
+                raise
+            if attempt == tries - 1 or (before.st_size, before.st_mtime_ns) == (after.st_size, after.st_mtime_ns):
+                raise
+    raise AssertionError("unreachable")
 
 
 def text(value: Any, what: str) -> str:

@@ -36,7 +36,7 @@ from . import h5layout as H
 from . import layout as L
 from . import probes as P
 from .errors import OutputError
-from .integrity import check_layout, reading, text
+from .integrity import check_layout, open_for_reading, reading, text
 from .h5layout import UNITS  # noqa: F401 - the units of the stored quantities, also read from here
 from .xdmf import drop_frames_from, link_frame, write_xdmf, xdmf_text  # noqa: F401 - xdmf_text: also read from here
 
@@ -104,6 +104,7 @@ def resumable(f: h5py.File, path: Path) -> tuple[dict[str, np.ndarray], dict[str
         raise NoCheckpoint(f"{path}: cannot resume (no checkpoint: the run stopped before its first frame "
                            "was written; run it again with --overwrite)")
     check_layout(f, every_observable=True)
+    f.visititems(lambda name, obj: None)  # open every object once: damaged metadata shows now, not mid-run
     arrays, attrs = checkpoint.read(f)
     x = arrays.get("x")
     n, dim = int(f[H.MASS].shape[0]), int(f[H.BOX].attrs[H.BOX_DIMENSION])
@@ -496,7 +497,7 @@ def load(path: str | Path) -> Trajectory:
     path = Path(path)
     if path.is_dir():
         path = path / "trajectory.h5"
-    with reading(path), h5py.File(path, "r", locking=False) as f:
+    with reading(path), open_for_reading(path) as f:
         check_layout(f)
         pos = f[H.field(H.POSITION)]
         # a running run appends as this reads: take the frames and steps every series already holds

@@ -726,9 +726,13 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     except KeyboardInterrupt:
         status, reason = "interrupted", f"stopped by SIGINT at step {sim.step}"
         run_wall = _time.perf_counter() - t_run0
-    except OSError as exc:
-        _mark_failed(writer, exc, sim)
-        raise OutputError(f"{outdir}: writing failed at step {sim.step} ({exc.strerror or exc}); "
+    except (OSError, KeyError) as exc:
+        if isinstance(exc, KeyError) and not str(exc).startswith("'Unable to"):
+            _mark_failed(writer, exc, sim)
+            raise  # not h5py's: a defect, with its traceback
+        _mark_failed(writer, exc, sim)  # h5py's KeyError: an object of the file found damaged while writing
+        why = exc.strerror or exc if isinstance(exc, OSError) else exc.args[0]
+        raise OutputError(f"{outdir}: writing failed at step {sim.step} ({why}); "
                           f"the file is marked failed, resume it with `sphrun resume {outdir}`") from None
     except BaseException as exc:
         _mark_failed(writer, exc, sim)

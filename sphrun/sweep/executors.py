@@ -190,19 +190,20 @@ class _Interrupt:
     """While a sweep waits on its runs: Ctrl-C and SIGTERM become :class:`_Stopped`."""
 
     def __enter__(self):
-        self._old = None
+        self._old = {}
         self._defer = False
         self._pending = None
-        try:
-            self._old = signal.signal(signal.SIGTERM, self._term)
+        try:  # SIGINT too: a sweep started with SIGINT ignored (a background job) still stops on it,
+            for s in (signal.SIGINT, signal.SIGTERM):  # as a run does
+                self._old[s] = signal.signal(s, self._term)
         except ValueError:  # not the main thread
-            pass
+            self._old.clear()
         return self
 
     def _term(self, signum, frame):
         if self._defer:
             return self._hold(signum, frame)
-        raise _Stopped(signal.SIGTERM)
+        raise _Stopped(signum)
 
     def _hold(self, signum, frame):
         self._pending = signum
@@ -225,8 +226,8 @@ class _Interrupt:
             raise _Stopped(self._pending)
 
     def __exit__(self, kind, exc, tb):
-        if self._old is not None:
-            signal.signal(signal.SIGTERM, self._old)
+        for s, h in self._old.items():
+            signal.signal(s, h)
         if kind is KeyboardInterrupt:
             raise _Stopped(signal.SIGINT) from None
         return False
