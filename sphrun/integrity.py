@@ -52,9 +52,9 @@ class DamagedTrajectory(OutputError):
 
 
 def _why(exc: BaseException) -> str:
-    text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
-    text = text.replace("Unable to synchronously open ", "").replace("Unable to synchronously ", "")
-    return f"{type(exc).__name__}: {text}"[:300]
+    msg = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
+    msg = msg.replace("Unable to synchronously open ", "").replace("Unable to synchronously ", "")
+    return f"{type(exc).__name__}: {msg}"[:300]
 
 
 @contextmanager
@@ -81,15 +81,12 @@ def open_for_reading(path: str | Path, tries: int = 40, wait: float = 0.05) -> h
         try:
             return h5py.File(path, "r", locking=False)
         except OSError:
-            try:
-                before = os.stat(path)
-                time.sleep(wait)
-                after = os.stat(path)
-            except OSError:
-                raise
+            before = os.stat(path)  # (a file that went away: that OSError)
+            time.sleep(wait)
+            after = os.stat(path)
             if attempt == tries - 1 or (before.st_size, before.st_mtime_ns) == (after.st_size, after.st_mtime_ns):
                 raise
-    raise AssertionError("unreachable")
+    raise AssertionError("unreachable")  # the loop returns or raises
 
 
 def text(value: Any, what: str) -> str:
