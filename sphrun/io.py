@@ -321,16 +321,13 @@ class TrajectoryWriter:
     def reopen(cls, path: Path) -> "TrajectoryWriter":
         """Open an existing trajectory to continue it from its checkpoint: frames and
         observables written after the checkpoint are dropped, and so are probe
-        samples after the checkpoint's step (the step of its frame)."""
+        samples after the checkpoint's step (the step of its frame).  The caller has
+        found the file whole with :func:`resumable` first (``sphrun.runner.resume``
+        does, read-only), since this changes it."""
         self = cls.__new__(cls)
         self.path = Path(path)
         self.f = h5py.File(self.path, "r+", rdcc_nbytes=CHUNK_CACHE)
         f = self.f
-        try:  # nothing is changed in a file that does not hold together
-            self._checkpoint = resumable(f, path)
-        except BaseException:
-            f.close()
-            raise
         pos = f[H.field(H.POSITION)]
         self._step, self._time = pos[H.STEP], pos[H.TIME]
         self.fields = _field_names(f)
@@ -362,10 +359,6 @@ class TrajectoryWriter:
         for ds in self._probes.values():
             P.truncate(ds, last_step)
         return self
-
-    def read_checkpoint(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        """The committed checkpoint, as :meth:`reopen` read and checked it."""
-        return self._checkpoint
 
     def read_observables(self) -> np.ndarray:
         """The observables written so far, as rows in the engine's obs layout."""

@@ -41,7 +41,7 @@ from .engine import EngineSpec, bytes_per_particle
 from .simulation import Simulation, engine_spec, neighbour_list_entries
 from .errors import OutputError, SphrunError
 from .integrity import reading, text
-from .io import TrajectoryWriter, _s, resumable
+from .io import TrajectoryWriter, resumable
 from .safe_yaml import parse as parse_yaml
 from .probes import ProbeSampler, Schedule, check_probes
 from .scenes import build_particles, check_memory, count_particles
@@ -604,7 +604,7 @@ def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seco
         arrays, attrs = resumable(f, path)
         cfg_text = text(f[H.CONFIG][()], H.CONFIG)
         scene = parse_yaml(cfg_text)
-        completed = _s(f[H.PARAMETERS].attrs.get(H.STATUS)) == "completed"
+        completed = text(f[H.PARAMETERS].attrs.get(H.STATUS, ""), "the status") == "completed"
     source = str(run_dir / "config.yaml")
     if not ignore_config:
         _check_same_config(run_dir, cfg_text, expect_config)

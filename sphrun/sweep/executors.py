@@ -202,26 +202,18 @@ class _Interrupt:
 
     def _term(self, signum, frame):
         if self._defer:
-            return self._hold(signum, frame)
+            self._pending = signum
+            return
         raise _Stopped(signum)
-
-    def _hold(self, signum, frame):
-        self._pending = signum
 
     @contextmanager
     def deferred(self):
         """Within: SIGINT and SIGTERM are held until the block ends (then :class:`_Stopped`)."""
         self._defer = True
         try:
-            old_int = signal.signal(signal.SIGINT, self._hold)
-        except ValueError:  # not the main thread
-            old_int = None
-        try:
             yield
         finally:
             self._defer = False
-            if old_int is not None:
-                signal.signal(signal.SIGINT, old_int)
         if self._pending is not None:
             raise _Stopped(self._pending)
 
