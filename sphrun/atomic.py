@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import secrets
 from pathlib import Path
 
@@ -39,3 +40,16 @@ def replace_text(path: Path | str, text: str) -> None:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def stale_temporaries(folder: Path | str, names) -> list[Path]:
+    """The temporary files :func:`new_file` made for ``names`` in ``folder`` that a
+    killed process left behind (``.NAME.<12 hex digits>.tmp``, plain files only:
+    never a link, never a name a user would pick)."""
+    folder = Path(folder)
+    pattern = re.compile(r"\.(%s)\.[0-9a-f]{12}\.tmp" % "|".join(re.escape(n) for n in names))
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return []
+    return sorted(p for p in entries if pattern.fullmatch(p.name) and p.is_file() and not p.is_symlink())

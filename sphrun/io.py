@@ -21,7 +21,9 @@ steps; a resume drops those written after the checkpoint.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -31,6 +33,7 @@ from typing import Any, Optional, Sequence
 import h5py
 import numpy as np
 
+from . import atomic as A
 from . import checkpoint
 from . import h5layout as H
 from . import layout as L
@@ -130,7 +133,25 @@ class TrajectoryWriter:
         self.domain_lo = np.asarray(domain_lo, float)
         self.domain_hi = np.asarray(domain_hi, float)
         self.frames = 0
-        self.f = h5py.File(self.path, "w", libver=("earliest", "latest"), rdcc_nbytes=CHUNK_CACHE)
+        # built under a temporary name and renamed into place once flushed: a kill while
+        # HDF5 writes the first metadata leaves no half-made trajectory.h5, only a
+        # temporary file the next run in the folder removes (stale_temporaries)
+        fd, tmp = A.new_file(self.path.parent, f".{self.path.name}.", ".tmp")
+        os.close(fd)
+        try:
+            self.f = h5py.File(tmp, "w", libver=("earliest", "latest"), rdcc_nbytes=CHUNK_CACHE)
+            self._create(dim, mass, fields, config_text, terms, provenance, creator_version, periodic)
+            os.replace(tmp, self.path)
+        except BaseException:
+            if getattr(self, "f", None) is not None and self.f.id.valid:
+                self.f.close()
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+        self.xmf_path = self.path.with_suffix(".xdmf")
+        self._xdmf_at = -math.inf
+
+    def _create(self, dim, mass, fields, config_text, terms, provenance, creator_version, periodic) -> None:
         f = self.f
         h5 = f.create_group(H.H5MD)
         h5.attrs[H.VERSION] = np.array([1, 1], dtype=np.int32)
@@ -195,8 +216,6 @@ class TrajectoryWriter:
         self._pending_rows = 0
         self.set_status("running")
         self.f.flush()
-        self.xmf_path = self.path.with_suffix(".xdmf")
-        self._xdmf_at = -math.inf
 
     def _obs_group(self, name, shape):
         g = self.f.create_group(H.observable(name))

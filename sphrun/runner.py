@@ -36,6 +36,7 @@ from . import __version__
 from . import config as C
 from . import h5layout as H
 from . import layout as L
+from .atomic import stale_temporaries
 from .boundaries import Walls, build_walls
 from .engine import EngineSpec, bytes_per_particle
 from .simulation import Simulation, engine_spec, neighbour_list_entries
@@ -205,6 +206,8 @@ def prepare_outdir(outdir: Path, overwrite: bool) -> None:
         outdir.mkdir(parents=True, exist_ok=True)
         for f in existing:
             (outdir / f).unlink()
+        for stale in stale_temporaries(outdir, OUTPUT_FILES):  # a killed run's: never a user's name
+            stale.unlink()
         fd, probe = tempfile.mkstemp(prefix=".sphrun-write-test-", dir=outdir)  # a new file of its own
         os.close(fd)
         os.unlink(probe)

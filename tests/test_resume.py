@@ -297,3 +297,41 @@ def test_a_signal_in_the_engines_start_up_leaves_a_folder_every_command_reads(tm
     assert (good / "report.html").is_file()
     assert subprocess.run([*SPHRUN, "run", str(cfg_path), "-o", str(out), "-q", "--overwrite"], capture_output=True,
                           timeout=600).returncode == 0
+
+
+def test_a_kill_while_the_trajectory_is_created_leaves_no_half_made_file(tmp_path):
+    """SIGKILL while HDF5 writes the new trajectory's first metadata (the moment the
+    CI's random trials once hit: a file of 96 bytes whose superblock promised 2048):
+    the folder holds no trajectory.h5, resume says so in one line, and the next run
+    removes the temporary file the kill left, and only that (not a user's file of a
+    similar name)."""
+    from conftest import write_yaml
+
+    cfg_path = write_yaml(tmp_path / "s.yaml", scene(2, time__end=0.01))
+    out = tmp_path / "cut"
+    kill_inside = ("import os, signal, sys\n"
+                   "from sphrun import io\n"
+                   "create = io.TrajectoryWriter._create\n"
+                   "def killed(self, *a):\n"
+                   "    create(self, *a)\n"
+                   "    os.kill(os.getpid(), signal.SIGKILL)\n"
+                   "io.TrajectoryWriter._create = killed\n"
+                   "from sphrun.cli import main\n"
+                   f"sys.argv = ['sphrun', 'run', {str(cfg_path)!r}, '-o', {str(out)!r}, '-q']\n"
+                   "main()\n")
+    p = subprocess.run([sys.executable, "-c", kill_inside], capture_output=True, text=True, timeout=600)
+    assert p.returncode == -signal.SIGKILL, p.stderr
+    left = sorted(q.name for q in out.iterdir())
+    assert "trajectory.h5" not in left
+    assert [n for n in left if n.startswith(".trajectory.h5.") and n.endswith(".tmp")], left
+    p = subprocess.run([*SPHRUN, "resume", str(out), "-q"], capture_output=True, text=True, timeout=300)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert p.returncode == 2 and len(lines) == 1 and "no trajectory.h5" in lines[0], p.stderr
+    users = out / ".trajectory.h5.my-notes.tmp"
+    users.write_text("mine")
+    p = subprocess.run([*SPHRUN, "run", str(cfg_path), "-o", str(out), "-q", "--overwrite"], capture_output=True,
+                       text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    left = sorted(q.name for q in out.iterdir() if q.name.endswith(".tmp"))
+    assert left == [users.name] and users.read_text() == "mine"
+    assert sphrun.load(out).status == "completed"
