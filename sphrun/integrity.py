@@ -75,12 +75,15 @@ def open_for_reading(path: str | Path, tries: int = 40, wait: float = 0.05) -> h
     so a reader can catch a running run's file looking cut short ("truncated
     file"); where the file changes while it waits, the open is tried again (up to
     ``tries`` times, ``wait`` s apart).  A file that does not change is damaged:
-    the error is raised at once."""
+    the error is raised at once.  A file this process already holds open with
+    HDF5's lock is opened as that handle is (HDF5 refuses mixed lock flags)."""
     path = Path(path)
     for attempt in range(tries):
         try:
             return h5py.File(path, "r", locking=False)
-        except OSError:
+        except OSError as exc:
+            if "locking flag" in str(exc):  # this process holds the file open with HDF5's lock
+                return h5py.File(path, "r")  # (HDF5 shares one handle per file): open it as that one is
             before = os.stat(path)  # (a file that went away: that OSError)
             time.sleep(wait)
             after = os.stat(path)

@@ -120,6 +120,22 @@ def resumable(f: h5py.File, path: Path) -> tuple[dict[str, np.ndarray], dict[str
     return arrays, attrs
 
 
+def _status_attrs(f: h5py.File, status: str, reason: str, step: int, time: float, particles) -> None:
+    pa = f[H.PARAMETERS]
+    pa.attrs[H.STATUS] = status
+    pa.attrs[H.STATUS_REASON] = reason
+    pa.attrs[H.STATUS_STEP] = np.int64(step)
+    pa.attrs[H.STATUS_TIME] = float(time)
+    pa.attrs[H.STATUS_PARTICLES] = np.asarray(particles if particles is not None else [], np.int64)
+
+
+def write_status(path: Path, status: str, reason: str = "", step: int = -1, time: float = float("nan")) -> None:
+    """Set the status of a closed trajectory (a run stopped after its file was made,
+    before its writer was handed over: sphrun.runner)."""
+    with h5py.File(path, "r+") as f:
+        _status_attrs(f, status, reason, step, time, None)
+
+
 class TrajectoryWriter:
     """Incremental H5MD writer for one run."""
 
@@ -138,12 +154,13 @@ class TrajectoryWriter:
         # temporary file the next run in the folder removes (stale_temporaries)
         fd, tmp = A.new_file(self.path.parent, f".{self.path.name}.", ".tmp")
         os.close(fd)
+        self.f = None
         try:
             self.f = h5py.File(tmp, "w", libver=("earliest", "latest"), rdcc_nbytes=CHUNK_CACHE)
             self._create(dim, mass, fields, config_text, terms, provenance, creator_version, periodic)
             os.replace(tmp, self.path)
-        except BaseException:
-            if getattr(self, "f", None) is not None and self.f.id.valid:
+        except BaseException:  # (a signal may land after the rename: the file is then whole, closed here)
+            if self.f is not None and self.f.id.valid:
                 self.f.close()
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
@@ -394,12 +411,7 @@ class TrajectoryWriter:
     def set_status(self, status: str, reason: str = "", step: int = -1, time: float = float("nan"),
                    particles: Optional[np.ndarray] = None) -> None:
         self._write_pending()
-        pa = self.f[H.PARAMETERS]
-        pa.attrs[H.STATUS] = status
-        pa.attrs[H.STATUS_REASON] = reason
-        pa.attrs[H.STATUS_STEP] = np.int64(step)
-        pa.attrs[H.STATUS_TIME] = float(time)
-        pa.attrs[H.STATUS_PARTICLES] = np.asarray(particles if particles is not None else [], np.int64)
+        _status_attrs(self.f, status, reason, step, time, particles)
         self.f.flush()
 
     def set_summary(self, summary: dict[str, Any]) -> None:
@@ -427,6 +439,56 @@ class TrajectoryWriter:
 
 
 # ------------------------------------------------------------------------ reading
+class Frames:
+    """One field's frames in a trajectory file, read on demand: ``[frames][N](...)``.
+
+    ``frames[k]`` (negative k from the end) and ``frames[a:b]`` read just those
+    frames from the file, each access opening it afresh (without HDF5's lock, as
+    :func:`load`), so one frame of a 10^7-particle run costs one frame's memory;
+    ``np.asarray(frames)`` and any other index read every frame.  The frame count
+    is the one :func:`load` saw: frames a running run appends later are not
+    shown.  A read that finds the file damaged raises
+    :class:`sphrun.integrity.DamagedTrajectory`."""
+
+    def __init__(self, path: Path, name: str, shape: tuple[int, ...], dtype):
+        self.path, self.name = Path(path), name
+        self.shape, self.dtype = tuple(int(k) for k in shape), np.dtype(dtype)
+
+    ndim = property(lambda self: len(self.shape))
+    size = property(lambda self: int(np.prod(self.shape)))
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __repr__(self) -> str:
+        return f"Frames({str(self.path)!r}, {self.name!r}, shape={self.shape})"
+
+    def _read(self, first) -> np.ndarray:
+        with reading(self.path), open_for_reading(self.path) as f:
+            return f[self.name][first]
+
+    def __getitem__(self, key):
+        k0, rest = (key[0], key[1:]) if isinstance(key, tuple) and key else (key, ())
+        nf = self.shape[0]
+        if isinstance(k0, (int, np.integer)) and not isinstance(k0, bool):
+            k = int(k0) + (nf if int(k0) < 0 else 0)
+            if not 0 <= k < nf:
+                raise IndexError(f"frame {int(k0)} of {nf}")
+            return self._read(k)[rest] if rest else self._read(k)
+        if isinstance(k0, slice) and k0.indices(nf)[2] > 0:
+            start, stop, step = k0.indices(nf)
+            out = self._read(slice(start, stop, step)) if stop > start else np.empty((0, *self.shape[1:]), self.dtype)
+            return out[(slice(None), *rest)] if rest else out
+        return np.asarray(self)[key]
+
+    def astype(self, dtype) -> np.ndarray:
+        return np.asarray(self, dtype=dtype)
+
+    def __array__(self, dtype=None, copy=None):
+        out = self._read(slice(0, self.shape[0])) if self.shape[0] else np.empty(self.shape, self.dtype)
+        return out.astype(dtype, copy=False) if dtype is not None else out
+
+
 @dataclass
 class Trajectory:
     """A run read back from its trajectory file."""
@@ -436,7 +498,7 @@ class Trajectory:
     n: int
     step: np.ndarray
     time: np.ndarray
-    fields: dict[str, np.ndarray]      # name -> [frames][N](...)
+    fields: dict[str, "Frames"]        # name -> [frames][N](...), read on demand
     mass: np.ndarray
     observables: dict[str, np.ndarray]  # name -> per-step values (incl. "time", "step")
     config: str
@@ -464,19 +526,19 @@ class Trajectory:
         return int(self.parameters.get(H.FLUID_PARTICLES, self.n))
 
     @property
-    def position(self) -> np.ndarray:
+    def position(self) -> Frames:
         return self.fields["position"]
 
     @property
-    def velocity(self) -> np.ndarray:
+    def velocity(self) -> Frames:
         return self.fields["velocity"]
 
     @property
-    def density(self) -> np.ndarray:
+    def density(self) -> Frames:
         return self.fields["density"]
 
     @property
-    def pressure(self) -> np.ndarray:
+    def pressure(self) -> Frames:
         return self.fields["pressure"]
 
     @cached_property
@@ -500,7 +562,9 @@ def read_status(path: str | Path) -> str:
 
 
 def load(path: str | Path) -> Trajectory:
-    """Read a trajectory file (or a run folder holding ``trajectory.h5``).
+    """Read a trajectory file (or a run folder holding ``trajectory.h5``): its
+    metadata, observables and mass now, its fields' frames on demand
+    (:class:`Frames`: ``tr.position[-1]`` reads the last frame's positions only).
 
     Readers open without HDF5's file lock (``locking=False``), so ``info`` and
     ``report`` read a run that is still writing (it flushes after each frame);
@@ -515,7 +579,10 @@ def load(path: str | Path) -> Trajectory:
         # a running run appends as this reads: take the frames and steps every series already holds
         nf = min([pos[H.STEP].shape[0], pos[H.TIME].shape[0]]
                  + [f[H.field(name)][H.VALUE].shape[0] for name in _field_names(f)])
-        fields = {name: f[H.field(name)][H.VALUE][:nf] for name in _field_names(f)}
+        fields = {}
+        for name in _field_names(f):
+            ds = f[H.field(name)][H.VALUE]
+            fields[name] = Frames(path, ds.name, (nf, *ds.shape[1:]), ds.dtype)
         step, time = _series_clock(f)
         no = min([step.shape[0], time.shape[0]] + [g[H.VALUE].shape[0] for g in f[H.OBSERVABLES].values()])
         obs = {name: g[H.VALUE][:no] for name, g in f[H.OBSERVABLES].items()}

@@ -42,7 +42,7 @@ from .engine import EngineSpec, bytes_per_particle
 from .simulation import Simulation, engine_spec, neighbour_list_entries
 from .errors import OutputError, SphrunError
 from .integrity import reading, text
-from .io import TrajectoryWriter, resumable
+from .io import TrajectoryWriter, resumable, write_status
 from .safe_yaml import parse as parse_yaml
 from .probes import ProbeSampler, Schedule, check_probes
 from .scenes import build_particles, check_memory, count_particles
@@ -321,20 +321,36 @@ class _StartSignals:
 
     def __enter__(self):
         self._old = {}
+        self.pending = None
         try:
             for s in (signal.SIGINT, signal.SIGTERM):
                 self._old[s] = signal.signal(s, self._raise)
         except ValueError:  # not in the main thread
             self._old.clear()
+        self._hook = sys.unraisablehook
+        sys.unraisablehook = self._unraisable
         return self
 
-    @staticmethod
-    def _raise(signum, frame):
+    def _raise(self, signum, frame):
+        self.pending = signum
         raise _Signalled(signum)
+
+    def _unraisable(self, what) -> None:
+        # raised inside a __del__ or a weakref callback (numba's and llvmlite's objects are
+        # freed all through the engine's load), where Python prints the exception and drops
+        # it: kept quiet here, and raised again by check()
+        if not isinstance(what.exc_value, _Signalled):
+            self._hook(what)
+
+    def check(self) -> None:
+        """Raise the signal whose exception Python dropped (see _unraisable)."""
+        if self.pending is not None:
+            raise _Signalled(self.pending)
 
     def __exit__(self, *exc):
         for s, h in self._old.items():
             signal.signal(s, h)
+        sys.unraisablehook = self._hook
         return False
 
 
@@ -461,7 +477,7 @@ def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progr
     cfg_text = C.dump_config(cfg)
     (outdir / "config.yaml").write_text(CONFIG_HEADER + cfg_text)
 
-    with _StartSignals():
+    with _StartSignals() as start_signals:
         try:
             sim = Simulation(cfg, particles, walls=walls, source=source)
             writer = TrajectoryWriter(
@@ -471,6 +487,7 @@ def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progr
                 provenance={**provenance(cfg, config_path), "fluid_particles": particles.fluid},
                 creator_version=__version__, periodic=cfg.domain.periodic,
             )
+            start_signals.check()
         except (OverflowError, ZeroDivisionError) as exc:
             raise SphrunError(f"{source}: scene parameters overflow float64 ({exc}); check the magnitudes of "
                               "particles.spacing, material and physics values") from None
@@ -478,9 +495,14 @@ def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progr
             signum = _start_stop(exc)
             if signum is None:
                 raise
-            (outdir / "trajectory.h5").unlink(missing_ok=True)  # half created: nothing in it yet
-            raise StoppedAtStart(f"{outdir}: stopped by {signal.Signals(signum).name} while the run was set "
-                                 "up, before any frame; run it again (--overwrite)", signum) from None
+            name = signal.Signals(signum).name
+            if (outdir / "trajectory.h5").exists():  # made whole (renamed into place) just before the signal
+                reason = f"stopped by {name} during the engine's start-up, before the first frame"
+                write_status(outdir / "trajectory.h5", "interrupted", reason, 0, 0.0)
+                raise StoppedAtStart(f"{outdir}: {reason}; nothing to resume: run it again with --overwrite",
+                                     signum) from None
+            raise StoppedAtStart(f"{outdir}: stopped by {name} while the run was set up, before any frame; "
+                                 "run it again (--overwrite)", signum) from None
         if on_start is not None:
             on_start(sim)
         try:
@@ -490,6 +512,7 @@ def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progr
             compile_time = _time.perf_counter() - t0
             writer.append_observables(0, rep.obs)
             _sample_probes(writer, sim, sampler, list(range(len(cfg.probes))))  # t = 0
+            start_signals.check()
             _frame_with_checkpoint(writer, sim)
         except OSError as exc:
             _mark_failed(writer, exc, sim)
@@ -617,12 +640,13 @@ def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seco
     # at its end but not marked completed (killed between the last checkpoint and the final
     # status): the run loop below ends at once and writes the status and summary
     governor = ThreadGovernor(cfg.run.threads)
-    with _StartSignals():
+    with _StartSignals() as start_signals:
         try:
             sim = Simulation(cfg, build_particles(cfg, source), source=source)
             t0 = _time.perf_counter()
             sim.initialize()
             compile_time = _time.perf_counter() - t0
+            start_signals.check()
         except BaseException as exc:
             signum = _start_stop(exc)
             if signum is None:

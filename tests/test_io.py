@@ -238,3 +238,39 @@ def test_an_independent_h5md_reader_reads_the_file(run2d):
         assert np.allclose(edges.value[0], np.asarray(cfg.domain.hi) - np.asarray(cfg.domain.lo))
         ek = pyh5md.element(f["observables"], "kinetic_energy")
         assert np.array_equal(ek.value[...], tr.observables["kinetic_energy"]) and ek.value.attrs["unit"] == b"J"
+
+
+def test_load_reads_frames_on_demand_as_numpy_indexes_them(run2d, tmp_path):
+    """sphrun.load's fields are read from the file when indexed: any frame, from
+    the end, a slice, a frame's particle and a mask give what numpy gives on the
+    whole array; out of range is IndexError; a frame changed on disk after load is
+    read as it is now (nothing was held in memory); a file cut short after load is
+    one DamagedTrajectory line when a frame is read."""
+    import shutil
+
+    from sphrun.integrity import DamagedTrajectory
+    from sphrun.io import Frames
+
+    _, _, out = run2d
+    run = tmp_path / "run"
+    shutil.copytree(out, run)
+    tr = sphrun.load(run)
+    with h5py.File(run / "trajectory.h5", "r") as f:
+        whole = {name: f[f"particles/fluid/{name}/value"][...] for name in tr.fields}
+    for name, frames in tr.fields.items():
+        assert isinstance(frames, Frames) and frames.shape == whole[name].shape and len(frames) == len(tr.time)
+        assert np.array_equal(np.asarray(frames), whole[name])
+        for key in (0, 2, -1, -len(frames), slice(1, 3), slice(None, None, 2), slice(-2, None), slice(3, 1),
+                    (-1, 5), (slice(None), 0), np.array([True, False, True, False, True]), [4, 0]):
+            assert np.array_equal(frames[key], whole[name][key]), (name, key)
+        for bad in (len(frames), -len(frames) - 1):
+            with pytest.raises(IndexError):
+                frames[bad]
+    assert np.array_equal(tr.position[:, 0, 1], whole["position"][:, 0, 1])
+    with h5py.File(run / "trajectory.h5", "r+") as f:
+        f["particles/fluid/density/value"][1] = 7.0
+    assert np.all(tr.density[1] == 7.0) and np.array_equal(tr.density[2], whole["density"][2])
+    data = (run / "trajectory.h5").read_bytes()
+    (run / "trajectory.h5").write_bytes(data[: len(data) // 3])
+    with pytest.raises(DamagedTrajectory, match=r"trajectory\.h5: cannot read: the file is damaged"):
+        tr.position[-1]

@@ -335,3 +335,27 @@ def test_a_kill_while_the_trajectory_is_created_leaves_no_half_made_file(tmp_pat
     left = sorted(q.name for q in out.iterdir() if q.name.endswith(".tmp"))
     assert left == [users.name] and users.read_text() == "mine"
     assert sphrun.load(out).status == "completed"
+
+
+def test_a_start_up_signal_python_drops_in_a_finaliser_is_raised_after_it(capsys):
+    """A signal whose handler runs inside a __del__ (numba and llvmlite free objects
+    all through the engine's load): Python would print the exception with a
+    traceback and drop it, and the run would go on as if never signalled.  The
+    start-up guard keeps it quiet and raises it at its next check."""
+    import os
+    import time
+
+    from sphrun.runner import _Signalled, _StartSignals
+
+    class Finaliser:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # the handler runs here, inside __del__
+
+    with _StartSignals() as guard:
+        Finaliser()  # freed at once: the signal lands in its __del__
+        went_on = True
+        with pytest.raises(_Signalled, match="SIGINT"):
+            guard.check()
+    assert went_on and "Traceback" not in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
