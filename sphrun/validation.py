@@ -484,6 +484,112 @@ def gresho_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     return path
 
 
+# ---------------------------------------------------------- Kelvin-Helmholtz
+KH_DIR = Path(__file__).resolve().parent / "reference" / "kelvin_helmholtz_mcnally2012"
+#: the reference column of the grid code's curves (the finest grid) and the window of the metric
+KH_REFERENCE, KH_WINDOW = "nx256", (0.0, 2.0)
+#: the case's tolerance at 64 x 64 particles and where it comes from
+KH_TOLERANCE = 0.190
+KH_TOLERANCE_SOURCE = ("PySPH 1.0b2's best scheme on the same 64 x 64 lattice and metric "
+                       "(benchmarks/pysph_kelvin_helmholtz.py): PSPH 0.190; TSPH 0.209, ADKE 0.447, CRKSPH 0.586, "
+                       "GSPH 0.637, MPM 0.693 (the grid code itself on 64^2 cells: 0.058)")
+
+
+def kh_mode_amplitude(x, y, vy, vol) -> float:
+    """The amplitude of the seeded mode (McNally, Lyra & Passy 2012, eq. 10-13)
+    in a unit box: with d(y) = exp(-4 pi |y - 1/4|) below y = 1/2 and
+    exp(-4 pi |(1 - y) - 1/4|) above it,
+
+        s = sum_i v_y,i V_i d(y_i) sin(4 pi x_i),   c = (the same with cos),
+        M = 2 sqrt((s / sum_i V_i d(y_i))^2 + (c / sum_i V_i d(y_i))^2),
+
+    each element weighted by its volume V_i (m_i / rho_i for a particle, the
+    area of a grid cell; McNally et al. weight a particle by h_i^2, the same up
+    to a constant where h follows the density).  v_y = A sin(4 pi x) gives M = A."""
+    x, y, vy, vol = (np.asarray(a, dtype=float) for a in (x, y, vy, vol))
+    yy = np.where(y < 0.5, y, 1.0 - y)
+    w = vol * np.exp(-4.0 * np.pi * np.abs(yy - 0.25))
+    s = np.sum(vy * w * np.sin(4.0 * np.pi * x))
+    c = np.sum(vy * w * np.cos(4.0 * np.pi * x))
+    return float(2.0 * math.hypot(s, c) / np.sum(w))
+
+
+def kh_history(tr: Trajectory, cfg: C.SceneConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(time, mode amplitude) at each frame, positions taken into the unit box."""
+    lo = np.asarray(cfg.domain.lo, float)
+    size = np.asarray(cfg.domain.hi, float) - lo
+    amp = []
+    for k in range(len(tr.time)):
+        u = np.mod((tr.position[k] - lo) / size, 1.0)
+        amp.append(kh_mode_amplitude(u[:, 0], u[:, 1], tr.velocity[k][:, 1], tr.mass / tr.density[k]))
+    return np.asarray(tr.time, float), np.asarray(amp)
+
+
+@functools.lru_cache(maxsize=1)
+def kh_references() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The grid code's mode amplitude over time, one curve per grid (column
+    ``nx64`` ... of ``pyro2_fv4_mode_amplitude.csv``)."""
+    data = np.genfromtxt(KH_DIR / "pyro2_fv4_mode_amplitude.csv", delimiter=",", names=True)
+    return {name: (data["time"], data[name]) for name in data.dtype.names if name != "time"}
+
+
+def _kh_relative_error(t, amp, ref) -> float:
+    sel = (t >= KH_WINDOW[0] - 1e-9) & (t <= KH_WINDOW[1] + 1e-9)
+    exact = np.interp(t[sel], *ref)
+    return float(np.mean(np.abs(amp[sel] - exact) / exact))
+
+
+def kelvin_helmholtz_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
+    """Mean relative error of the mode amplitude against the grid code's finest
+    run, over the frames with t in KH_WINDOW; also the amplitude at t = 1, 1.5
+    and 2 beside the reference's, the same error of the grid code's runs on
+    coarser grids (the accuracy of a fourth-order grid code on as many
+    elements), the relative energy drift and the least thermal energy."""
+    t, amp = kh_history(tr, cfg)
+    refs = kh_references()
+    ref = refs[KH_REFERENCE]
+    err = _kh_relative_error(t, amp, ref)
+    obs = tr.observables
+    etot = obs["thermal_energy"] + obs["kinetic_energy"]
+    d = {"time": float(t[-1]),
+         "amplitude": {f"{x:g}": {"sim": float(np.interp(x, t, amp)), "reference": float(np.interp(x, *ref))}
+                       for x in (1.0, 1.5, 2.0) if x <= t[-1] + 1e-9},
+         "grid_code_error": {name: _kh_relative_error(*curve, ref) for name, curve in refs.items()
+                             if name != KH_REFERENCE},
+         "energy_drift": float((etot[-1] - etot[0]) / etot[0])}
+    if "internal_energy" in tr.fields:
+        d["min_internal_energy"] = float(np.min(tr.fields["internal_energy"]))
+    if t[-1] < KH_WINDOW[1] - 1e-9:
+        d["fails"] = [f"the run ends at t = {t[-1]:.3g}, before the window's end {KH_WINDOW[1]:g}"]
+    return err, d
+
+
+def kelvin_helmholtz_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
+    plt = pyplot()
+    err, det = kelvin_helmholtz_error(tr, cfg)
+    t, amp = kh_history(tr, cfg)
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.4))
+    for (name, (rt, ra)), shade in zip(sorted(kh_references().items(), key=lambda kv: int(kv[0][2:])),
+                                       ("0.75", "0.5", "0.0")):
+        axs[0].plot(rt, ra, "-", color=shade, lw=1, label=f"grid code (pyro2 fv4), {name[2:]}$^2$ cells")
+    axs[0].plot(t, amp, "o-", ms=3, color="tab:red", label=f"sphrun, {tr.n} particles (error {err:.3f})")
+    axs[0].set_yscale("log")
+    axs[0].set_xlabel("t")
+    axs[0].set_ylabel("mode amplitude (McNally et al. 2012)")
+    axs[0].legend(fontsize=8)
+    lo = np.asarray(cfg.domain.lo, float)
+    size = np.asarray(cfg.domain.hi, float) - lo
+    u = np.mod((tr.position[-1] - lo) / size, 1.0) * size + lo
+    sc = axs[1].scatter(u[:, 0], u[:, 1], c=tr.density[-1], s=2.0, cmap="viridis")
+    axs[1].set_aspect("equal")
+    axs[1].set_title(f"density at t = {t[-1]:.3g}")
+    fig.colorbar(sc, ax=axs[1])
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 # --------------------------------------------------------------- Taylor-Green
 def _tg_rate(cfg: C.SceneConfig) -> float:
     nu = cfg.physics.viscosity.nu if cfg.physics.viscosity is not None else 0.0
@@ -905,6 +1011,10 @@ CASES: dict[str, Case] = {c.name: c for c in (
     Case("gresho", "mean |v_phi - v_exact| over r < 0.5 at t = 1", GRESHO_TOLERANCE,
          GRESHO_SOURCE, gresho_error, gresho_figure, spacings=(0.02, 0.01, 0.005),
          reference="Gresho-Chan vortex (steady)"),
+    Case("kelvin_helmholtz", "mean relative error of the mode amplitude, t in [0, 2]", KH_TOLERANCE,
+         KH_TOLERANCE_SOURCE, kelvin_helmholtz_error, kelvin_helmholtz_figure,
+         spacings=(1.0 / 32.0, 1.0 / 64.0, 1.0 / 128.0),
+         reference="grid code (pyro2, fourth-order finite volume, 256^2 cells)"),
     Case("sedov_3d", "relative error of the shock radius", 0.02,
          "as the 2D case, at 30^3 particles; also the spherically averaged peak density at least 80 % of "
          "(gamma+1)/(gamma-1)", sedov_error, sedov_figure,

@@ -196,12 +196,12 @@ def test_shipped_configs_are_found_by_name_outside_the_source_tree(tmp_path):
     assert lines[0] == str(site / "sphrun" / "__init__.py")
     assert lines[1:] == [
         "True",
-        "ballistic blast_tube dam_break dam_break_pressure gresho hydrostatic_tank sedov_2d sedov_3d sod sod_equal_mass "
-        "taylor_green wall_shock",
+        "ballistic blast_tube dam_break dam_break_pressure gresho hydrostatic_tank kelvin_helmholtz sedov_2d "
+        "sedov_3d sod sod_equal_mass taylor_green wall_shock",
         "funnel_pivot funnel_steady funnel_upward gravity_drop stability_10 stability_100 stability_1000 "
         "stability_500",
-        "ballistic blast_tube dam_break dam_break_pressure gresho hydrostatic_tank sedov_2d sedov_3d sod sod_equal_mass "
-        "taylor_green wall_shock",
+        "ballistic blast_tube dam_break dam_break_pressure gresho hydrostatic_tank kelvin_helmholtz sedov_2d "
+        "sedov_3d sod sod_equal_mass taylor_green wall_shock",
         "True",
         "stability_10 stability_100 gravity_drop funnel_steady funnel stability_500 stability_1000 "
         "funnel_upward funnel_pivot",

@@ -306,3 +306,39 @@ def test_gresho_vortex_error_falls_with_resolution_and_the_switch_stays_low_in_s
         assert d["alpha_max_after_0.1"] < 0.1
         assert abs(d["energy_drift"]) < 1e-4
         assert d["min_internal_energy"] > 0.0
+
+
+def test_kh_mode_amplitude_reads_the_seeded_mode_and_nothing_else():
+    """McNally et al.'s amplitude on a 64 x 64 lattice of cell centres: v_y = A
+    sin(4 pi x + phase) gives A at any phase (the discrete sums of sin^2 and
+    sin cos over the lattice are exact), to 1e-12; the mode 2 pi x, 8 pi x or a
+    uniform v_y gives 0, and the volume weights do not matter where v_y does not
+    depend on y."""
+    s = (np.arange(64) + 0.5) / 64.0
+    x, y = (a.ravel() for a in np.meshgrid(s, s, indexing="ij"))
+    vol = np.full(x.size, 1.0 / 64 ** 2)
+    for amp, phase in ((0.01, 0.0), (0.2, 0.7), (3.0, math.pi / 2)):
+        assert V.kh_mode_amplitude(x, y, amp * np.sin(4 * np.pi * x + phase), vol) == pytest.approx(amp, rel=1e-12)
+    heavy = np.where(np.abs(y - 0.5) < 0.25, 2.0, 1.0) * vol
+    assert V.kh_mode_amplitude(x, y, 0.01 * np.sin(4 * np.pi * x), heavy) == pytest.approx(0.01, rel=1e-12)
+    for other in (np.sin(2 * np.pi * x), np.cos(8 * np.pi * x), np.ones_like(x)):
+        assert V.kh_mode_amplitude(x, y, other, vol) < 1e-12
+
+
+@pytest.mark.slow
+def test_kelvin_helmholtz_mode_grows_as_the_grid_codes_and_nearer_it_with_resolution(tmp_path):
+    """McNally et al.'s smooth Kelvin-Helmholtz set-up at 32 x 32 and 64 x 64
+    particles to t = 2: the seeded mode grows from 0.01 (at least ten times by
+    t = 2 at 64 x 64), its mean relative error against the grid code's 256^2 run
+    is within the case's tolerance at 64 x 64 (PySPH's best scheme on the same
+    lattice) and falls with resolution; energy kept to 1e-4 of the total (the
+    periodic box has no walls), the thermal energy positive."""
+    ms = [V.run_case("kelvin_helmholtz", tmp_path / f"k{k}", {"particles.spacing": dx})
+          for k, dx in enumerate((1.0 / 32.0, 1.0 / 64.0))]
+    assert all(m.status == "completed" for m in ms)
+    assert ms[1].error <= V.CASES["kelvin_helmholtz"].tolerance
+    assert ms[1].error < ms[0].error
+    assert ms[1].details["amplitude"]["2"]["sim"] > 0.1
+    for m in ms:
+        assert abs(m.details["energy_drift"]) < 1e-4
+        assert m.details["min_internal_energy"] > 0.0
