@@ -354,11 +354,22 @@ class _StartSignals:
         return False
 
 
-def _start_stop(exc: BaseException) -> Optional[int]:
-    """The signal number of a stop during start-up (None for any other exception)."""
-    if isinstance(exc, _Signalled):
-        return exc.signum
-    return signal.SIGINT if isinstance(exc, KeyboardInterrupt) else None
+def _start_stop(exc: BaseException, guard: Optional[_StartSignals] = None) -> Optional[int]:
+    """The signal number of a stop during start-up (None for any other exception).
+
+    The signal's exception may come wrapped: raised inside a callback from compiled
+    code (numba unpickling the engine's constants), it surfaces as a SystemError
+    whose cause it is.  Any exception after a signal ``guard`` saw counts as it."""
+    seen = exc
+    for _ in range(16):
+        if isinstance(seen, _Signalled):
+            return seen.signum
+        if isinstance(seen, KeyboardInterrupt):
+            return signal.SIGINT
+        seen = seen.__cause__ or seen.__context__
+        if seen is None:
+            break
+    return guard.pending if guard is not None else None
 
 
 class ObsTally:
@@ -492,7 +503,7 @@ def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progr
             raise SphrunError(f"{source}: scene parameters overflow float64 ({exc}); check the magnitudes of "
                               "particles.spacing, material and physics values") from None
         except BaseException as exc:
-            signum = _start_stop(exc)
+            signum = _start_stop(exc, start_signals)
             if signum is None:
                 raise
             name = signal.Signals(signum).name
@@ -518,7 +529,7 @@ def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progr
             _mark_failed(writer, exc, sim)
             raise OutputError(f"{outdir}: writing failed ({exc.strerror or exc})") from None
         except BaseException as exc:
-            signum = _start_stop(exc)
+            signum = _start_stop(exc, start_signals)
             if signum is None:
                 _mark_failed(writer, exc, sim)
                 raise
@@ -648,7 +659,7 @@ def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seco
             compile_time = _time.perf_counter() - t0
             start_signals.check()
         except BaseException as exc:
-            signum = _start_stop(exc)
+            signum = _start_stop(exc, start_signals)
             if signum is None:
                 raise
             raise StoppedAtStart(f"{run_dir}: resume stopped by {signal.Signals(signum).name} during the "

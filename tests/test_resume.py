@@ -359,3 +359,23 @@ def test_a_start_up_signal_python_drops_in_a_finaliser_is_raised_after_it(capsys
             guard.check()
     assert went_on and "Traceback" not in capsys.readouterr().err
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_start_up_signal_wrapped_by_compiled_code_is_still_the_signal():
+    """Raised inside a callback from compiled code (numba unpickling the engine's
+    constants as the signal lands), the signal's exception surfaces as the cause of
+    a SystemError ("returned a result with an exception set"): it is still a stop
+    by that signal, as is any error once the start-up guard has seen a signal."""
+    from sphrun.runner import _Signalled, _StartSignals, _start_stop
+
+    try:
+        try:
+            raise _Signalled(signal.SIGTERM)
+        except _Signalled as inner:
+            raise SystemError("CPUDispatcher returned a result with an exception set") from inner
+    except SystemError as exc:
+        assert _start_stop(exc) == signal.SIGTERM
+    assert _start_stop(ValueError("a bad scene")) is None
+    with _StartSignals() as guard:
+        guard.pending = signal.SIGINT
+        assert _start_stop(ValueError("after the signal"), guard) == signal.SIGINT
