@@ -6,8 +6,7 @@ what ``sphrun.load`` did before its fields were lazy).
 A trajectory of N particles in 2D with F frames (position, velocity, density,
 pressure) is written with sphrun's own writer (no simulation: random values),
 then each reader runs in a fresh process, which reports its wall time and the
-growth of its peak resident memory (``ru_maxrss``) over the interpreter with
-sphrun imported.
+growth of its resident memory (psutil) while it holds what it read.
 
     python benchmarks/load_frame.py [--particles 10000000] [--frames 5] [--dir /tmp]
 
@@ -33,16 +32,16 @@ READERS = {
 }
 
 CHILD = """
-import json, resource, sys, time
-import numpy as np
+import json, sys, time
+import numpy as np, psutil
 import sphrun, sphrun.io
 RUN, N = sys.argv[1], int(sys.argv[2])
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+me = psutil.Process()
+base = me.memory_info().rss
 t0 = time.perf_counter()
 {code}
 wall = time.perf_counter() - t0
-print(json.dumps({{"wall_s": wall,
-                  "peak_rss_growth_mib": (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) / 1024}}))
+print(json.dumps({{"wall_s": wall, "rss_growth_mib": (me.memory_info().rss - base) / 2**20}}))
 """
 
 
@@ -78,7 +77,7 @@ def main() -> None:
             p = subprocess.run([sys.executable, "-c", CHILD.format(code=code), str(run), str(args.particles)],
                                capture_output=True, text=True, check=True)
             r = json.loads(p.stdout.splitlines()[-1])
-            print(f"  {label:50s} {r['wall_s']:7.2f} s   peak memory +{r['peak_rss_growth_mib']:8.0f} MiB")
+            print(f"  {label:50s} {r['wall_s']:7.2f} s   resident memory +{r['rss_growth_mib']:8.0f} MiB")
 
 
 if __name__ == "__main__":
