@@ -352,13 +352,14 @@ def test_a_start_up_signal_python_drops_in_a_finaliser_is_raised_after_it(capsys
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.05)  # the handler runs here, inside __del__
 
+    before = signal.getsignal(signal.SIGINT)  # (ignored where the suite runs as a background job)
     with _StartSignals() as guard:
         Finaliser()  # freed at once: the signal lands in its __del__
         went_on = True
         with pytest.raises(_Signalled, match="SIGINT"):
             guard.check()
     assert went_on and "Traceback" not in capsys.readouterr().err
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_a_start_up_signal_wrapped_by_compiled_code_is_still_the_signal():
