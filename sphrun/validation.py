@@ -566,8 +566,8 @@ def kelvin_helmholtz_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, d
 
 def kelvin_helmholtz_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     plt = pyplot()
-    err, det = kelvin_helmholtz_error(tr, cfg)
-    t, amp = kh_history(tr, cfg)
+    t, amp = kh_history(tr, cfg)  # every frame read once; the error from it as kelvin_helmholtz_error's
+    err = _kh_relative_error(t, amp, kh_references()[KH_REFERENCE])
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.4))
     for (name, (rt, ra)), shade in zip(sorted(kh_references().items(), key=lambda kv: int(kv[0][2:])),
                                        ("0.75", "0.5", "0.0")):
