@@ -22,6 +22,7 @@ try:  # Ctrl-C while the CLI starts (these imports take about a second): a clean
     from .errors import SphrunError
     from .loading import load_config
     from .safe_yaml import YamlRefused, parse as parse_yaml
+    from .shipped import shipped_configs
 except KeyboardInterrupt:
     sys.exit(130)
 
@@ -492,9 +493,8 @@ def stability(
 
 @app.command()
 def validate(
-    cases: List[str] = typer.Argument(None, help="cases to run (default: all): sod_equal_mass, "
-                                                 "blast_tube, sedov_2d, sedov_3d, gresho, sod, taylor_green, hydrostatic_tank, "
-                                                 "dam_break, dam_break_pressure, ballistic"),
+    cases: List[str] = typer.Argument(None, help="cases to run (default: all): "
+                                                 + ", ".join(shipped_configs("validation"))),
     results: Path = typer.Option(Path("results/validation"), "--results", help="output root"),
     convergence: bool = typer.Option(False, "--convergence", help="also run each case's resolution "
                                                                   "ladder and fit the observed order"),

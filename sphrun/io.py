@@ -442,9 +442,13 @@ class TrajectoryWriter:
 class Frames:
     """One field's frames in a trajectory file, read on demand: ``[frames][N](...)``.
 
-    ``frames[k]`` (negative k from the end) and ``frames[a:b]`` read just those
-    frames from the file, each access opening it afresh (without HDF5's lock, as
-    :func:`load`), so one frame of a 10^7-particle run costs one frame's memory;
+    ``frames[k]`` (negative k from the end), ``frames[a:b]`` and a list of
+    frames read just those frames from the file, each access opening it afresh
+    (without HDF5's lock, as :func:`load`), so one frame of a 10^7-particle run
+    costs one frame's memory.  Integers and slices of step 1 past the frame
+    axis read just those values; a strided one (``frames[ks, ::100]``, every
+    100th particle) reads one frame at a time and keeps what it picks, so
+    thinned frames cost what they keep.
     ``np.asarray(frames)`` and any other index read every frame.  The frame count
     is the one :func:`load` saw: frames a running run appends later are not
     shown.  A read that finds the file damaged raises
@@ -463,9 +467,35 @@ class Frames:
     def __repr__(self) -> str:
         return f"Frames({str(self.path)!r}, {self.name!r}, shape={self.shape})"
 
-    def _read(self, first) -> np.ndarray:
+    def _read(self, sel) -> np.ndarray:
         with reading(self.path), open_for_reading(self.path) as f:
-            return f[self.name][first]
+            return f[self.name][sel]
+
+    def _contiguous(self, rest: tuple):
+        """``rest`` (the index past the frame axis) as a selection HDF5 reads in
+        one piece (integers, and slices of step 1, made non-negative), else None.
+        A strided slice is not passed on: HDF5 reads it 10-100 times slower than
+        the whole frame, which numpy then strides."""
+        if len(rest) > len(self.shape) - 1:
+            return None
+        out = []
+        for r, n in zip(rest, self.shape[1:]):
+            if isinstance(r, (int, np.integer)) and not isinstance(r, bool) and -n <= int(r) < n:
+                out.append(int(r) % n)
+            elif isinstance(r, slice) and r.indices(n)[2] == 1 and r.indices(n)[1] > r.indices(n)[0]:
+                out.append(slice(*r.indices(n)[:2]))
+            else:
+                return None
+        return tuple(out)
+
+    def _frame(self, k: int, rest: tuple) -> np.ndarray:
+        sel = self._contiguous(rest)
+        if sel is not None:
+            return self._read((k, *sel))
+        if not rest:
+            return self._read(k)
+        picked = self._read(k)[rest]
+        return picked.copy() if picked.base is not None else picked  # not a view holding the whole frame
 
     def __getitem__(self, key):
         k0, rest = (key[0], key[1:]) if isinstance(key, tuple) and key else (key, ())
@@ -474,11 +504,20 @@ class Frames:
             k = int(k0) + (nf if int(k0) < 0 else 0)
             if not 0 <= k < nf:
                 raise IndexError(f"frame {int(k0)} of {nf}")
-            return self._read(k)[rest] if rest else self._read(k)
+            return self._frame(k, rest)
         if isinstance(k0, slice) and k0.indices(nf)[2] > 0:
             start, stop, step = k0.indices(nf)
-            out = self._read(slice(start, stop, step)) if stop > start else np.empty((0, *self.shape[1:]), self.dtype)
-            return out[(slice(None), *rest)] if rest else out
+            if stop <= start:
+                out = np.empty((0, *self.shape[1:]), self.dtype)
+                return out[(slice(None), *rest)] if rest else out
+            sel = self._contiguous(rest) if rest else ()
+            if sel is not None:
+                return self._read((slice(start, stop, step), *sel))
+            return np.stack([self._frame(k, rest) for k in range(start, stop, step)])
+        idx = np.asarray(k0) if isinstance(k0, (list, np.ndarray)) else None
+        if idx is not None and idx.ndim == 1 and idx.dtype.kind in "iu" and idx.size:
+            # a list of frames (a player's thinned frames): one at a time, each subsampled as it is read
+            return np.stack([self[(int(k), *rest)] for k in idx])
         return np.asarray(self)[key]
 
     def astype(self, dtype) -> np.ndarray:

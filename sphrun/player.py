@@ -39,12 +39,12 @@ def player_data(tr: Trajectory, cfg) -> dict:
     frames = np.unique(np.linspace(0, nf - 1, min(nf, MAX_FRAMES)).round().astype(int))
     stride = max(1, -(-tr.n // MAX_POINTS))
     pick = np.arange(0, tr.n, stride)
-    pos = tr.position[frames][:, pick]
+    pos = tr.position[frames, ::stride]  # read frame by frame, every stride-th particle
     pos = np.concatenate([pos, np.zeros((*pos.shape[:2], 3 - tr.dim))], axis=2)
-    fields = {"speed": np.linalg.norm(tr.velocity[frames][:, pick], axis=2)}
+    fields = {"speed": np.linalg.norm(tr.velocity[frames, ::stride], axis=2)}
     for name, v in tr.fields.items():
         if name not in ("position", "velocity") and v.ndim == 2:
-            fields[name] = v[frames][:, pick]
+            fields[name] = v[frames, ::stride]
     from .report import _box_edges, container_box
 
     fluid = pick < tr.fluid

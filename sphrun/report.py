@@ -79,18 +79,50 @@ def container_box(cfg: C.SceneConfig) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(cfg.domain.lo, float), np.asarray(cfg.domain.hi, float)
 
 
-def inside_counts(tr: Trajectory, cfg: C.SceneConfig) -> np.ndarray:
+#: the most particles a figure draws: a larger run is drawn every k-th particle (the
+#: figure says so); its metrics still look at every particle of every frame
+MAX_PLOT_POINTS = 200_000
+
+
+@dataclass
+class FrameScan:
+    """What the metrics need from every particle of every frame, read one frame at
+    a time (a 10^6-particle run's frames need not fit in memory)."""
+
+    inside: np.ndarray  # [frames] particles inside the container
+    finite: bool        # every field of every frame finite
+
+
+def scan_frames(tr: Trajectory, cfg: C.SceneConfig) -> FrameScan:
     lo, hi = container_box(cfg)
     tol = 1e-9 * float(np.max(hi - lo))
-    x = tr.position
-    return np.all((x >= lo - tol) & (x <= hi + tol), axis=2).sum(axis=1)
+    inside = np.zeros(len(tr.time), dtype=np.int64)
+    finite = True
+    for k in range(len(tr.time)):
+        x = tr.position[k]
+        inside[k] = int(np.count_nonzero(np.all((x >= lo - tol) & (x <= hi + tol), axis=1)))
+        finite = finite and bool(np.all(np.isfinite(x)))
+        for name, v in tr.fields.items():
+            if finite and name != "position":
+                finite = bool(np.all(np.isfinite(v[k])))
+    return FrameScan(inside, finite)
 
 
-def metrics(tr: Trajectory, cfg: Optional[C.SceneConfig] = None) -> RunMetrics:
+def inside_counts(tr: Trajectory, cfg: C.SceneConfig) -> np.ndarray:
+    """Particles inside the container, per frame."""
+    return scan_frames(tr, cfg).inside
+
+
+def plot_stride(n: int) -> int:
+    """Every how many particles a figure draws (1 up to :data:`MAX_PLOT_POINTS`)."""
+    return max(1, -(-int(n) // MAX_PLOT_POINTS))
+
+
+def metrics(tr: Trajectory, cfg: Optional[C.SceneConfig] = None, scan: Optional[FrameScan] = None) -> RunMetrics:
     cfg = cfg or tr.scene()
     ob = tr.observables
-    finite = bool(all(np.all(np.isfinite(v)) for v in tr.fields.values()))
-    inside = inside_counts(tr, cfg)
+    scan = scan or scan_frames(tr, cfg)
+    finite, inside = scan.finite, scan.inside
     max_cfl = float(np.max(ob["cfl"])) if len(ob["cfl"]) else 0.0
     drift = energy_drift(ob["kinetic_energy"], ob["thermal_energy"], ob["potential_energy"])[0]
     rdev = float(np.max(ob["max_density_deviation"]))
@@ -211,22 +243,24 @@ def _first_line(text: str, width: int = 110) -> str:
     return line if len(line) <= width else line[: width - 3] + "..."
 
 
-def _view(tr: Trajectory, cfg: C.SceneConfig, ks: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """Axis limits: the particles of the frames shown and the container, padded by
-    5 %, within the domain (a dam break's 8 m domain around 2 m of water shows the water)."""
+def _view(tr: Trajectory, cfg: C.SceneConfig, ks: list[int], stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Axis limits: the particles of the frames shown (every ``stride``-th) and the
+    container, padded by 5 %, within the domain (a dam break's 8 m domain around
+    2 m of water shows the water)."""
     lo_c, hi_c = container_box(cfg)
-    x = np.concatenate([tr.position[k] for k in ks])
+    x = np.concatenate([tr.position[k, ::stride] for k in ks])
     lo = np.minimum(np.min(x, axis=0), lo_c)
     hi = np.maximum(np.max(x, axis=0), hi_c)
     pad = 0.05 * np.maximum(hi - lo, 1e-12)
     return (np.maximum(lo - pad, np.asarray(cfg.domain.lo)), np.minimum(hi + pad, np.asarray(cfg.domain.hi)))
 
 
-def _colours(tr: Trajectory, values: np.ndarray) -> np.ndarray:
-    """Scatter colours: fluid particles by ``values`` (NaN for boundary particles,
-    which the colour map's 'bad' colour, grey, draws)."""
+def _colours(tr: Trajectory, values: np.ndarray, stride: int = 1) -> np.ndarray:
+    """Scatter colours: fluid particles by ``values`` (of every ``stride``-th
+    particle; NaN for boundary particles, which the colour map's 'bad' colour,
+    grey, draws)."""
     v = np.array(values, dtype=float)
-    v[tr.fluid:] = np.nan
+    v[-(-tr.fluid // stride):] = np.nan
     return v
 
 
@@ -239,9 +273,9 @@ def _frames_to_show(tr: Trajectory) -> list[int]:
 COLOURS = {"speed": "speed |u| [m/s]", "pressure": "pressure [Pa]", "density": "density [kg/m^3]"}
 
 
-def colour_values(tr: Trajectory, colour: str) -> np.ndarray:
-    """Per frame and particle, the value a snapshot is coloured by ([F][N])."""
-    return np.linalg.norm(tr.velocity, axis=2) if colour == "speed" else tr.fields[colour]
+def colour_values(tr: Trajectory, colour: str, k: int, stride: int = 1) -> np.ndarray:
+    """The value frame ``k``'s snapshot is coloured by, for every ``stride``-th particle ([N / stride])."""
+    return np.linalg.norm(tr.velocity[k, ::stride], axis=1) if colour == "speed" else tr.fields[colour][k, ::stride]
 
 
 def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path, colour: str = "speed") -> Path:
@@ -249,16 +283,19 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path, colour: str 
     over the fluid only (boundary particles grey)."""
     walls = build_walls(cfg, str(tr.path))
     ks = _frames_to_show(tr)
-    values = colour_values(tr, colour)
-    fluid = values[:, : tr.fluid] if tr.fluid else values
+    d = cfg.dimension
+    stride = plot_stride(tr.n) if d > 1 else 1
+    values = {k: colour_values(tr, colour, k, stride) for k in ks}
+    nfluid = -(-tr.fluid // stride)
+    fluid = np.concatenate([v[:nfluid] if tr.fluid else v for v in values.values()])
     if colour == "speed":
         vmin, vmax = 0.0, float(np.nanmax(fluid))
     else:  # the 1st to 99th percentile: an impact's pressure spike would wash out the rest
         vmin, vmax = (float(v) for v in np.nanpercentile(fluid, [1.0, 99.0]))
     vmax = vmax if vmax > vmin else vmin + 1.0
-    d = cfg.dimension
-    lo, hi = _view(tr, cfg, ks)
-    speed = np.array([_colours(tr, s) for s in values])
+    lo, hi = _view(tr, cfg, ks, stride)
+    speed = {k: _colours(tr, v, stride) for k, v in values.items()}
+    drawn = -(-tr.n // stride)
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.55")  # boundary particles grey
     if d == 3:
         lo_c, hi_c = container_box(cfg)
@@ -267,9 +304,9 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path, colour: str 
         fig.subplots_adjust(wspace=0.35, left=0.05, right=0.85)
         for c, k in enumerate(ks):
             ax = fig.add_subplot(2, len(ks), c + 1, projection="3d")
-            x = tr.position[k]
+            x = tr.position[k, ::stride]
             sc = ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=speed[k], cmap=cmap, vmin=vmin, vmax=vmax,
-                            s=max(1.0, 2000.0 / tr.n ** 0.8), depthshade=False, plotnonfinite=True)
+                            s=max(1.0, 2000.0 / drawn ** 0.8), depthshade=False, plotnonfinite=True)
             _draw_geometry_3d(ax, cfg, walls)
             ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[1], hi[1]), ax.set_zlim(lo[2], hi[2])
             ax.set_box_aspect(hi - lo)
@@ -279,7 +316,7 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path, colour: str 
             ax.set_title(f"t = {tr.time[k]:.3g} s (frame {k})")
             ax2 = fig.add_subplot(2, len(ks), len(ks) + c + 1)
             ax2.scatter(x[:, 0], x[:, 2], c=speed[k], cmap=cmap, vmin=vmin, vmax=vmax,
-                        s=max(1.0, 2000.0 / tr.n ** 0.8), plotnonfinite=True)
+                        s=max(1.0, 2000.0 / drawn ** 0.8), plotnonfinite=True)
             _draw_section_3d(ax2, cfg, walls, y_mid)
             ax2.set_xlim(lo[0], hi[0]), ax2.set_ylim(lo[2], hi[2]), ax2.set_aspect("equal")
             ax2.set_xlabel("x [m]"), ax2.set_ylabel("z [m]")
@@ -288,9 +325,9 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path, colour: str 
         fig, axs = plt.subplots(1, len(ks), figsize=(4.5 * len(ks), 4.5), squeeze=False)
         for c, k in enumerate(ks):
             ax = axs[0, c]
-            x = tr.position[k]
+            x = tr.position[k, ::stride]
             sc = ax.scatter(x[:, 0], x[:, 1], c=speed[k], cmap=cmap, vmin=vmin, vmax=vmax,
-                            s=max(1.0, 3000.0 / tr.n ** 0.8), plotnonfinite=True)
+                            s=max(1.0, 3000.0 / drawn ** 0.8), plotnonfinite=True)
             _draw_geometry_2d(ax, cfg, walls)
             ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[1], hi[1]), ax.set_aspect("equal")
             ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_title(f"t = {tr.time[k]:.3g} s")
@@ -312,13 +349,15 @@ def snapshot_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path, colour: str 
                      label=COLOURS[colour] + ("" if colour == "speed" else " (1st-99th percentile)")
                      + ("; grey: boundary particles" if tr.fluid < tr.n else ""))
     end = "" if tr.time[-1] >= cfg.time.end * (1 - 1e-9) else f" at t = {tr.time[-1]:.3g} of {cfg.time.end:g} s"
-    fig.suptitle(f"{cfg.name} ({tr.status}{end}): {_first_line(cfg.description) or 'snapshots'}", fontsize=10)
+    thinned = f"; 1 in {stride} of {tr.n:,} particles drawn" if stride > 1 else ""
+    fig.suptitle(f"{cfg.name} ({tr.status}{end}): {_first_line(cfg.description) or 'snapshots'}{thinned}",
+                 fontsize=10)
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
 
-def timeseries_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
+def timeseries_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path, inside: Optional[np.ndarray] = None) -> Path:
     ob = tr.observables
     t = ob["time"]
     fig, axs = plt.subplots(3, 2, figsize=(12, 10))
@@ -347,7 +386,7 @@ def timeseries_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     ax.set_xlabel("t [s]"), ax.set_ylabel("dt [s]"), ax.set_title("time step, by limiting criterion")
     ax.legend(markerscale=5)
     ax = axs[2, 0]
-    inside = inside_counts(tr, cfg)
+    inside = inside_counts(tr, cfg) if inside is None else inside
     ax.plot(tr.time, inside, "o-", ms=3, label="inside the container")
     ax.plot(tr.time, tr.n - inside, "s-", ms=3, label="escaped")
     ax.set_xlabel("t [s]"), ax.set_ylabel("particles"), ax.set_title("particles inside / escaped"), ax.legend()
@@ -406,12 +445,11 @@ def animation(tr: Trajectory, cfg: C.SceneConfig, path: Path, fps: int = 10) -> 
     walls = build_walls(cfg, str(tr.path))
     d = cfg.dimension
     lo, hi = np.asarray(cfg.domain.lo), np.asarray(cfg.domain.hi)
-    speed = np.linalg.norm(tr.velocity, axis=2)
     fig, ax = plt.subplots(figsize=(6, 5))
     if d == 1:
         (line,) = ax.plot(tr.position[0][:, 0], tr.density[0], ".")
         ax.set_xlabel("x [m]"), ax.set_ylabel("density [kg/m^3]")
-        ax.set_ylim(0, 1.1 * float(np.max(tr.density)))
+        ax.set_ylim(0, 1.1 * max(float(np.max(tr.density[k])) for k in range(len(tr.time))))
 
         def update(k):
             line.set_data(tr.position[k][:, 0], tr.density[k])
@@ -419,16 +457,20 @@ def animation(tr: Trajectory, cfg: C.SceneConfig, path: Path, fps: int = 10) -> 
             return (line,)
     else:
         b = 2 if d == 3 else 1
-        sc = ax.scatter(tr.position[0][:, 0], tr.position[0][:, b], c=speed[0], vmin=0,
-                        vmax=float(np.max(speed)) or 1.0, s=max(1.0, 2000.0 / tr.n ** 0.8))
+        stride = plot_stride(tr.n)
+        speed = lambda k: np.linalg.norm(tr.velocity[k, ::stride], axis=1)  # noqa: E731
+        vmax = max(float(np.max(speed(k))) for k in range(len(tr.time)))
+        x0 = tr.position[0, ::stride]
+        sc = ax.scatter(x0[:, 0], x0[:, b], c=speed(0), vmin=0, vmax=vmax or 1.0,
+                        s=max(1.0, 2000.0 / x0.shape[0] ** 0.8))
         _draw_geometry_2d(ax, cfg, walls, axes=(0, b))
         ax.set_xlim(lo[0], hi[0]), ax.set_ylim(lo[b], hi[b]), ax.set_aspect("equal")
         ax.set_xlabel("x [m]"), ax.set_ylabel(("y" if d == 2 else "z") + " [m]")
         fig.colorbar(sc, label="speed |u| [m/s]")
 
         def update(k):
-            sc.set_offsets(tr.position[k][:, [0, b]])
-            sc.set_array(speed[k])
+            sc.set_offsets(tr.position[k, ::stride][:, [0, b]])
+            sc.set_array(speed(k))
             ax.set_title(f"{cfg.name}, t = {tr.time[k]:.3g} s")
             return (sc,)
     anim = FuncAnimation(fig, update, frames=len(tr.time), blit=False)
@@ -488,9 +530,10 @@ def report_run(run_dir: str | Path, animate: bool = False, colour: str = "speed"
         raise SphrunError(f"{run_dir}: no frame written (status {tr.status}"
                           + (f": {tr.status_reason}" if tr.status_reason else "") + ")")
     cfg = tr.scene()
-    m = metrics(tr, cfg)
+    scan = scan_frames(tr, cfg)
+    m = metrics(tr, cfg, scan)
     snap = snapshot_figure(tr, cfg, run_dir / "snapshots.png", colour)
-    ts = timeseries_figure(tr, cfg, run_dir / "timeseries.png")
+    ts = timeseries_figure(tr, cfg, run_dir / "timeseries.png", scan.inside)
     pf = probes_figure(tr, cfg, run_dir / "probes.png")
     files = [snap, ts] + ([pf] if pf else [])
     gif = None

@@ -243,8 +243,8 @@ def test_an_independent_h5md_reader_reads_the_file(run2d):
 def test_load_reads_frames_on_demand_as_numpy_indexes_them(run2d, tmp_path):
     """sphrun.load's fields are read from the file when indexed: any frame, from
     the end, a slice, a frame's particle and a mask give what numpy gives on the
-    whole array; out of range is IndexError; a frame changed on disk after load is
-    read as it is now (nothing was held in memory); a file cut short after load is
+    whole array (a list of frames, particles by stride); out of range is
+    IndexError; a frame changed on disk after load is read as it is now (nothing was held in memory); a file cut short after load is
     one DamagedTrajectory line when a frame is read."""
     import shutil
 
@@ -261,7 +261,9 @@ def test_load_reads_frames_on_demand_as_numpy_indexes_them(run2d, tmp_path):
         assert isinstance(frames, Frames) and frames.shape == whole[name].shape and len(frames) == len(tr.time)
         assert np.array_equal(np.asarray(frames), whole[name])
         for key in (0, 2, -1, -len(frames), slice(1, 3), slice(None, None, 2), slice(-2, None), slice(3, 1),
-                    (-1, 5), (slice(None), 0), np.array([True, False, True, False, True]), [4, 0]):
+                    (-1, 5), (slice(None), 0), np.array([True, False, True, False, True]), [4, 0],
+                    (1, slice(None, None, 3)), ([3, 1], slice(2, None, 4)), (slice(0, 4, 2), slice(5, 1)),
+                    (2, -1), (np.array([2, -1]), slice(-5, None))):
             assert np.array_equal(frames[key], whole[name][key]), (name, key)
         for bad in (len(frames), -len(frames) - 1):
             with pytest.raises(IndexError):

@@ -188,11 +188,50 @@ def test_snapshots_colour_by_the_field_asked_for(tmp_path):
     data = scene(2, physics={"gravity": [0.0, -9.81]}, time__end=0.01, output__frames=2)
     sphrun.run(cfg_of(data), tmp_path / "r")
     tr = sphrun.load(tmp_path / "r")
-    assert np.array_equal(colour_values(tr, "density"), tr.density)
-    assert np.allclose(colour_values(tr, "speed"), np.linalg.norm(tr.velocity, axis=2))
+    for k in range(len(tr.time)):
+        assert np.array_equal(colour_values(tr, "density", k), tr.density[k])
+        assert np.array_equal(colour_values(tr, "density", k, 3), tr.density[k][::3])
+        assert np.allclose(colour_values(tr, "speed", k), np.linalg.norm(tr.velocity[k], axis=1))
     cmd = [sys.executable, "-m", "sphrun.cli", "report", str(tmp_path / "r"), "--colour"]
     p = subprocess.run(cmd + ["density"], capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     p = subprocess.run(cmd + ["vorticity"], capture_output=True, text=True, timeout=600)
     assert p.returncode == 2 and "--colour vorticity: unknown (valid: speed, pressure, density)" in p.stderr
     assert "Traceback" not in p.stderr
+
+
+def test_a_large_run_is_drawn_thinned_and_measured_whole(tmp_path, monkeypatch):
+    """Above MAX_PLOT_POINTS particles the figures draw every k-th particle (boundary
+    particles among them still grey) and say so, while the metrics count every
+    particle of every frame: escaped particles and a NaN in one frame are seen
+    whatever the stride skips."""
+    import h5py
+    import numpy as np
+
+    import sphrun.report as R
+    from conftest import funnel_scene
+
+    data = funnel_scene(frames=3)
+    data["boundaries"].append({"kind": "box", "lo": [-0.5, -0.5], "hi": [1.5, 2.0]})
+    sphrun.run(cfg_of(data), tmp_path / "r")
+    tr = sphrun.load(tmp_path / "r")
+    n, fluid = tr.n, tr.fluid
+    assert 0 < fluid < n
+    with h5py.File(tmp_path / "r" / "trajectory.h5", "r+") as f:
+        pos = f["particles/fluid/position/value"]
+        pos[-1, 1] = [5.0, 5.0]          # one particle out of the box in the last frame, not a multiple of 3
+        f["particles/fluid/density/value"][1, 4] = np.nan
+    monkeypatch.setattr(R, "MAX_PLOT_POINTS", -(-n // 3))
+    assert R.plot_stride(n) == 3
+    values = R.colour_values(tr, "density", 0, 3)
+    colours = R._colours(tr, values, 3)
+    picked = np.arange(0, n, 3)
+    assert np.array_equal(np.isnan(colours), picked >= fluid)
+    scan = R.scan_frames(tr, tr.scene())
+    assert not scan.finite and list(scan.inside) == [n, n, n, n - 1]
+    rep = report_run(tmp_path / "r")
+    assert rep.metrics.escaped == 1 and not rep.metrics.finite and not rep.metrics.stable
+    captured = []
+    monkeypatch.setattr(R.plt.Figure, "suptitle", lambda self, t, **k: captured.append(t))
+    R.snapshot_figure(tr, tr.scene(), tmp_path / "s.png")
+    assert f"1 in 3 of {n:,} particles drawn" in captured[-1]

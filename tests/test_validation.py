@@ -211,6 +211,22 @@ def test_validate_cli_unknown_case(tmp_path):
     assert "unknown validation case 'nosuch'" in r.output
 
 
+def test_every_validation_config_is_a_case_the_help_lists():
+    """Each shipped configs/validation/<case>.yaml is a case of `sphrun validate`,
+    and `validate --help` names every case."""
+    from typer.testing import CliRunner
+
+    from sphrun.cli import app
+    from sphrun.shipped import shipped_configs
+
+    assert set(shipped_configs("validation")) == set(V.CASES)
+    r = CliRunner().invoke(app, ["validate", "--help"], terminal_width=400)
+    assert r.exit_code == 0
+    text = " ".join(r.output.split())
+    missing = [name for name in V.CASES if name not in text]
+    assert not missing, missing
+
+
 # ------------------------------------------------------- adaptive smoothing length
 def test_adaptive_h_on_a_lattice_equals_fixed_h():
     """h_i = hdx (m_i/rho_i)^(1/D) is the fixed h on a uniform lattice, so the first
