@@ -214,7 +214,8 @@ def _summary(r) -> None:
         f"[bold]status[/]        [{colour}]{r.status}[/]" + (f"  ({r.reason})" if r.reason else ""),
         f"particles     {r.particles:,}   mean neighbours {r.mean_neighbours:.1f}",
         f"steps         {r.steps:,}   simulated time {r.time:.6g} s",
-        f"wall time     {r.wall_time:.2f} s   ({_engine_note(r)})",
+        f"wall time     {r.wall_time:.2f} s   ({_engine_note(r)}; frames and checkpoints written in "
+        f"{r.output_time:.2f} s, {100 * r.output_time / max(r.wall_time, 1e-9):.1f} %)",
         f"speed         {r.particle_steps_per_second:,.0f} particle-steps/s" + _threads_note(r.threads),
         f"max CFL       {r.max_cfl:.3g}  (u_max dt / dx, bound {r.cfl_bound:g})",
         "dt limits     " + ", ".join(f"{k} {v}" for k, v in r.limit_counts.items()),

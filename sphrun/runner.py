@@ -90,6 +90,7 @@ class RunResult:
     failed_time: Optional[float] = None
     failed_particles: list[int] = field(default_factory=list)
     compile_time: float = 0.0   # wall time of engine set-up and the first rate evaluation
+    output_time: float = 0.0    # wall time spent writing frames, checkpoints and observables while stepping
     engine_cached: bool = True  # the scene's engine was in the cache (else compile_time includes compiling it)
     warnings: list[str] = field(default_factory=list)
     probes: dict[str, int] = field(default_factory=dict)  # samples of each probe in the file
@@ -429,6 +430,19 @@ def check_room(writer: TrajectoryWriter, state_bytes: int, sim: Simulation) -> N
                        f"frames so far intact: free space and `sphrun resume {folder}`")
 
 
+class _Stopwatch:
+    """``with watch:`` adds the block's wall time to ``watch.seconds``."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+
+    def __enter__(self) -> None:
+        self._t0 = _time.perf_counter()
+
+    def __exit__(self, *exc) -> None:
+        self.seconds += _time.perf_counter() - self._t0
+
+
 def _frame_with_checkpoint(writer: TrajectoryWriter, sim: Simulation) -> None:
     """A frame and the checkpoint that goes with it (valid once both are flushed),
     after checking the disk has room for them (:func:`check_room`)."""
@@ -702,6 +716,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
     max_cfl = float(obs_before[:, L.O_CFL].max())
     step0 = sim.step
     schedule = Schedule(sampler.specs if sampler is not None else [], sim.time)
+    output = _Stopwatch()
     t_run0 = _time.perf_counter()
     try:
         with _StopFlag() as stop:
@@ -730,7 +745,8 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
                 if rep.steps:
                     per_step = elapsed / rep.steps
                     chunk = int(max(1, min(sim.obs.shape[0], chunk_seconds / max(per_step, 1e-9))))
-                writer.append_observables(sim.step - rep.steps + 1, rep.obs)
+                with output:
+                    writer.append_observables(sim.step - rep.steps + 1, rep.obs)
                 tally.add(rep.obs)
                 if rep.steps:
                     max_cfl = max(max_cfl, float(rep.obs[:, L.O_CFL].max()))
@@ -743,11 +759,13 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
                         reason += f" (CFL {rep.obs[-1, L.O_CFL]:.3g} > {cfg.checks.cfl_max:g})"
                     failed = {"step": sim.step, "time": sim.time, "particles": [pid] if pid >= 0 else []}
                     if good_step > int(writer._step[-1]):
-                        writer.write_frame(good_step, good_time, good)  # last good state
+                        with output:
+                            writer.write_frame(good_step, good_time, good)  # last good state
                     break
                 _sample_probes(writer, sim, sampler, schedule.due(sim.time))  # before the checkpoint
                 if sim.time >= frame_times[fi] * (1 - 1e-12):
-                    _frame_with_checkpoint(writer, sim)
+                    with output:
+                        _frame_with_checkpoint(writer, sim)
                     if fi == len(frame_times) - 1:
                         status = "completed"
                 if on_progress is not None:
@@ -759,7 +777,8 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
                     reason = f"stopped by {signal.Signals(stop.signum).name} at step {sim.step}, t = {sim.time:.6g} s"
                     signum = stop.signum
                     if sim.step > int(writer._step[-1]):
-                        _frame_with_checkpoint(writer, sim)
+                        with output:
+                            _frame_with_checkpoint(writer, sim)
         run_wall = _time.perf_counter() - t_run0
     except KeyboardInterrupt:
         status, reason = "interrupted", f"stopped by SIGINT at step {sim.step}"
@@ -800,7 +819,7 @@ def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_bef
         mean_neighbours=tally.neighbours / tally.rows,
         limit_counts={L.LIMIT_NAMES[k]: int(c) for k, c in enumerate(counts) if c},
         failed_step=failed["step"], failed_time=failed["time"], failed_particles=failed["particles"],
-        compile_time=compile_time, engine_cached=sim.engine_cached, warnings=warnings,
+        compile_time=compile_time, output_time=output.seconds, engine_cached=sim.engine_cached, warnings=warnings,
         probes=writer.probe_counts(), threads=governor.summary(),
     )
     writer.set_status(status, reason, failed["step"] if failed["step"] is not None else sim.step,

@@ -1,5 +1,7 @@
 """The command line: exit codes, output folders, summaries, interruption, shipped configs."""
 
+import json
+import os
 import signal
 import subprocess
 import sys
@@ -91,8 +93,6 @@ def test_version_and_help_read_like_a_cli():
 def test_a_batch_job_sees_progress_lines(tmp_path, tiny):
     """stderr redirected (a cluster job, nohup, CI): plain progress lines, at the
     set-up stage and every SPHRUN_PROGRESS_SECONDS, instead of nothing until the end."""
-    import os
-
     env = {**os.environ, "SPHRUN_PROGRESS_SECONDS": "0"}
     p = subprocess.run([*SPHRUN, "run", str(tiny), "-o", str(tmp_path / "b")], capture_output=True, text=True,
                        timeout=600, env=env)
@@ -104,6 +104,9 @@ def test_a_batch_job_sees_progress_lines(tmp_path, tiny):
     assert len(steps) >= 2 and steps[-1].startswith("test  100.0%")
     assert "\x1b" not in p.stderr  # no terminal control codes in a log
     assert "engine loaded from the cache" in p.stdout or "compiling the engine for this scene" in p.stdout
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert 0 < summary["output_time"] < summary["wall_time"]  # the frames' writing, part of the wall time
+    assert f"frames and checkpoints written in {summary['output_time']:.2f} s" in p.stdout
 
 
 def test_info_and_check(tmp_path, tiny):
