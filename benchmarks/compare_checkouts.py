@@ -35,10 +35,11 @@ for dim, n, st in [(2, 100000, 30), (3, 100000, 8)]:
             sc = B.block_scene(dim, n)
             if mv:
                 sc["particles"]["blocks"][0]["fields"] = {"velocity": [f"4.5 * {'yz'[dim-2]}"] + ["0"] * (dim - 1)}
+        sc["time"]["end"] = 1e3  # dt above the engine's floor (1e-12 of the end time), in any checkout
         cfg = parse_config(sc)
         sim = Simulation(cfg, build_particles(cfg))
         out.append(f"{dim}D{'m' if mv else ' '} {best(sim, st, 6) / sim.n * 1e6:.3f}")
-cfg = load_config(Path(sys.argv[1]) / "configs/paper/stability_1000.yaml", {"time.end": 1e9})
+cfg = load_config(Path(sys.argv[1]) / "configs/paper/stability_1000.yaml", {"time.end": 1e3})
 sim = Simulation(cfg, build_particles(cfg))
 out.append(f"st1000 {1 / best(sim, 300, 6):.0f}/s")
 print(sys.argv[2], " | ".join(out), flush=True)

@@ -24,44 +24,43 @@ from sphrun.paper import configs_dir
 from sphrun.scenes import build_particles
 
 
+#: the parts a list rebuild adds to a step (bin is part of sort)
+REBUILD = ("bin (serial)", "sort", "list build")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dim", type=int, default=2)
     ap.add_argument("--particles", type=int, default=100_000)
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--cell-size", default="auto")
+    ap.add_argument("--moving", action="store_true", help="the sheared block (the list is rebuilt)")
     ap.add_argument("--stability-1000", action="store_true", help="the paper's 1000-particle 3D stability run")
     a = ap.parse_args()
     if a.stability_1000:
         cfg = load_config(configs_dir() / "paper" / "stability_1000.yaml",
-                          {"time.end": 1e9, "run.cell_size": a.cell_size})
+                          {"time.end": 1e3, "run.cell_size": a.cell_size})
     else:
-        cfg = parse_config(B.block_scene(a.dim, a.particles, cell_size=a.cell_size))
+        cfg = parse_config(B.block_scene(a.dim, a.particles, cell_size=a.cell_size, moving=a.moving))
     sim = Simulation(cfg, build_particles(cfg))
     sim.initialize()
     sim.advance(1e18, 20)
     M = sim.engine
-    x, v, rho, E, T, m, ids, acc, drho, dE, cell = sim.S
-    xo, vp, rhop, Ep, p, c, pr, nnb, part, ab, hk = sim.K
-    lo, hi, inv_cell, ncell, cell_start, fill, order = sim.G
-    flo, fhi, ft0, ft1, facc = sim.X
-    prm = sim.params
+    S, K, G, prm = sim.S, sim.K, sim.G, sim.params
+    cnt = sim.counters.copy()
     obs = np.zeros((4, L.N_OBS))
     kernels = {
-        "bin (serial)": lambda: M.bin_particles(x, lo, inv_cell, ncell, cell.copy(), cell_start, fill, order),
-        "gather": lambda: M._gather(order, x, v, rho, E, T, m, ids, acc, drho, dE, cell, *sim.B),
-        "predict (+eos)": lambda: M._predict(v, rho, E, acc, drho, dE, vp, rhop, Ep, p, c, pr, prm, 1e-6),
-        "list build": lambda: M._relist(sim.S, sim.G, sim.ns, sim.nb, sim.xref, prm),  # bin + build
-        "list check": lambda: M._moved2(x, sim.xref, prm),
-        "rates": lambda: M._rates(x, vp, rhop, Ep, T, m, ids, pr, c, hk, sim.ns, sim.nb, acc, drho, dE,
-                                  nnb, ab, flo, fhi, ft0, ft1, facc, prm, 0.0, 1e-6),
-        "observe": lambda: M.observe(sim.S, sim.K, sim.G, prm, obs, 0),
-        "kick": lambda: M._kick(v, rho, E, acc, drho, dE, ids, prm.n_fluid, 0.0),
-        "kick + drift": lambda: M._kick_drift(x, v, rho, E, acc, drho, dE, xo, ab, ids, *sim.W, 0.0, 1e-9, lo,
-                                              prm),
+        "bin (serial)": lambda: M.bin_particles(S.x, G.lo, G.inv_cell, G.ncell, S.cell.copy(), G.cell_start,
+                                                G.fill, G.order),
+        "sort": lambda: M._sort(S, sim.B, G),  # bin + gather into the second buffer
+        "list build": lambda: M.build_list(S.x, S.cell, G, sim.ns, sim.nb, sim.xref, prm),
+        "list check": lambda: M._moved_apart(S.x, sim.xref, prm),
+        "evaluate": lambda: M._evaluate(S, K, G, sim.W, sim.X, sim.ns, sim.nb, prm, cnt, 0.0, 1e-9),
+        "observe": lambda: M.observe(S, K, G, prm, obs, 0),
+        "kick": lambda: M._kick_only(S, prm, 0.0),
+        "kick + drift": lambda: M._step(S, K, G, sim.W, prm, 0.0, 1e-9),
     }
-    if not M.EOS_IN_PREDICT:  # summed density: the equation of state is a loop of its own
-        kernels["eos"] = lambda: M._equation_of_state(rhop, Ep, p, c, pr, prm)
+    ncell = G.ncell
     print(f"{sim.dim}D, {sim.n:,} particles, cells reach {int(ncell[3])}")
     total = 0.0
     for name, f in kernels.items():
@@ -70,13 +69,14 @@ def main() -> None:
         for _ in range(a.repeats):
             f()
         dt = (time.perf_counter() - t0) / a.repeats
-        total += dt
+        total += dt if name not in REBUILD else 0.0
         print(f"{name:13s} {dt * 1e6:10.1f} us {dt / sim.n * 1e9:8.2f} ns/particle")
     steps = max(10, a.repeats * 5)
     t0 = time.perf_counter()
     rep = sim.advance(1e18, steps)
     dt = (time.perf_counter() - t0) / rep.steps
-    print(f"{'sum of parts':13s} {total * 1e6:10.1f} us")
+    print(f"{'every step':13s} {total * 1e6:10.1f} us (the parts but bin, sort and list build, which a "
+          "rebuild adds)")
     print(f"{'full step':13s} {dt * 1e6:10.1f} us {dt / sim.n * 1e6:8.3f} us/particle, {1 / dt:.0f} steps/s, "
           f"{rep.obs[:, L.O_NEIGHBOURS].mean():.1f} neighbours, list rebuilt at "
           f"{rep.obs[:, L.O_REBUILT].mean():.0%} of the steps")

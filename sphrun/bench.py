@@ -13,6 +13,7 @@ noisy.
 
 from __future__ import annotations
 
+import copy
 import csv
 import os
 import platform
@@ -25,7 +26,7 @@ import numba
 
 from . import layout as L
 from .config import load_config, parse_config
-from .simulation import Simulation
+from .simulation import Simulation, StepReport
 from .plotting import pyplot
 from .scenes import build_particles
 
@@ -50,13 +51,18 @@ def block_scene(dim: int, n: int, hdx: float = 1.3, cell_size: str = "auto", pre
         "material": {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 45.0, "gamma": 7.0}},
         "physics": {"gravity": g, "artificial_viscosity": {"alpha": 0.1, "beta": 0.0}},
         "boundaries": [{"kind": "box", "lo": [0.0] * dim, "hi": dom_hi}],
-        "time": {"end": 1e9},
+        "time": {"end": BENCH_END},
         "run": {"cell_size": cell_size, "precision": precision},
     }
     if moving:
         axis = "yz"[dim - 2]
         scene["particles"]["blocks"][0]["fields"] = {"velocity": [f"4.5 * {axis}"] + ["0"] * (dim - 1)}
     return scene
+
+
+#: the scenes' end time: far beyond the steps measured, and near enough that their
+#: dt stays above the engine's floor (1e-12 of the end time: a smaller dt stops a run)
+BENCH_END = 1e3
 
 
 @dataclass
@@ -88,20 +94,24 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores"
 
 
+def _advance(sim: Simulation, steps: int, scene: str) -> StepReport:
+    """``steps`` steps in one engine call (the obs buffer holds them); a step the
+    engine refuses is an error, not a faster benchmark."""
+    rep = sim.advance(1e18, steps)
+    if rep.status != L.S_OK or rep.steps != steps:
+        raise RuntimeError(f"benchmark {scene}: {rep.steps} of {steps} steps, then "
+                           f"{L.STATUS_NAMES[rep.status]}")
+    return rep
+
+
 def measure(sim: Simulation, scene: str, steps: int, repeats: int = 3) -> BenchResult:
     sim.initialize()
-    sim.advance(1e18, max(5, steps // 10))  # warm-up
+    _advance(sim, max(5, steps // 10), scene)  # warm-up
     best = float("inf")
-    neigh = 0.0
     for _ in range(repeats):
         t0 = time.perf_counter()
-        done = 0
-        while done < steps:
-            rep = sim.advance(1e18, steps - done)
-            if rep.steps == 0:
-                break
-            done += rep.steps
-        best = min(best, (time.perf_counter() - t0) / max(done, 1))
+        rep = _advance(sim, steps, scene)
+        best = min(best, (time.perf_counter() - t0) / steps)
         neigh = float(rep.obs[:, L.O_NEIGHBOURS].mean())
         rebuilt = float(rep.obs[:, L.O_REBUILT].mean())
     per = best / sim.n
@@ -125,7 +135,7 @@ def stability_1000(steps: int = 2000, cell_size: str = "auto", configs: Optional
     from .paper import configs_dir
 
     path = (configs or configs_dir()) / "paper" / "stability_1000.yaml"
-    cfg = load_config(path, {"run.cell_size": cell_size, "time.end": 1e9, "run.precision": precision})
+    cfg = load_config(path, {"run.cell_size": cell_size, "time.end": BENCH_END, "run.precision": precision})
     return measure(Simulation(cfg, build_particles(cfg)), "stability_1000 3D", steps)
 
 
@@ -212,3 +222,111 @@ def busy_comparison(n_busy: int, quick: bool = False, cell_size: str = "auto",
         for p in procs:
             p.wait()
     return out
+
+
+# --------------------------------------------------------------- per-term cost
+#: the optional terms a scene can switch off on its own: (term, config key, the value that switches it off)
+OPTIONAL_TERMS = (
+    ("artificial viscosity", "physics.artificial_viscosity", None),
+    ("viscosity switch", "physics.artificial_viscosity.switch", None),
+    ("artificial conductivity", "physics.artificial_conductivity", None),
+    ("physical viscosity", "physics.viscosity", None),
+    ("density diffusion", "physics.density_diffusion", None),
+    ("particle shifting", "physics.shifting", None),
+    ("transport velocity", "physics.transport_velocity", None),
+    ("buoyancy", "physics.buoyancy", None),
+    ("gravity", "physics.gravity", None),
+    ("grad-h terms", "kernel.grad_h", False),
+    ("probes", "probes", []),
+)
+
+
+@dataclass
+class TermCost:
+    term: str
+    key: str
+    with_term: float       # us per particle-step, the scene as given
+    without: Optional[float]  # the scene with the term off (None where it cannot be off alone)
+    note: str = ""
+
+    @property
+    def cost(self) -> Optional[float]:
+        return None if self.without is None else self.with_term - self.without
+
+
+def _get(d: dict, key: str):
+    for part in key.split("."):
+        if not isinstance(d, dict) or part not in d:
+            return None
+        d = d[part]
+    return d
+
+
+def _set(d: dict, key: str, value) -> None:
+    *head, last = key.split(".")
+    for part in head:
+        d = d[part]
+    d[last] = value
+
+
+def term_costs(cfg, steps: Optional[int] = None, repeats: int = 3,
+               on_line: Optional[callable] = None) -> tuple[BenchResult, list[TermCost]]:
+    """What each optional term a scene switches on costs: the scene's time per
+    particle-step (``measure``), and again with each term off alone (its own
+    compiled engine), the difference being the term's cost.  A term whose
+    removal the config's rules refuse, or whose scene does not run without it,
+    is listed with the reason.  The scene as given is measured again after each
+    variant, and each variant is compared with the mean of the scene's runs just
+    before and after it (shared machines drift).  The scenes run
+    from their start for ``steps`` steps (default: about 2 s of work each)."""
+    from .errors import SphrunError
+
+    base = cfg.model_dump(mode="json")
+    base["time"]["end"] = BENCH_END
+    base["time"]["max_steps"] = None
+
+    def run(data: dict, name: str) -> BenchResult:
+        c = parse_config(data)
+        sim = Simulation(c, build_particles(c))
+        return measure(sim, name, steps or int(min(400, max(10, 2e7 / max(sim.n, 1)))), repeats)
+
+    name = cfg.name or "scene"
+    refs = [run(base, name)]
+    if on_line:
+        on_line(f"{name}: {refs[0].us_per_particle_step:.4f} us per particle-step with every term it has")
+    measured = []
+    for term, key, off in OPTIONAL_TERMS:
+        now = _get(base, key)
+        if now is None or now is False or now == []:
+            continue
+        data = copy.deepcopy(base)
+        _set(data, key, off)
+        try:
+            r, note = run(data, f"{name} without {term}").us_per_particle_step, ""
+        except SphrunError as exc:  # the config's rules: this term cannot be off while the others are on
+            r, note = None, str(exc).split(": ", 1)[-1]
+        except RuntimeError as exc:  # the scene without it does not run (measure's refused step)
+            r, note = None, str(exc).split(": ", 1)[-1]
+        refs.append(run(base, name))  # the scene again, alternating with the variants (shared machines drift)
+        measured.append((term, key, r, note))
+        if on_line:
+            on_line(f"  without {term}: " + (f"{r:.4f} us" if r is not None else f"cannot be off alone ({note})"))
+    ts = [b.us_per_particle_step for b in refs]
+    ref = sorted(refs, key=lambda b: b.us_per_particle_step)[len(refs) // 2]  # the median run
+    # each variant against the scene's runs just before and after it
+    out = [TermCost(term, key, 0.5 * (ts[k] + ts[k + 1]), r, note) for k, (term, key, r, note) in enumerate(measured)]
+    return ref, out
+
+
+def write_term_csv(ref: BenchResult, costs: list[TermCost], path: Path) -> None:
+    """The per-term table as CSV: term, config key, us per particle-step with it,
+    without it, its cost and share (empty where it cannot be off alone), note."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["scene", "term", "key", "us_with", "us_without", "us_cost", "share", "note", "machine"])
+        for c in costs:
+            w.writerow([ref.scene, c.term, c.key, f"{c.with_term:.6g}",
+                        "" if c.without is None else f"{c.without:.6g}",
+                        "" if c.cost is None else f"{c.cost:.6g}",
+                        "" if c.cost is None else f"{c.cost / c.with_term:.4f}", c.note, machine()])

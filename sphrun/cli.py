@@ -556,6 +556,10 @@ def bench(
                                        help="start this many CPU-bound processes of its own (0: none) and "
                                             "compare the thread counts: all threads, one, and the count a "
                                             "run picks for the load"),
+    terms: Optional[Path] = typer.Option(None, "--terms", help="a scene YAML: its cost per particle-step, and "
+                                                               "each optional term's (the scene again with "
+                                                               "that term off)"),
+    sets: List[str] = typer.Option([], "--set", help="with --terms: override a config key: KEY=VALUE"),
 ):
     """Engine speed: us per particle-step, ns per neighbour pair, bytes per particle."""
     import numba
@@ -571,6 +575,23 @@ def bench(
     out.print(f"machine: {B.machine()}; numba threads {numba.get_num_threads()}; {precision}; cell size {cell_size}")
     if busy is not None and scaling:
         raise _fail(SphrunError("--busy: compares thread counts on the standard scenes; not with --scaling"))
+    if terms is not None:
+        if busy is not None or scaling:
+            raise _fail(SphrunError("--terms: measures one scene's terms; not with --busy or --scaling"))
+        try:
+            cfg = _load(terms, sets)
+            ref, costs = B.term_costs(cfg, on_line=out.print)
+        except SphrunError as exc:
+            raise _fail(exc)
+        out.print(f"{'term':26s} {'config key':38s} {'us/p-step':>10s} {'share':>7s}")
+        out.print(f"{'(the whole scene)':26s} {'':38s} {ref.us_per_particle_step:10.4f} {'100 %':>7s}")
+        for c in costs:
+            if c.cost is None:
+                out.print(f"{c.term:26s} {c.key:38s} {'-':>10s} {'':>7s}  cannot be off alone: {c.note}")
+            else:
+                out.print(f"{c.term:26s} {c.key:38s} {c.cost:10.4f} {100 * c.cost / c.with_term:6.1f}%")
+        B.write_term_csv(ref, costs, csv_path.with_name("terms.csv") if csv_path.name == "bench.csv" else csv_path)
+        return
     if busy is not None:
         from .threads import cores
 

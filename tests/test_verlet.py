@@ -1,6 +1,6 @@
 """The engine's Verlet list: every pair within the support is found at every
-step, the list is rebuilt only when particles have moved half the skin, and
-the skin changes the sums' order, not the physics."""
+step, the list is rebuilt only when two particles may have moved a skin
+apart, and the skin changes the sums' order, not the physics."""
 
 import numpy as np
 import pytest
@@ -96,3 +96,48 @@ def test_list_memory_is_estimated_before_allocating():
     est = neighbour_list_entries(cfg)
     assert used <= est <= 2.0 * used  # enough for the lattice, not wildly more
     assert bytes_per_particle(sim.spec, est) - bytes_per_particle(sim.spec) == 4 * np.ceil(est)
+
+
+def _drifting(velocity, dim=2):
+    """A block without forces (no walls, no gravity, zero pressure at rho0) whose
+    particles move with the given velocity formulas."""
+    return scene(dim, domain__lo=[-10.0] * dim, domain__hi=[10.0] * dim,
+                 particles__blocks=[{"kind": "lattice", "lo": [0.0] * dim, "hi": [1.0] * dim,
+                                     "fields": {"velocity": velocity}}],
+                 physics__artificial_viscosity=None, time__end=10.0, time__dt=1e-3)
+
+
+def test_a_block_moving_as_one_keeps_its_list():
+    """Uniform motion moves no particle relative to another: the list is never
+    rebuilt (the largest displacement alone, the usual test, rebuilt it every
+    skin/2 = 0.01 m here, 12 times over this run), and every pair is found."""
+    sim = _sim(_drifting(["2.0", "1.0"]))
+    skin = sim.cfg.run.neighbour_skin * 2.0 * sim.h
+    x0 = sim.field("position")
+    rep = sim.advance(1e9, 120)
+    assert rep.status == L.S_OK
+    moved = np.linalg.norm(sim.field("position") - x0, axis=1).min()
+    assert moved > 6 * skin
+    assert int(rep.obs[:, L.O_REBUILT].sum()) == 0
+    _assert_counts_exact(sim)
+
+
+def test_a_shear_flow_rebuilds_when_its_layers_have_moved_a_skin_apart():
+    """u = U y over the block (particles from y0 to y1): the displacements span
+    U (y1 - y0) t along x, so the list lasts while that is below the skin (the
+    largest displacement alone: U y1 t < skin / 2).  Over T the rebuilds are
+    U (y1 - y0) T / skin to within one, about half the count of the
+    largest-displacement test, and every pair within the support is found."""
+    U, steps, dt = 2.0, 150, 1e-3
+    sim = _sim(_drifting([f"{U} * y", "0"]))
+    skin = sim.cfg.run.neighbour_skin * 2.0 * sim.h
+    y = sim.field("position")[:, 1]
+    rebuilt = 0
+    for _ in range(3):
+        rep = sim.advance(1e9, steps // 3)
+        assert rep.status == L.S_OK
+        rebuilt += int(rep.obs[:, L.O_REBUILT].sum())
+        _assert_counts_exact(sim)
+    span = U * (y.max() - y.min()) * steps * dt  # the spread of the displacements along x at the end
+    assert abs(rebuilt - span / skin) <= 1.0
+    assert rebuilt < 0.6 * 2.0 * U * y.max() * steps * dt / skin

@@ -265,9 +265,9 @@ def build_list(x, cell, G, ns, nb, xref, prm):
     """Verlet list (Verlet 1967, Phys. Rev. 159) of positions x, binned and
     sorted by cell: every particle within r_l = support + skin of particle i
     in nb[ns[i]:ns[i+1]-1] (the last slot of each is spare); xref <- x.  While
-    no particle has moved more than skin/2 from xref, every pair within the
-    support is still in the list, so the pair loops need not search the grid
-    again.  Returns nb, replaced by a larger array when the list outgrows it."""
+    no two particles have moved a skin relative to each other since
+    (:func:`_moved_apart`), every pair within the support is still in the list,
+    so the pair loops need not search the grid again.  Returns nb, replaced by a larger array when the list outgrows it."""
     ncell = G.ncell
     cell_start = G.cell_start
     n = x.shape[0]
@@ -296,10 +296,26 @@ def _relist(S, G, ns, nb, xref, prm):
 
 
 @njit(cache=True)
-def _moved2(x, xref, prm):
-    """Largest squared displacement of any particle since the list was built
-    (nearest image along periodic axes)."""
-    big = 0.0
+def _moved_apart(x, xref, prm):
+    """A bound on how far any two particles have moved relative to each other
+    since the list was built, max_ij |d_i - d_j| with d_i = x_i - xref_i (nearest
+    image along periodic axes): the smaller of
+
+      |d|_(1) + |d|_(2)  (the two largest displacements; |d_i - d_j| <= |d_i| + |d_j|)
+      |max_i d_i - min_i d_i|  (the diagonal of the displacements' bounding box,
+                              which holds every d_i, so every difference)
+
+    A pair that was farther apart than support + skin is still beyond the
+    support while the bound is below the skin, so the list holds every pair
+    within the support (Verlet 1967; the two-largest form as in Allen &
+    Tildesley, Computer Simulation of Liquids, 2nd ed., sec. 5.3).  The box
+    makes the test Galilean: a block that moves as one (or a flow over walls at
+    rest, whose box spans the fluid's displacement once, not twice) keeps its
+    list, where the largest displacement alone rebuilt it every skin/2."""
+    s1 = 0.0
+    s2 = 0.0
+    lo = np.full(DIM, np.inf)
+    hi = np.full(DIM, -np.inf)
     for i in range(x.shape[0]):
         s = 0.0
         for d in range(DIM):
@@ -307,9 +323,20 @@ def _moved2(x, xref, prm):
             if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
                 e = nearest_image(e, _period(prm, d), True)
             s += e * e
-        if s > big:
-            big = s
-    return big
+            if e < lo[d]:
+                lo[d] = e
+            if e > hi[d]:
+                hi[d] = e
+        if s > s1:
+            s2 = s1
+            s1 = s
+        elif s > s2:
+            s2 = s
+    box = 0.0
+    for d in range(DIM):
+        if hi[d] > lo[d]:
+            box += (hi[d] - lo[d]) ** 2
+    return min(np.sqrt(s1) + np.sqrt(s2), np.sqrt(box))
 
 
 # ------------------------------------------------------------------ SPH sums
@@ -1478,7 +1505,8 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
     Per step (paper eqs. 21-22):
       1. kick:    u, rho, E += dt/2 * rates(t)
       2. drift:   x += dt * u(t + dt/2); boundary collisions
-      3. if a particle has moved skin/2 since the neighbour list was built:
+      3. if two particles may have moved a skin apart since the neighbour
+         list was built (_moved_apart):
          sort particles by cell (counting sort, into the second buffer) and
          build the list again (after a restore, relist first rebuilds the
          list the checkpointed run had, see _relist)
@@ -1502,7 +1530,6 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
     cur = S
     buf = B
     flipped = False
-    skin2 = prm.skin * prm.skin
     if relist:  # the state was restored (or changed) since the list was built
         nb = _relist(cur, G, ns, nb, xref, prm)
         if BOUNDARY_PARTICLES:
@@ -1516,7 +1543,7 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
             dt = t_end - t
             lim = LIMIT_END
         _step(cur, K, G, W, prm, dt, gap)           # 1, 2
-        rebuilt = 4.0 * _moved2(cur.x, xref, prm) >= skin2
+        rebuilt = _moved_apart(cur.x, xref, prm) >= prm.skin
         if rebuilt:
             _sort(cur, buf, G)                      # 3
             cur, buf = buf, cur

@@ -505,7 +505,8 @@ TERMS = (
                    default=lambda v: v["t_end"] / 10.0, lo=0.0, open=True, unit="s"),
          )),
     Term("neighbour_list", "neighbour list: Verlet", "section IV-E",
-         "cells of (1 + skin) 2h / R, list of all j within (1 + skin) 2h, rebuilt once a particle moved skin h",
+         "cells of (1 + skin) 2h / R, list of all j within (1 + skin) 2h, rebuilt once two particles may have "
+         "moved a skin (skin 2h) apart: min(|d|_(1) + |d|_(2), diagonal of the displacements' bounding box)",
          "Verlet 1967, Phys. Rev. 159", active=lambda s: False, params=(
              Param("neighbour_skin", "skin as a fraction of the support", "run.neighbour_skin", lo=0.0, hi=1.0),
              Param("skin", "skin (length)", derive=_skin, unit="m"),
