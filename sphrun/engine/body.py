@@ -295,7 +295,7 @@ def _relist(S, G, ns, nb, xref, prm):
     return build_list(xref, S.cell, G, ns, nb, xref, prm)
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _moved_apart(x, xref, prm):
     """A bound on how far any two particles have moved relative to each other
     since the list was built, max_ij |d_i - d_j| with d_i = x_i - xref_i (nearest
@@ -311,31 +311,54 @@ def _moved_apart(x, xref, prm):
     Tildesley, Computer Simulation of Liquids, 2nd ed., sec. 5.3).  The box
     makes the test Galilean: a block that moves as one (or a flow over walls at
     rest, whose box spans the fluid's displacement once, not twice) keeps its
-    list, where the largest displacement alone rebuilt it every skin/2."""
+    list, where the largest displacement alone rebuilt it every skin/2.
+    Blocks of BLOCK particles in parallel; maxima, minima and the two largest
+    values do not depend on the order, so neither does the bound."""
+    n = x.shape[0]
+    nb = (n + BLOCK - 1) // BLOCK
+    top = np.zeros((nb, 2))
+    lo = np.full((nb, DIM), np.inf)
+    hi = np.full((nb, DIM), -np.inf)
+    for b in prange(nb):
+        s1 = 0.0
+        s2 = 0.0
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            s = 0.0
+            for d in range(DIM):
+                e = x[i, d] - xref[i, d]
+                if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
+                    e = nearest_image(e, _period(prm, d), True)
+                s += e * e
+                if e < lo[b, d]:
+                    lo[b, d] = e
+                if e > hi[b, d]:
+                    hi[b, d] = e
+            if s > s1:
+                s2 = s1
+                s1 = s
+            elif s > s2:
+                s2 = s
+        top[b, 0] = s1
+        top[b, 1] = s2
     s1 = 0.0
     s2 = 0.0
-    lo = np.full(DIM, np.inf)
-    hi = np.full(DIM, -np.inf)
-    for i in range(x.shape[0]):
-        s = 0.0
-        for d in range(DIM):
-            e = x[i, d] - xref[i, d]
-            if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
-                e = nearest_image(e, _period(prm, d), True)
-            s += e * e
-            if e < lo[d]:
-                lo[d] = e
-            if e > hi[d]:
-                hi[d] = e
-        if s > s1:
-            s2 = s1
-            s1 = s
-        elif s > s2:
-            s2 = s
+    for b in range(nb):
+        for k in range(2):
+            s = top[b, k]
+            if s > s1:
+                s2 = s1
+                s1 = s
+            elif s > s2:
+                s2 = s
     box = 0.0
     for d in range(DIM):
-        if hi[d] > lo[d]:
-            box += (hi[d] - lo[d]) ** 2
+        lo_d = np.inf
+        hi_d = -np.inf
+        for b in range(nb):
+            lo_d = min(lo_d, lo[b, d])
+            hi_d = max(hi_d, hi[b, d])
+        if hi_d > lo_d:
+            box += (hi_d - lo_d) ** 2
     return min(np.sqrt(s1) + np.sqrt(s2), np.sqrt(box))
 
 
