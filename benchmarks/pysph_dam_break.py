@@ -46,8 +46,12 @@ def pysph(python: str, dx: float, tf: float, threads: int, folder: Path) -> dict
     env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
     if threads > 1:
         args.append("--openmp")
-    p = subprocess.run(args, capture_output=True, text=True, env=env, check=True)
-    took = float(re.search(r"Run took: ([0-9.]+) secs", p.stdout).group(1))
+    # not check=True: the example's post-processing (after the run) needs matplotlib
+    p = subprocess.run(args, capture_output=True, text=True, env=env)
+    found = re.search(r"Run took: ([0-9.]+) secs", p.stdout)
+    if found is None:
+        sys.exit(f"PySPH did not run: {p.stderr.strip().splitlines()[-1:]}")
+    took = float(found.group(1))
     total = int(re.search(r"Total: (\d+)", p.stdout).group(1))
     steps = int(subprocess.run([python, "-c", COUNT, str(folder)], capture_output=True, text=True,
                                check=True).stdout.split()[-1])

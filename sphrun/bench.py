@@ -248,6 +248,8 @@ class TermCost:
     with_term: float       # us per particle-step, the scene as given
     without: Optional[float]  # the scene with the term off (None where it cannot be off alone)
     note: str = ""
+    neighbours: float = 0.0   # mean neighbours of the run without the term (a term that changes the flow
+    #                           changes them, and the cost per particle-step with them)
 
     @property
     def cost(self) -> Optional[float]:
@@ -269,7 +271,7 @@ def _set(d: dict, key: str, value) -> None:
     d[last] = value
 
 
-def term_costs(cfg, steps: Optional[int] = None, repeats: int = 3,
+def term_costs(cfg, steps: Optional[int] = None, repeats: int = 5,
                on_line: Optional[callable] = None) -> tuple[BenchResult, list[TermCost]]:
     """What each optional term a scene switches on costs: the scene's time per
     particle-step (``measure``), and again with each term off alone (its own
@@ -301,20 +303,23 @@ def term_costs(cfg, steps: Optional[int] = None, repeats: int = 3,
             continue
         data = copy.deepcopy(base)
         _set(data, key, off)
+        nn = 0.0
         try:
-            r, note = run(data, f"{name} without {term}").us_per_particle_step, ""
+            res = run(data, f"{name} without {term}")
+            r, note, nn = res.us_per_particle_step, "", res.neighbours
         except SphrunError as exc:  # the config's rules: this term cannot be off while the others are on
             r, note = None, str(exc).split(": ", 1)[-1]
         except RuntimeError as exc:  # the scene without it does not run (measure's refused step)
             r, note = None, str(exc).split(": ", 1)[-1]
         refs.append(run(base, name))  # the scene again, alternating with the variants (shared machines drift)
-        measured.append((term, key, r, note))
+        measured.append((term, key, r, note, nn))
         if on_line:
             on_line(f"  without {term}: " + (f"{r:.4f} us" if r is not None else f"cannot be off alone ({note})"))
     ts = [b.us_per_particle_step for b in refs]
     ref = sorted(refs, key=lambda b: b.us_per_particle_step)[len(refs) // 2]  # the median run
     # each variant against the scene's runs just before and after it
-    out = [TermCost(term, key, 0.5 * (ts[k] + ts[k + 1]), r, note) for k, (term, key, r, note) in enumerate(measured)]
+    out = [TermCost(term, key, 0.5 * (ts[k] + ts[k + 1]), r, note, nn)
+           for k, (term, key, r, note, nn) in enumerate(measured)]
     return ref, out
 
 
@@ -324,9 +329,11 @@ def write_term_csv(ref: BenchResult, costs: list[TermCost], path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["scene", "term", "key", "us_with", "us_without", "us_cost", "share", "note", "machine"])
+        w.writerow(["scene", "term", "key", "us_with", "us_without", "us_cost", "share", "neighbours_with",
+                    "neighbours_without", "note", "machine"])
         for c in costs:
             w.writerow([ref.scene, c.term, c.key, f"{c.with_term:.6g}",
                         "" if c.without is None else f"{c.without:.6g}",
                         "" if c.cost is None else f"{c.cost:.6g}",
-                        "" if c.cost is None else f"{c.cost / c.with_term:.4f}", c.note, machine()])
+                        "" if c.cost is None else f"{c.cost / c.with_term:.4f}", f"{ref.neighbours:.2f}",
+                        f"{c.neighbours:.2f}" if c.without is not None else "", c.note, machine()])
