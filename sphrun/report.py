@@ -15,7 +15,9 @@ For each run folder (one holding ``trajectory.h5``) :func:`report_run` writes
 
 :func:`write_index` writes ``index.md`` and ``index.html`` with one row per run.
 
-The stability verdict and its rules are those of :mod:`sphrun.verdict`.
+The stability verdict and its rules are those of :mod:`sphrun.verdict`.  The
+metrics read every particle of every frame, one frame at a time; the figures
+draw at most :data:`MAX_PLOT_POINTS` particles (1 in k, as their titles say).
 """
 
 from __future__ import annotations

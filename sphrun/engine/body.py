@@ -267,7 +267,8 @@ def build_list(x, cell, G, ns, nb, xref, prm):
     in nb[ns[i]:ns[i+1]-1] (the last slot of each is spare); xref <- x.  While
     no two particles have moved a skin relative to each other since
     (:func:`_moved_apart`), every pair within the support is still in the list,
-    so the pair loops need not search the grid again.  Returns nb, replaced by a larger array when the list outgrows it."""
+    so the pair loops need not search the grid again.  Returns nb, replaced by
+    a larger array when the list outgrows it."""
     ncell = G.ncell
     cell_start = G.cell_start
     n = x.shape[0]
