@@ -264,13 +264,6 @@ def _get(d: dict, key: str):
     return d
 
 
-def _set(d: dict, key: str, value) -> None:
-    *head, last = key.split(".")
-    for part in head:
-        d = d[part]
-    d[last] = value
-
-
 def term_costs(cfg, steps: Optional[int] = None, repeats: int = 5,
                on_line: Optional[callable] = None) -> tuple[BenchResult, list[TermCost]]:
     """What each optional term a scene switches on costs: the scene's time per
@@ -282,6 +275,7 @@ def term_costs(cfg, steps: Optional[int] = None, repeats: int = 5,
     before and after it (shared machines drift).  The scenes run
     from their start for ``steps`` steps (default: about 2 s of work each)."""
     from .errors import SphrunError
+    from .loading import set_dotted
 
     base = cfg.model_dump(mode="json")
     base["time"]["end"] = BENCH_END
@@ -302,7 +296,7 @@ def term_costs(cfg, steps: Optional[int] = None, repeats: int = 5,
         if now is None or now is False or now == []:
             continue
         data = copy.deepcopy(base)
-        _set(data, key, off)
+        set_dotted(data, key, off)
         nn = 0.0
         try:
             res = run(data, f"{name} without {term}")

@@ -482,10 +482,11 @@ class Frames:
         for r, n in zip(rest, self.shape[1:]):
             if isinstance(r, (int, np.integer)) and not isinstance(r, bool) and -n <= int(r) < n:
                 out.append(int(r) % n)
-            elif isinstance(r, slice) and r.indices(n)[2] == 1 and r.indices(n)[1] > r.indices(n)[0]:
-                out.append(slice(*r.indices(n)[:2]))
-            else:
+                continue
+            start, stop, step = r.indices(n) if isinstance(r, slice) else (0, 0, 0)
+            if step != 1 or stop <= start:
                 return None
+            out.append(slice(start, stop))
         return tuple(out)
 
     def _frame(self, k: int, rest: tuple) -> np.ndarray:

@@ -95,14 +95,19 @@ class FrameScan:
     finite: bool        # every field of every frame finite
 
 
-def scan_frames(tr: Trajectory, cfg: C.SceneConfig) -> FrameScan:
+def _inside(x: np.ndarray, cfg: C.SceneConfig) -> int:
+    """How many of the positions x ([N][D]) are inside the container."""
     lo, hi = container_box(cfg)
     tol = 1e-9 * float(np.max(hi - lo))
+    return int(np.count_nonzero(np.all((x >= lo - tol) & (x <= hi + tol), axis=1)))
+
+
+def scan_frames(tr: Trajectory, cfg: C.SceneConfig) -> FrameScan:
     inside = np.zeros(len(tr.time), dtype=np.int64)
     finite = True
     for k in range(len(tr.time)):
         x = tr.position[k]
-        inside[k] = int(np.count_nonzero(np.all((x >= lo - tol) & (x <= hi + tol), axis=1)))
+        inside[k] = _inside(x, cfg)
         finite = finite and bool(np.all(np.isfinite(x)))
         for name, v in tr.fields.items():
             if finite and name != "position":
@@ -111,8 +116,8 @@ def scan_frames(tr: Trajectory, cfg: C.SceneConfig) -> FrameScan:
 
 
 def inside_counts(tr: Trajectory, cfg: C.SceneConfig) -> np.ndarray:
-    """Particles inside the container, per frame."""
-    return scan_frames(tr, cfg).inside
+    """Particles inside the container, per frame (positions only, one frame at a time)."""
+    return np.array([_inside(tr.position[k], cfg) for k in range(len(tr.time))], dtype=np.int64)
 
 
 def plot_stride(n: int) -> int:

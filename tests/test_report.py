@@ -229,6 +229,7 @@ def test_a_large_run_is_drawn_thinned_and_measured_whole(tmp_path, monkeypatch):
     assert np.array_equal(np.isnan(colours), picked >= fluid)
     scan = R.scan_frames(tr, tr.scene())
     assert not scan.finite and list(scan.inside) == [n, n, n, n - 1]
+    assert list(R.inside_counts(tr, tr.scene())) == list(scan.inside)
     rep = report_run(tmp_path / "r")
     assert rep.metrics.escaped == 1 and not rep.metrics.finite and not rep.metrics.stable
     captured = []
