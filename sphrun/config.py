@@ -366,8 +366,9 @@ class Response(_Strict):
 
 MIRROR_DOC = ("a reflecting wall: every particle within the kernel's reach of the plane sees the mirror "
               "images of its neighbours and of itself (position and normal velocity reflected, density, "
-              "pressure, energy and h the same), so the fluid up to the wall has full kernel support and the "
-              "wall is free slip; the collision response stays as a backstop")
+              "pressure, energy and h the same; a Tait fluid's images add the hydrostatic pressure difference "
+              "p_j' = p_j + rho_j g . (x_j' - x_j)), so the fluid up to the wall has full kernel support and "
+              "the wall is free slip; the collision response stays as a backstop")
 
 
 class PlaneBoundary(_Strict):
@@ -781,10 +782,11 @@ def check_rules(cfg: SceneConfig) -> None:
             for n in normals:
                 if any(k < len(periodic) and periodic[k] and n[k] != 0.0 for k in range(len(n))):
                     raise RuleError(f"boundaries.{i}.mirror", "a mirror wall across a periodic axis")
-                if ph.gravity is not None and abs(sum(nk * gk for nk, gk in zip(n, ph.gravity))) > 0.0:
-                    raise RuleError(f"boundaries.{i}.mirror", "a mirror wall across gravity: the images carry "
-                                    "their particle's pressure, without the hydrostatic part a floor needs "
-                                    "(use boundary particles)")
+                if (ph.gravity is not None and cfg.material.eos.kind == "ideal_gas"
+                        and abs(sum(nk * gk for nk, gk in zip(n, ph.gravity))) > 0.0):
+                    raise RuleError(f"boundaries.{i}.mirror", "a mirror wall across gravity in an ideal gas: "
+                                    "the images carry their particle's pressure, without the hydrostatic part "
+                                    "a floor needs (a Tait fluid's images carry it; or use boundary particles)")
     if ph.shifting is not None and cfg.kernel.adaptive:
         raise RuleError("physics.shifting", "does not combine with adaptive smoothing lengths")
     names = set()

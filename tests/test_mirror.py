@@ -106,17 +106,47 @@ def test_a_gas_at_rest_in_a_box_of_mirror_walls_stays_at_rest_with_the_bulk_dens
     assert 0.5 < w[inside].sum() / w.sum() < 0.6
 
 
+def test_water_at_rest_in_a_box_of_mirror_walls_keeps_the_exact_hydrostatic_pressure(tmp_path):
+    """A Tait column 1 m deep in a box of mirror walls, under gravity, settles for
+    1 s: its pressure, over every particle (the first layer at the floor, the walls
+    and the corners included: the images complete their kernels), is the exact Tait
+    profile to 2 % in L2 (the shipped hydrostatic tank's target, which boundary
+    particles meet only beyond the first layer), and nothing moves more than 0.01
+    of a spacing.  The images carry the hydrostatic difference to their particle,
+    p_j' = p_j + rho_j g . (x_j' - x_j); with the particle's own pressure instead
+    the error is 2.9 % and the particles move four times as far."""
+    d = {"name": "tank", "dimension": 2, "domain": {"lo": [-0.2, -0.2], "hi": [1.2, 1.5]},
+         "particles": {"spacing": 0.05, "blocks": [
+             {"kind": "lattice", "lo": [0.0, 0.0], "hi": [1.0, 1.0], "hydrostatic": True}]},
+         "kernel": {"hdx": 1.3},
+         "material": {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 40.0, "gamma": 7.0}},
+         "physics": {"gravity": [0.0, -9.81], "artificial_viscosity": {"alpha": 0.5, "beta": 0.0}},
+         "boundaries": [{"kind": "box", "lo": [0.0, 0.0], "hi": [1.0, 1.4], "mirror": True}],
+         "time": {"end": 1.0}, "output": {"frames": 2}}
+    cfg = cfg_of(d)
+    sphrun.run(cfg, tmp_path / "tank")
+    tr = sphrun.load(tmp_path / "tank")
+    assert tr.status == "completed"
+    x, p = tr.position[-1], tr.pressure[-1]
+    exact = V._tank_exact(cfg, x[:, 1])
+    assert np.sqrt(np.sum((p - exact) ** 2) / np.sum(exact**2)) < 0.02
+    assert np.abs(x - tr.position[0]).max() < 0.01 * 0.05
+
+
 @pytest.mark.parametrize("physics, periodic, walls, message", [
     ({"shifting": {"coefficient": 2.0}}, None, False, "mirror walls do not combine with physics.shifting"),
     ({}, [True, False], False, "a mirror wall across a periodic axis"),
-    ({"gravity": [0.0, -9.81]}, None, False, "a mirror wall across gravity"),
+    ({"gravity": [0.0, -9.81]}, None, False, "a mirror wall across gravity in an ideal gas"),
     ({}, None, True, "mirror walls do not combine with boundary particles (particles.blocks.1.boundary)"),
 ])
 def test_mirror_walls_refuse_what_they_do_not_support(physics, periodic, walls, message):
     d = box_at_rest(True)
-    d["material"] = {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 10.0, "gamma": 7.0}}
-    d["particles"]["blocks"][0].pop("pressure")
+    if "gravity" not in physics:  # a Tait fluid's images carry the hydrostatic part; a gas's do not
+        d["material"] = {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 10.0, "gamma": 7.0}}
+        d["particles"]["blocks"][0].pop("pressure")
     d["physics"] = {"artificial_viscosity": {"alpha": 0.1}, **physics}
+    if "gravity" in physics:
+        d["physics"].update(density="summation", energy_equation=True)
     if walls:
         d["particles"]["blocks"].append({"kind": "lattice", "lo": [-0.1, -0.1], "hi": [1.1, 0.0], "boundary": True})
     if periodic:

@@ -52,6 +52,11 @@ from sphrun.engine.switches import *  # noqa: F401,F403  sphrun: variant switche
 from sphrun.engine.terms import (AV_SWITCH_CD, AV_SWITCH_NONE, CONDUCTIVITY_NONE, CONDUCTIVITY_PRESSURE,
                                  DIFFUSION_ANTUONO, DIFFUSION_FOURTAKAS, DIFFUSION_NONE)
 
+# Mirror images of a Tait fluid carry the hydrostatic pressure difference to
+# their particle (Colagrossi & Landrini 2003): p_j' = p_j + rho_j g . (x_j' - x_j).
+# Without it a mirror floor has no pressure gradient across it to hold the fluid up.
+MIRROR_HYDROSTATIC = MIRROR and EOS == TAIT
+
 # The pair loops may reassociate sums, fuse multiply-adds and ignore the sign of
 # zero (LLVM fast-math flags reassoc, contract, nsz), but keep IEEE NaN and
 # infinity semantics, so the non-finite checks still see every NaN.  Each sum
@@ -161,6 +166,27 @@ def _image_separation(xi0, xi1, xi2, x, j, iA, ib, k, L0, L1, L2):
     d1 = nearest_image(xi1 - y1, L1, PERIODIC_Y) if DIM >= 2 else 0.0
     d2 = nearest_image(xi2 - y2, L2, PERIODIC_Z) if DIM >= 3 else 0.0
     return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
+
+
+@njit(cache=True, inline="always")
+def _mirror_hydrostatic(y0, y1, y2, x, j, pj, rhoj, prj, g0, g1, g2, rho0, p0, inv_gamma, L0, L1, L2):
+    """Density and p/rho^2 of an image x_j' = (y0, y1, y2) of Tait particle j with
+    the hydrostatic difference to j (Colagrossi & Landrini 2003, sec. 3.2):
+        p_j' = p_j + rho_j g . (x_j' - x_j),  rho_j' = rho0 (p_j'/p0 + 1)^(1/gamma),
+    p_j' held above -p0 as the boundary particles' is.  Where g . (x_j' - x_j) = 0
+    (a wall along gravity, or no gravity) the image is j's state unchanged."""
+    dz = g0 * nearest_image(y0 - x[j, 0], L0, PERIODIC_X)
+    if DIM >= 2:
+        dz += g1 * nearest_image(y1 - x[j, 1], L1, PERIODIC_Y)
+    if DIM >= 3:
+        dz += g2 * nearest_image(y2 - x[j, 2], L2, PERIODIC_Z)
+    if dz == 0.0:
+        return rhoj, prj
+    pm = pj + rhoj * dz
+    if pm <= -p0:
+        pm = -0.999 * p0
+    rm = rho0 * (pm / p0 + 1.0) ** inv_gamma
+    return rm, pm / (rm * rm)
 
 
 @njit(cache=True, inline="always")
@@ -852,6 +878,12 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
     Body forces: gravity g (a runtime value: 0 where a scene has none); buoyancy
         eq. (20) (Foster & Metaxas 1997) a_i += -beta_T (T_i - T0) g, T = E / cv;
         scripted pushes in a box and time window (a loop over none where a scene has none).
+    Mirror walls (MIRROR): the images of the neighbours and of i itself act as
+        particles, their velocity reflected (_image_velocity); for a Tait fluid an
+        image carries its particle's pressure plus the hydrostatic difference
+        (Colagrossi & Landrini 2003, J. Comput. Phys. 191, sec. 3.2):
+        p_j' = p_j + rho_j g . (x_j' - x_j), rho_j' from the inverse Tait EOS, so a
+        mirror floor holds a column at rest (_mirror_hydrostatic).
     Each particle sums its own pairs (gather) over its Verlet list: no atomics,
     results independent of the thread count.  With a fixed h the pair terms
     have no branch on the distance or the approach: entries beyond the support
@@ -876,6 +908,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
     hydro_k = prm.hydro_k
     inv_gamma = 1.0 / prm.gamma
     inv_rho0 = 1.0 / rho0
+    p0 = prm.p0
     wn = prm.wnorm
     sh_a = prm.shift_a * h
     sh_r = prm.shift_r
@@ -992,7 +1025,11 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
                 u2 = vi2 - vj2
                 udotr = u0 * d0 + u1 * d1 + u2 * d2
                 rhoj = rhop[j]
-                pij = pri + pr[j]
+                prj = pr[j]
+                if MIRROR_HYDROSTATIC and w >= 0:
+                    rhoj, prj = _mirror_hydrostatic(xi0 - d0, xi1 - d1, xi2 - d2, x, j, p[j], rhoj, prj,
+                                                    g0, g1, g2, rho0, p0, inv_gamma, L0, L1, L2)
+                pij = pri + prj
                 if ADAPTIVE_H:  # grad W_ij = (grad W(h_i) + grad W(h_j)) / 2, h_ij = (h_i + h_j) / 2
                     fi_ = _kernel_f(r * hk[i, 0], r, hk[i, 2], hk[i, 0])  # grad W(h_i) / r, grad W(h_j) / r
                     fj_ = _kernel_f(r * hk[j, 0], r, hk[j, 2], hk[j, 0])
@@ -1026,7 +1063,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
                 else:
                     piv = 0.0
                 if GRAD_SOLVE:  # each particle's pressure with its own h (pr = p / (Omega rho^2))
-                    fac = m[j] * (pri * fi_ + pr[j] * fj_ + piv * f)
+                    fac = m[j] * (pri * fi_ + prj * fj_ + piv * f)
                 else:
                     fac = m[j] * pij * f
                 a0 -= fac * d0

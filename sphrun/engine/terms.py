@@ -474,9 +474,11 @@ TERMS = (
          "artificial viscosity, conductivity and the switches; where two or three perpendicular mirror "
          "walls meet, also the images across the corner (the reflections composed); the flow is that of "
          "the scene mirrored across the walls: reflecting, free-slip walls with full kernel support, and "
-         "total energy is kept (images carry the particle's pressure: no hydrostatic correction)",
+         "total energy is kept; an ideal gas's images carry the particle's pressure, a Tait fluid's add the "
+         "hydrostatic difference p_j' = p_j + rho_j g . (x_j' - x_j), rho_j' = rho0 (p_j'/p0 + 1)^(1/gamma), so a "
+         "mirror floor holds a column at rest",
          "Libersky, Petschek, Carney, Hipp & Allahdadi 1993, J. Comput. Phys. 109 (ghost particles); "
-         "Colagrossi & Landrini 2003, J. Comput. Phys. 191", switch=MIRROR),
+         "Colagrossi & Landrini 2003, J. Comput. Phys. 191 (sec. 3.2, the hydrostatic part)", switch=MIRROR),
     Term("transport", "transport velocity: Adami, Hu & Adams 2013", "their eqs. 13-14",
          "x += dt (u + dt/2 a_b), a_b,i = -(p_b/m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij, V = m/rho "
          "(without their artificial-stress term)",
