@@ -528,7 +528,8 @@ class Probe(_Strict):
     q(x) = sum_f q_f W(x - x_f, h) V_f / sum_f W(x - x_f, h) V_f, V_f = m_f / rho_f.
     With ``span`` the value is the mean over ``points`` points evenly spread on the
     segment from at - span/2 to at + span/2 (a pressure sensor of finite size).
-    A point with no fluid within the support reads NaN (a dry probe).
+    A point with no fluid within the support reads NaN (a dry probe), and so does
+    one whose kernel sum sum_f W V_f is below ``wet`` (default 0).
 
     ``elevation`` (a line gauge) reads the free surface along the segment: the
     height where the kernel sum sum_f W V_f falls to 1/2.  ``flux`` (a flux
@@ -549,6 +550,10 @@ class Probe(_Strict):
     normal: Optional[Vec] = Field(None, description="flux: the section's normal; flow along it counts positive")
     radius: Optional[float] = Field(None, gt=0.0, description="flux: the section's half-width (2D) or radius "
                                                               "(3D) [m]")
+    wet: float = Field(0.0, ge=0.0, le=1.0, description="pressure, density, velocity: a point reads the fluid "
+                       "only where its kernel sum sum_f W V_f is at least this (1 inside the fluid, about 1/2 "
+                       "at a wall's face or a free surface); below, it is dry (NaN).  0: wet wherever fluid is "
+                       "within the support, where a lone particle at its edge sets the value")
 
 
 class SceneConfig(_Strict):
@@ -811,6 +816,8 @@ def check_rules(cfg: SceneConfig) -> None:
             for key in ("normal", "radius"):
                 if getattr(pr, key) is not None:
                     raise RuleError(f"{p}.{key}", "only a flux probe takes it")
+        if pr.wet > 0.0 and pr.quantity in ("flux", "elevation"):
+            raise RuleError(f"{p}.wet", f"a {pr.quantity} probe reads the kernel sum itself: wet does not apply")
         if pr.quantity == "elevation":
             if d == 1:
                 raise RuleError(p + ".quantity", "elevation needs a vertical axis: dimension 2 or 3")

@@ -25,7 +25,12 @@ With ``span`` the probe is a sensor: the value is the mean over ``points``
 points evenly spread on the segment from at - span/2 to at + span/2 (one point:
 its centre), over the points that have fluid within their support.  A point
 with no fluid particle within its support (2h) reads NaN, and so does a sensor
-none of whose points has (a *dry* probe).
+none of whose points has (a *dry* probe).  With ``wet`` > 0 a point is dry
+also where the kernel sum :math:`\Gamma(\mathbf x) = \sum_f W V_f` is below
+``wet``: Gamma is 1 inside the fluid and about 1/2 at a wall's face, but a
+lone particle at the edge of the support gives Gamma near 0 and, normalised,
+all of the value (the first drops of a surge would read the pressure of the
+corner they came from).
 
 Two gauges read more than a value at a point:
 
@@ -111,6 +116,7 @@ class ProbeSpec:
     points: np.ndarray    # (P, D) sample points
     normal: Optional[np.ndarray] = None   # flux: the section's unit normal
     weights: Optional[np.ndarray] = None  # flux: the area of the section each point stands for
+    wet: float = 0.0      # the least kernel sum at which a point reads the fluid
 
     @property
     def components(self) -> int:
@@ -182,7 +188,8 @@ def probe_specs(cfg: C.SceneConfig) -> list[ProbeSpec]:
             out.append(ProbeSpec(p.name, p.quantity, at, span, pts.shape[0], probe_every(p, cfg), pts,
                                  n / np.linalg.norm(n), wts))
         else:
-            out.append(ProbeSpec(p.name, p.quantity, at, span, p.points, probe_every(p, cfg), sample_points(p)))
+            out.append(ProbeSpec(p.name, p.quantity, at, span, p.points, probe_every(p, cfg), sample_points(p),
+                                 wet=float(p.wet)))
     return out
 
 
@@ -326,6 +333,8 @@ class ProbeSampler:
                 out.append(np.array(float(np.sum((wv * q).sum(axis=1) * spec.weights))))
                 continue
             v = _normalised(wv, q)
+            if spec.wet > 0.0:  # a point whose kernel sum is below wet is dry
+                v[wv.sum(axis=1) < spec.wet] = np.nan
             if npt == 1:
                 out.append(v[0])
                 continue

@@ -771,12 +771,28 @@ P1_SMOOTH = 0.05               # the peaks: moving average over the experiment's
 P1_NOISE = 0.1                 # the noise: RMS of the signal minus its moving average over this
 P1_RISE = 0.1                  # a second impact rises this far above the plateau (experiment 0.20)
 P1_PROBE = "P1"
+P1_PEER_TOLERANCE = 0.042      # TrixiParticles' WCSPH H/40 against De Courcy et al. 2024 (mae_peer)
+
+
+DECOURCY = "incompressible delta-SPH H/400 (De Courcy et al. 2024)"
+DECOURCY_BIN = 0.05            # t sqrt(g/H): the digitised points are averaged in bins this wide
+
+
+def _binned(t: np.ndarray, p: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points digitised from a figure (unordered, several per abscissa where the curve
+    is steep) as one curve: the mean time and mean value of the points in each bin of
+    ``width`` that holds any."""
+    k = np.floor((t - t.min()) / width).astype(int)
+    bins = np.unique(k)
+    return (np.array([t[k == b].mean() for b in bins]), np.array([p[k == b].mean() for b in bins]))
 
 
 @functools.lru_cache(maxsize=1)
 def marrone_references() -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The reference curves (t sqrt(g/H), p / (rho0 g H)): Buchner's experiment,
-    Marrone et al.'s delta-SPH at H/40, H/80 and H/320, and TrixiParticles' WCSPH at H/40."""
+    Marrone et al.'s delta-SPH at H/40, H/80 and H/320, TrixiParticles' WCSPH at H/40,
+    and De Courcy et al.'s (2024) incompressible delta-SPH at a sensor at the same
+    height (their P4), its digitised points averaged in bins of 0.05."""
     exp = np.loadtxt(MARRONE_DIR / "buchner2002_p1_experiment.csv", delimiter=",", skiprows=1)
     mar = np.genfromtxt(MARRONE_DIR / "marrone2011_p1_deltasph.csv", delimiter=",", names=True)
     trixi = json.loads((MARRONE_DIR / "trixiparticles_wcsph_h40_p1.json").read_text())["pressure_P1_fluid_1"]
@@ -787,6 +803,8 @@ def marrone_references() -> dict[str, tuple[np.ndarray, np.ndarray]]:
         out[f"{label} (Marrone et al. 2011)"] = (mar["time"][ok], mar[col][ok])
     out["WCSPH H/40 (TrixiParticles)"] = (np.asarray(trixi["time"]) * math.sqrt(g / H),
                                           np.asarray(trixi["values"]) / (rho0 * g * H))
+    dc = np.loadtxt(MARRONE_DIR / "decourcy2024_p4_sim.csv", delimiter=",", skiprows=1)
+    out[DECOURCY] = _binned(dc[:, 0], dc[:, 1], DECOURCY_BIN)
     return out
 
 
@@ -809,6 +827,12 @@ def wall_pressure_metrics(T: np.ndarray, P: np.ndarray) -> dict:
       interpolated linearly to the sample times (on the reference files this gives
       Marrone et al.'s delta-SPH H/40 0.10 and TrixiParticles' WCSPH H/40 0.19, the
       figures of the reference README);
+    - mae_peer: the same against De Courcy et al.'s (2024) converged simulation at
+      the same height, 0 before its first point (a dry sensor): TrixiParticles'
+      WCSPH H/40 0.042, Marrone et al.'s delta-SPH H/40 0.17 and the experiment
+      itself 0.23 (the experiment's plateau near 0.6 from T = 2.7 is not what a
+      converged simulation gives at this height: it rises from 0.2 at T = 3 to 0.45
+      at T = 5);
     - noise: RMS of P minus its moving average over 0.1, over the same window;
     - first peak: height and time of the largest P smoothed over 0.05 in T in [2, 4]
       (and the raw maximum), and the time P (smoothed) first exceeds 0.1;
@@ -824,6 +848,8 @@ def wall_pressure_metrics(T: np.ndarray, P: np.ndarray) -> dict:
     if w.sum() < 10:
         return {**out, "mae": float("nan"), "reason": "fewer than 10 samples in t sqrt(g/H) in [2, 6.45]"}
     out["mae"] = float(np.mean(np.abs(P[w] - np.interp(T[w], eT, eP))))
+    dT, dP = marrone_references()[DECOURCY]
+    out["mae_peer"] = float(np.mean(np.abs(P[w] - np.interp(T[w], dT, dP, left=0.0))))
     grid, avg = _moving_average(T, P, P1_NOISE)
     wg = (grid >= P1_WINDOW[0]) & (grid <= P1_WINDOW[1])
     out["noise"] = float(np.sqrt(np.mean((np.interp(grid[wg], T, P) - avg[wg]) ** 2)))
@@ -860,7 +886,9 @@ def dam_pressure_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]
     """Mean |P1 - P1_exp| over t sqrt(g/H) in [2, 6.45] (:func:`wall_pressure_metrics`),
     with the issue's further targets as checks: noise <= 0.05, first peak within 10 %
     of the experiment's height and 0.1 of its time, a second impact (a rise of at
-    least 0.1 above the plateau), density within 3 % of rho0."""
+    least 0.1 above the plateau), density within 3 % of rho0; and against the
+    converged simulation of De Courcy et al. 2024 at the same height, mae_peer no
+    more than TrixiParticles' WCSPH at H/40 (0.042)."""
     if P1_PROBE not in tr.probes:
         return float("nan"), {"reason": f"the run has no probe named {P1_PROBE}"}
     T, P = _p1_history(tr, cfg)
@@ -884,6 +912,9 @@ def dam_pressure_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]
         fails.append(f"no second impact (rise {m.get('second_rise', float('nan')):.3g} < {P1_RISE})")
     if not rdev <= 0.03:
         fails.append(f"density deviates by {rdev:.3g} > 3 % of rho0")
+    if not m.get("mae_peer", np.inf) <= P1_PEER_TOLERANCE:
+        fails.append(f"mean |P1 - P1_peer| {m.get('mae_peer', float('nan')):.3g} > {P1_PEER_TOLERANCE} "
+                     "against De Courcy et al. 2024 (TrixiParticles' WCSPH H/40)")
     fails += [w for w in tr.summary.get("warnings", []) if "inside a wall" in w]
     m["fails"] = fails
     return m["mae"], m
@@ -898,7 +929,7 @@ def dam_pressure_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     eT, eP = refs["experiment (Buchner 2002)"]
     ax.plot(eT, eP, "ko", ms=3.5, label="experiment (Buchner 2002)")
     for label, color in (("delta-SPH H/40 (Marrone et al. 2011)", "tab:blue"),
-                         ("WCSPH H/40 (TrixiParticles)", "tab:green")):
+                         ("WCSPH H/40 (TrixiParticles)", "tab:green"), (DECOURCY, "tab:purple")):
         ax.plot(*refs[label], color=color, lw=1.0, label=label)
     ax.plot(T, P, color="tab:red", lw=0.5, alpha=0.5)
     g, sm = _moving_average(T[np.isfinite(P)], P[np.isfinite(P)], P1_SMOOTH)
@@ -916,6 +947,7 @@ def dam_pressure_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
                         vmax=cfg.material.rho0 * abs(cfg.physics.gravity[1]) * 0.6)
     fig.colorbar(sc, ax=axs[1], label="p [Pa]")
     axs[1].set_aspect("equal")
+    axs[1].set_ylim(cfg.domain.lo[1], min(cfg.domain.hi[1], float(x[:tr.fluid, 1].max()) + 0.3))  # the water, not the wall tops
     axs[1].set_title(f"t sqrt(g/H) = {tr.time[k] * s:.2f}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -1036,7 +1068,9 @@ CASES: dict[str, Case] = {c.name: c for c in (
     Case("dam_break_pressure", "mean |P1 - P1_exp| for t sqrt(g/H) in [2, 6.45]", 0.10,
          "Marrone et al.'s delta-SPH at the same resolution H/40, measured on their published curve "
          "(TrixiParticles' WCSPH at H/40: 0.19); also noise <= 0.05, first peak within 10 % and 0.1, "
-         "a second impact, density within 3 %", dam_pressure_error, dam_pressure_figure,
+         "a second impact, density within 3 %; against De Courcy et al. 2024's converged simulation at the "
+         "sensor's height (which the experiment itself misses by 0.23), mean |P1 - P1_peer| at most "
+         "TrixiParticles' 0.042", dam_pressure_error, dam_pressure_figure,
          reference="Buchner 2002 experiment; Marrone et al. 2011"),
     Case("ballistic", "max |y - y_exact| / y0", 0.01,
          "leap-frog is exact for constant gravity; what remains is the impact resolved within one step "

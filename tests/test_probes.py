@@ -19,7 +19,7 @@ from sphrun import h5layout as H
 from sphrun.config import set_dotted
 from sphrun.eos import tait_density, tait_hydrostatic_pressure
 from sphrun.probes import ProbeSampler, Schedule, read_probes, sample, sample_points, shepard
-from sphrun.kernels import CUBIC_SPLINE
+from sphrun.kernels import CUBIC_SPLINE, w as kernel_w
 from sphrun.runner import resume
 
 from conftest import cfg_of, scene, write_yaml
@@ -367,6 +367,34 @@ def test_shepard_reproduces_constant_and_linear_fields_and_skips_boundary_partic
     xb = np.vstack([x, [[0.5, 0.5], [0.52, 0.5]]])
     pb = np.concatenate([lin, [1e9, 1e9]])
     assert sample(_FakeSim(cfg, xb, pb, n_fluid=len(x)), cfg.probes[:1])[0] == c
+
+
+def test_a_wet_threshold_drys_a_point_that_only_a_lone_particle_reaches():
+    """A lone particle 1.9 h from a point (kernel sum W V = 0.001): normalised, it
+    sets the whole value (its pressure, 5e4), however little of the support it fills;
+    with wet = 0.25 the point is dry.  A point at the face of a filled half-plane
+    (kernel sum about 1/2) reads the same with and without the threshold, and a
+    threshold above its sum drys it too."""
+    probes = [{"name": "any", "at": [1.5, 0.5]}, {"name": "wet", "at": [1.5, 0.5], "wet": 0.25},
+              {"name": "face", "at": [1.0, 0.5]}, {"name": "face_wet", "at": [1.0, 0.5], "wet": 0.25},
+              {"name": "face_dry", "at": [1.0, 0.5], "wet": 0.6}]
+    cfg = cfg_of(scene(2, probes=probes))
+    h = cfg.kernel.hdx * cfg.particles.spacing
+    x = np.vstack([_lattice(10), [[1.5 + 1.9 * h, 0.5]]])  # the block fills [0, 1]^2
+    p = np.concatenate([np.full(100, 7.0), [5e4]])
+    lone, wet, face, face_wet, face_dry = sample(_FakeSim(cfg, x, p), cfg.probes)
+    vol = cfg.particles.spacing ** 2
+    gamma = lambda pt: float(np.sum(kernel_w(np.hypot(*(x - pt).T), h, 2, CUBIC_SPLINE)) * vol)  # noqa: E731
+    assert gamma([1.5, 0.5]) < 0.01 and 0.4 < gamma([1.0, 0.5]) < 0.6
+    assert lone == pytest.approx(5e4, rel=1e-12) and np.isnan(wet)
+    assert face == pytest.approx(7.0, rel=1e-13)
+    assert face_wet == face and np.isnan(face_dry)
+
+
+def test_wet_applies_to_value_probes_only():
+    with pytest.raises(sphrun.errors.ConfigError, match="probes.0.wet"):
+        cfg_of(scene(2, probes=[{"name": "e", "quantity": "elevation", "at": [0.5, 0.2], "span": [0.0, 0.4],
+                                 "points": 5, "wet": 0.5}]))
 
 
 def test_shepard_wraps_periodic_axes():

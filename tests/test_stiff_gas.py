@@ -173,17 +173,44 @@ def test_wall_pressure_metric_reproduces_the_published_comparison():
     assert mar["noise"] < 0.05  # a smooth curve: the figure measures noise, not the signal
 
 
+def test_the_converged_peer_at_the_sensor_height_is_not_the_experiment():
+    """De Courcy et al.'s (2024) incompressible delta-SPH at the sensor's height
+    (their P4, 0.16 m; 497 points digitised from their figure, averaged in bins of
+    0.05): dry until 2.47, 0.15-0.2 at t sqrt(g/H) = 3, 0.45 at 5, the second impact
+    above 0.9 near 6.4.  Against it, TrixiParticles' WCSPH H/40 scores 0.042
+    (P1_PEER_TOLERANCE), Marrone et al.'s delta-SPH 0.17 and the experiment 0.23:
+    the experiment's plateau of 0.55-0.65 from 2.7 on is 0.4 above it at T = 3."""
+    refs = V.marrone_references()
+    T, P = refs[V.DECOURCY]
+    assert np.all(np.diff(T) > 0) and T[0] > 2.46
+    at = lambda t: float(np.interp(t, T, P))  # noqa: E731
+    assert 0.12 < at(3.0) < 0.2 and 0.42 < at(5.0) < 0.48 and P[(T > 6.3) & (T < 6.5)].max() > 0.9
+    scores = {k: V.wall_pressure_metrics(*refs[k])["mae_peer"] for k in refs}
+    assert round(scores["WCSPH H/40 (TrixiParticles)"], 3) == V.P1_PEER_TOLERANCE
+    assert 0.16 < scores["delta-SPH H/40 (Marrone et al. 2011)"] < 0.18
+    assert 0.22 < scores["experiment (Buchner 2002)"] < 0.24
+    assert scores[V.DECOURCY] < 0.01  # itself, up to the interpolation between bin means
+    eT, eP = refs["experiment (Buchner 2002)"]
+    assert float(np.interp(3.0, eT, eP)) - at(3.0) > 0.4
+
+
 def test_dam_break_pressure_case_reads_the_surge_on_the_wall(tmp_path):
     """The validation case at H/20 up to t sqrt(g/H) = 3.2: the probe P1 is dry until
     the surge arrives, which it does when the experiment's pressure starts rising
     (t sqrt(g/H) = 2.48, Buchner 2002) to within 0.15 (half the spread between the
     experiment, 2.48, and the peers: Marrone 2.58, TrixiParticles 2.73); the density
     stays within 3 % of rho0 until then.  Free-slip walls and Antuono's diffusion are
-    on (the config)."""
+    on (the config).  The arrival is the first fluid within the sensor's support
+    (wet: 0); the shipped threshold (0.25) waits for fluid over the sensor, at this
+    coarse spacing 0.1-0.2 later."""
     T_end = 3.2
     m = V.run_case("dam_break_pressure", tmp_path / "dbp", {
         "particles.spacing": 0.03, "time.end": T_end * math.sqrt(0.6 / 9.81), "output.frames": 8,
-        "probes.0.every": 0.002})
+        "probes.0.every": 0.002, "probes.0.wet": 0.0,
+        # walls 0.12 m thick, as in the sweep: four layers hold the support 2h = 4 dx at this spacing
+        "particles.blocks.1.lo": [-0.12, -0.12], "particles.blocks.1.hi": [3.3396, 0.0],
+        "particles.blocks.2.lo": [-0.12, 0.0], "particles.blocks.3.hi": [3.3396, 4.0],
+        "domain.lo": [-0.16, -0.16], "domain.hi": [3.38, 4.2]})
     assert m.status == "completed"
     tr = V.load(tmp_path / "dbp")
     t, p = tr.probes["P1"]
@@ -239,3 +266,42 @@ def test_boundary_normals_point_into_the_fluid_and_a_fluid_particle_inside_a_wal
     assert any("inside a wall" in w and f"first particle {intruder} " in w for w in res.warnings)
     m = V.run_case("hydrostatic_tank", tmp_path / "tank", {"time.end": 0.05, "output.frames": 1})
     assert m.status == "completed"
+
+
+# ------------------------------------------------------------------ free slip
+def _film(slip: str, velocity=(0.0, 0.0)):
+    """A film one particle thick on a floor of three layers of boundary particles,
+    in a periodic strip, no gravity, its density 1 % below rho0 (p < 0, as a film's
+    half-empty kernel gives it), moving at ``velocity``; the accelerations and
+    pressures after one evaluation, fluid particles only."""
+    d = {"name": "film", "dimension": 2,
+         "domain": {"lo": [0.0, -0.1], "hi": [1.0, 0.5], "periodic": [True, False]},
+         "particles": {"spacing": 0.02, "blocks": [
+             {"kind": "lattice", "lo": [0.0, 0.0], "hi": [1.0, 0.02], "density": 990.0, "velocity": list(velocity)},
+             {"kind": "lattice", "lo": [0.0, -0.06], "hi": [1.0, 0.0], "boundary": True}]},
+         "kernel": {"kind": "wendland_c2", "hdx": 1.75},
+         "material": {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 20.0, "gamma": 7.0}},
+         "physics": {"artificial_viscosity": {"alpha": 0.1, "beta": 0.0}, "wall_slip": slip},
+         "time": {"end": 0.01}, "output": {"frames": 1}}
+    cfg = cfg_of(d)
+    ps = build_particles(cfg)
+    sim = Simulation(cfg, ps)
+    sim.initialize()
+    a = np.empty((ps.n, 2))
+    a[sim.ids] = sim.S.a
+    p = np.empty(ps.n)
+    p[sim.ids] = sim.K.p
+    return a[:ps.fluid], p[:ps.fluid]
+
+
+def test_a_free_slip_wall_does_not_drag_a_film_along_it():
+    """A film sliding at 1 m/s along a free-slip wall feels no drag (a_x = 0 to
+    round-off: no physical viscosity with the wall, and the artificial viscosity
+    sees the approach along the wall's normal only); along a no-slip wall every
+    particle of the same film is slowed."""
+    a0_move, p = _film("no_slip", (1.0, 0.0))
+    assert np.all(p < 0.0)
+    drag = -a0_move[:, 0].max()
+    assert drag > 0.0
+    a_move, _ = _film("free_slip", (1.0, 0.0))
+    assert np.abs(a_move[:, 0]).max() < 1e-9 * drag

@@ -3,7 +3,7 @@
 # diffusion (off and each kind) and resolution (H/20, H/40) vary, 4 x 2 runs,
 # for the speed/accuracy trade and its Pareto front (`sphrun report`).  The
 # walls are 0.12 m thick here, so that at H/20 (dx = 0.03) they still hold the
-# whole Wendland support 2h = 3.5 dx.
+# whole Wendland support 2h = 4 dx.
 name: dam_break_pressure
 description: "Dam break P1: density diffusion x resolution, error vs cost"
 base: ../validation/dam_break_pressure.yaml
@@ -15,7 +15,7 @@ set:
   particles.blocks.1.lo: [-0.12, -0.12]
   particles.blocks.1.hi: [3.3396, 0.0]
   particles.blocks.2.lo: [-0.12, 0.0]
-  particles.blocks.3.hi: [3.3396, 2.4]
+  particles.blocks.3.hi: [3.3396, 4.0]
   domain.lo: [-0.16, -0.16]
-  domain.hi: [3.38, 2.6]
+  domain.hi: [3.38, 4.2]
 metric: dam_break_pressure
