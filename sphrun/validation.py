@@ -831,7 +831,7 @@ def wall_pressure_metrics(T: np.ndarray, P: np.ndarray) -> dict:
       the same height, 0 before its first point (a dry sensor): TrixiParticles'
       WCSPH H/40 0.042, Marrone et al.'s delta-SPH H/40 0.17 and the experiment
       itself 0.23 (the experiment's plateau near 0.6 from T = 2.7 is not what a
-      converged simulation gives at this height: it rises from 0.2 at T = 3 to 0.45
+      converged simulation gives at this height: it rises from 0.17 at T = 3 to 0.45
       at T = 5);
     - noise: RMS of P minus its moving average over 0.1, over the same window;
     - first peak: height and time of the largest P smoothed over 0.05 in T in [2, 4]
@@ -918,6 +918,17 @@ def dam_pressure_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]
     fails += [w for w in tr.summary.get("warnings", []) if "inside a wall" in w]
     m["fails"] = fails
     return m["mae"], m
+
+
+def dam_pressure_peer(run_dir: Path) -> float:
+    """mae_peer of the run in ``run_dir`` (:func:`wall_pressure_metrics`): its sensor
+    P1 against De Courcy et al.'s (2024) converged simulation, a sweep metric
+    (``metric: sphrun.validation:dam_pressure_peer``); NaN for a run that did not
+    complete or has no probe P1."""
+    tr = load(run_dir)
+    if tr.status != "completed" or P1_PROBE not in tr.probes:
+        return float("nan")
+    return float(wall_pressure_metrics(*_p1_history(tr, tr.scene())).get("mae_peer", float("nan")))
 
 
 def dam_pressure_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:

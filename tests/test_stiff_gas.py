@@ -221,6 +221,7 @@ def test_dam_break_pressure_case_reads_the_surge_on_the_wall(tmp_path):
     spec = V.load(tmp_path / "dbp").terms
     assert any("Antuono" in s for s in spec) and any("free slip" in s for s in spec)
     assert not any("inside a wall" in f for f in m.details["fails"])
+    assert V.dam_pressure_peer(tmp_path / "dbp") == m.details["mae_peer"]  # the sweep's metric is the case's
 
 
 # ----------------------------------------------------------------------- walls

@@ -116,7 +116,8 @@ def test_bad_metric_is_caught_before_anything_runs(tmp_path):
     assert not (tmp_path / "res").exists()
 
 
-@pytest.mark.parametrize("name", ["sod_resolution_cfl", "cost_scaling", "dam_break", "gresho_options"])
+@pytest.mark.parametrize("name", ["sod_resolution_cfl", "cost_scaling", "dam_break", "gresho_options",
+                                  "dam_break_pressure"])
 def test_shipped_sweeps_expand_and_validate(name):
     sw = S.load_sweep(ROOT / "configs" / "sweeps" / f"{name}.yaml")
     assert sw.runs and len({r.folder for r in sw.runs}) == len(sw.runs)
@@ -125,6 +126,10 @@ def test_shipped_sweeps_expand_and_validate(name):
         S.check_metric(sw)
     elif name == "dam_break":
         assert len(sw.runs) == 12 and sw.metric == "dam_break"
+        S.check_metric(sw)
+    elif name == "dam_break_pressure":  # ranked by the distance to the converged peer, a function metric
+        assert len(sw.runs) == 8 and sw.metric == "sphrun.validation:dam_pressure_peer"
+        assert {r.particles for r in sw.runs} == {2324, 9296}
         S.check_metric(sw)
     elif name == "gresho_options":
         assert len(sw.runs) == 12 and sw.metric == "gresho"
