@@ -787,11 +787,14 @@ def check_rules(cfg: SceneConfig) -> None:
             for n in normals:
                 if any(k < len(periodic) and periodic[k] and n[k] != 0.0 for k in range(len(n))):
                     raise RuleError(f"boundaries.{i}.mirror", "a mirror wall across a periodic axis")
-                if (ph.gravity is not None and cfg.material.eos.kind == "ideal_gas"
-                        and abs(sum(nk * gk for nk, gk in zip(n, ph.gravity))) > 0.0):
+                across = ph.gravity is not None and abs(sum(nk * gk for nk, gk in zip(n, ph.gravity))) > 0.0
+                if across and cfg.material.eos.kind == "ideal_gas":
                     raise RuleError(f"boundaries.{i}.mirror", "a mirror wall across gravity in an ideal gas: "
                                     "the images carry their particle's pressure, without the hydrostatic part "
                                     "a floor needs (a Tait fluid's images carry it; or use boundary particles)")
+                if across and cfg.kernel.grad_h:
+                    raise RuleError(f"boundaries.{i}.mirror", "a mirror wall across gravity with kernel.grad_h: "
+                                    "the images' hydrostatic pressure has no grad-h factor")
     if ph.shifting is not None and cfg.kernel.adaptive:
         raise RuleError("physics.shifting", "does not combine with adaptive smoothing lengths")
     names = set()

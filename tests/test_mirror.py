@@ -157,6 +157,17 @@ def test_mirror_walls_refuse_what_they_do_not_support(physics, periodic, walls, 
     assert "boundaries.0.mirror" in str(e.value) and message in str(e.value)
 
 
+def test_a_mirror_wall_across_gravity_refuses_the_grad_h_terms():
+    """The images' hydrostatic pressure p_j'/rho_j'^2 has no grad-h factor Omega."""
+    d = box_at_rest(True)
+    d["material"] = {"rho0": 1000.0, "eos": {"kind": "tait", "c0": 10.0, "gamma": 7.0}}
+    d["particles"]["blocks"][0].pop("pressure")
+    d["kernel"] = {"kind": "cubic_spline", "hdx": 1.3, "adaptive": True, "grad_h": True}
+    d["physics"] = {"density": "summation", "gravity": [0.0, -9.81], "artificial_viscosity": {"alpha": 0.1}}
+    with pytest.raises(ConfigError, match="boundaries.0.mirror.*a mirror wall across gravity with kernel.grad_h"):
+        cfg_of(d)
+
+
 def test_mirror_images_of_a_box_are_the_reflections_and_their_corner_compositions():
     """A 3D box of mirror faces: 6 reflections, 12 edge and 8 corner compositions
     (opposite faces are parallel and never compose), each an isometry A A^T = I that
