@@ -17,7 +17,7 @@
 # tall: the probe averages a Shepard interpolation of the fluid over it, at
 # the points whose kernel sum is at least 0.25 (wet: half of a wet wall face).
 # Reference data and its provenance: ../shared/reference/dam_break_marrone2011
-# (a copy of the curves is in sphrun/reference/).  Time is t sqrt(g/H),
+# (a copy, with De Courcy et al. 2024, in sphrun/reference/).  Time is t sqrt(g/H),
 # pressure p / (rho0 g H).  What to look at: the first impact near 2.8, the
 # plateau near 0.55 and the second impact near 5.8 against the experiment, and
 # the slow rise (0.17 at 3, 0.45 at 5) of De Courcy et al.'s (2024) converged
