@@ -2,7 +2,12 @@
 # Marrone et al. (2011, Comput. Methods Appl. Mech. Engrg. 200, 1526-1542),
 # the experiment of Buchner (2002, PhD thesis, TU Delft).  A water column
 # H = 0.6 m high and 2H wide at the left end of a tank 5.366 H long;
-# rho0 = 1000 kg/m^3, c0 = 20 sqrt(g H), Tait gamma = 7, particle spacing H/40.
+# rho0 = 1000 kg/m^3, c0 = 40 sqrt(g H), Tait gamma = 7, particle spacing H/40.
+# c0 = 40 sqrt(g H) keeps the density within 1.4 % of rho0 and every fluid
+# particle out of the walls; at 20 sqrt(g H) (half the steps) the plunging wave
+# reaches 3.9 % and a film falling down the right wall is drawn into it from
+# t sqrt(g/H) = 6.2 on (TrixiParticles' set-up notes: Marrone et al. used 40
+# for their weakly compressible runs and found 20 similar).
 # Wendland C2 with h = 2 dx (TrixiParticles' 1.75 dx: noise 0.056 against 0.041
 # here, and 0.038 against 0.026 from De Courcy et al.'s converged curve, at 10 %
 # more cost).  The walls are four layers of boundary particles (the support,
@@ -36,7 +41,7 @@ particles:
 kernel: {kind: wendland_c2, hdx: 2.0}
 material:
   rho0: 1000.0
-  eos: {kind: tait, c0: 48.52, gamma: 7.0}  # 20 sqrt(g H)
+  eos: {kind: tait, c0: 97.04, gamma: 7.0}  # 40 sqrt(g H)
 physics:
   gravity: [0.0, -9.81]
   artificial_viscosity: {alpha: 0.02, beta: 0.0}
