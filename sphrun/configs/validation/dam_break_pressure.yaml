@@ -8,7 +8,7 @@
 # reaches 3.9 % and a film falling down the right wall is drawn into it from
 # t sqrt(g/H) = 6.2 on (TrixiParticles' set-up notes: Marrone et al. used 40
 # for their weakly compressible runs and found 20 similar).
-# Wendland C2 with h = 2 dx (TrixiParticles' 1.75 dx: noise 0.056 against 0.041
+# Wendland C2 with h = 2 dx (TrixiParticles' 1.75 dx, at c0 = 20 sqrt(g H): noise 0.056 against 0.041
 # here, and 0.038 against 0.026 from De Courcy et al.'s converged curve, at 10 %
 # more cost).  The walls are four layers of boundary particles (the support,
 # 2h = 4 dx, reaches four spacings), 4 m tall (the run-up jet reaches the top
