@@ -237,6 +237,7 @@ OPTIONAL_TERMS = (
     ("buoyancy", "physics.buoyancy", None),
     ("gravity", "physics.gravity", None),
     ("grad-h terms", "kernel.grad_h", False),
+    ("pressure-energy formulation", "physics.formulation", "density_energy"),
     ("probes", "probes", []),
 )
 
@@ -293,7 +294,7 @@ def term_costs(cfg, steps: Optional[int] = None, repeats: int = 5,
     measured = []
     for term, key, off in OPTIONAL_TERMS:
         now = _get(base, key)
-        if now is None or now is False or now == []:
+        if now is None or now is False or now == [] or now == off:
             continue
         data = copy.deepcopy(base)
         set_dotted(data, key, off)

@@ -583,14 +583,14 @@ def bench(
             ref, costs = B.term_costs(cfg, on_line=out.print)
         except SphrunError as exc:
             raise _fail(exc)
-        out.print(f"{'term':26s} {'config key':38s} {'us/p-step':>10s} {'share':>7s} {'neighbours':>10s}")
-        out.print(f"{'(the whole scene)':26s} {'':38s} {ref.us_per_particle_step:10.4f} {'100 %':>7s} "
+        out.print(f"{'term':28s} {'config key':38s} {'us/p-step':>10s} {'share':>7s} {'neighbours':>10s}")
+        out.print(f"{'(the whole scene)':28s} {'':38s} {ref.us_per_particle_step:10.4f} {'100 %':>7s} "
                   f"{ref.neighbours:10.1f}")
         for c in costs:
             if c.cost is None:
-                out.print(f"{c.term:26s} {c.key:38s} {'-':>10s} {'':>7s}  cannot be off alone: {c.note}")
+                out.print(f"{c.term:28s} {c.key:38s} {'-':>10s} {'':>7s}  cannot be off alone: {c.note}")
             else:
-                out.print(f"{c.term:26s} {c.key:38s} {c.cost:10.4f} {100 * c.cost / c.with_term:6.1f}% "
+                out.print(f"{c.term:28s} {c.key:38s} {c.cost:10.4f} {100 * c.cost / c.with_term:6.1f}% "
                           f"{c.neighbours:10.1f} without it")
         B.write_term_csv(ref, costs, csv_path.with_name("terms.csv") if csv_path.name == "bench.csv" else csv_path)
         return

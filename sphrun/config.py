@@ -334,6 +334,12 @@ class Physics(_Strict):
         "symmetric", description="symmetric: eq. 16, both particles' p/rho^2; asymmetric: the particle's own, "
                                  "dE_i/dt = p_i/rho_i^2 sum_j m_j u_ij . grad W_ij + viscous heating (the first "
                                  "law per particle, Monaghan 1992; keeps E > 0 next to a strong contact)")
+    formulation: Literal["density_energy", "pressure_energy"] = Field(
+        "density_energy", description="density_energy: p_i = (gamma - 1) rho_i E_i from the summed density "
+                                      "(eqs. 2, 10); pressure_energy: p_i = (gamma - 1) sum_j m_j E_j W_ij, the "
+                                      "pressure summed like the density (Saitoh & Makino 2013; Hopkins 2013), so "
+                                      "a contact in pressure equilibrium carries no pressure blip from the "
+                                      "density's smoothing; an ideal gas with summation density")
     artificial_conductivity: Optional[ArtificialConductivity] = Field(
         None, description="artificial conductivity of thermal energy (Price 2008); needs the energy equation")
     artificial_viscosity: Optional[ArtificialViscosity] = ArtificialViscosity()
@@ -745,6 +751,10 @@ def check_rules(cfg: SceneConfig) -> None:
         raise RuleError("physics.energy_equation", "must be true for material.eos.kind = ideal_gas")
     if cfg.kernel.grad_h and not (cfg.kernel.adaptive and ph.density == "summation"):
         raise RuleError("kernel.grad_h", "needs kernel.adaptive: true and physics.density: summation")
+    if ph.formulation == "pressure_energy" and not (isinstance(cfg.material.eos, IdealGas)
+                                                    and ph.density == "summation"):
+        raise RuleError("physics.formulation", "pressure_energy needs an ideal gas (material.eos.kind: ideal_gas) "
+                                               "and physics.density: summation (the pressure is summed with it)")
     if ph.artificial_conductivity is not None and not ph.energy_equation:
         raise RuleError("physics.artificial_conductivity", "needs the energy equation (physics.energy_equation: "
                                                            "true)")

@@ -19,7 +19,7 @@ GAMMA = 1.4
 SOD_LEFT, SOD_RIGHT = State(1.0, 0.0, 1.0), State(0.125, 0.0, 0.1)   # Sod's states (rho, u, p)
 
 
-def tube(left, right, dx=0.005, end=0.1, factor=1.0, periodic=False, physics=None, checks=None):
+def tube(left, right, dx=0.005, end=0.1, factor=1.0, periodic=False, physics=None, checks=None, kernel=None):
     """A 1D ideal-gas tube with the jump at x = 0: walls at +-1 (or a periodic [-0.5, 0.5));
     summation density, adaptive h, Monaghan viscosity (alpha 1, beta 2), as the Sod case."""
     lo = -0.5 if periodic else -1.0
@@ -28,7 +28,7 @@ def tube(left, right, dx=0.005, end=0.1, factor=1.0, periodic=False, physics=Non
          "particles": {"spacing": dx, "blocks": [
              {"kind": "lattice", "lo": [lo], "hi": [0.0], **left},
              {"kind": "lattice", "lo": [0.0], "hi": [-lo], "spacing_factor": factor, **right}]},
-         "kernel": {"kind": "cubic_spline", "hdx": 2.0, "adaptive": True},
+         "kernel": {"kind": "cubic_spline", "hdx": 2.0, "adaptive": True, **(kernel or {})},
          "material": {"rho0": 1.0, "eos": {"kind": "ideal_gas", "gamma": GAMMA}},
          "physics": {"density": "summation", "energy_equation": True,
                      "artificial_viscosity": {"alpha": 1.0, "beta": 2.0}, **(physics or {})},
@@ -223,6 +223,9 @@ def test_energy_and_temperature_formulas_set_the_initial_state():
     ({"physics": {"density": "summation", "energy_equation": False, "artificial_conductivity": {}}},
      "physics.artificial_conductivity"),
     ({"physics": {"energy_form": "asymmetric"}}, "physics.energy_form"),
+    ({"physics": {"formulation": "pressure_energy"}}, "physics.formulation"),
+    ({"material": {"rho0": 1.0, "eos": {"kind": "ideal_gas"}},
+      "physics": {"energy_equation": True, "formulation": "pressure_energy"}}, "physics.formulation"),
     ({"physics": {"artificial_viscosity": {"alpha": 0.5, "switch": {"alpha_min": 0.8}}}},
      "physics.artificial_viscosity.switch.alpha_min"),
     ({"particles": {"spacing": 0.1, "blocks": [{"kind": "lattice", "lo": [0.0], "hi": [1.0], "pressure": 1.0,
@@ -293,3 +296,62 @@ def test_grad_h_density_rate_is_the_time_derivative_of_the_solved_density():
     assert np.abs(rate - fd).max() <= 1e-4 * scale
     assert np.abs(rate * om - fd).max() > 1e-2 * scale
     assert np.allclose(sim.K.hk[:, 3], 1.2 * sim.S.m / sim.S.rho, rtol=1e-5)  # h = hdx m / rho, solved
+
+
+# ------------------------------------------------------------- pressure-energy
+@pytest.mark.parametrize("grad_h", [True, False])
+def test_pressure_energy_is_the_density_formulation_where_the_energy_is_even(grad_h):
+    """Where every particle has the same E, the pressure-energy terms reduce to the
+    density formulation's: y_i = E rho_i, so (gamma-1)^2 E^2 / P_i = p_i / rho_i^2,
+    and with the grad-h terms (Hopkins 2013) dy/dh = E drho/dh, so
+    (gamma-1)^2 E^2 f_ij / P_i = p_i / (Omega_i rho_i^2).  On the wavy line (h
+    varying 7-fold, Omega up to 1.1 away from 1) the two give the same pressure,
+    accelerations and energy rates to rounding (1e-12 of the largest)."""
+    from sphrun.simulation import Simulation
+
+    n = 200
+    s = (np.arange(n) + 0.5) / n
+    x = s + 0.12 * np.sin(2 * np.pi * s)
+    v = 0.3 * np.sin(2 * np.pi * x + 1.0)
+    out = []
+    for formulation in ("density_energy", "pressure_energy"):
+        cfg = _wavy(x, v, grad_h)
+        cfg = cfg.model_copy(update={"physics": cfg.physics.model_copy(update={"formulation": formulation})})
+        sim = Simulation(cfg, build_particles(cfg))
+        sim.initialize()
+        assert sim.spec.pressure_energy == (formulation == "pressure_energy")
+        out.append({k: sim.field(k).copy() for k in ("pressure", "acceleration", "density")}
+                   | {"dE": sim.S.dE[np.argsort(sim.ids)].copy(), "om": sim.K.om.copy()})
+    a, b = out
+    if grad_h:
+        assert np.abs(a["om"] - 1).max() > 0.01  # the grad-h terms matter here
+    for k in ("pressure", "acceleration", "dE", "density"):
+        assert np.abs(a[k] - b[k]).max() <= 1e-12 * np.abs(a[k]).max(), k
+
+
+@pytest.mark.parametrize("grad_h", [True, False])
+def test_pressure_energy_keeps_a_contact_in_pressure_equilibrium_without_conductivity(tmp_path, grad_h):
+    """The contact of test_conductivity_keeps_a_contact_in_pressure_equilibrium
+    (density 1 | 0.25, equal pressures, equal masses, periodic, hdx 2), h lagged
+    or solved with the density.  The density formulation's pressure jumps there
+    (the summed density is smooth, the energy a step): by 41-72 % in every frame.
+    The pressure-energy formulation sums the energy density (gamma - 1) sum_j m_j
+    E_j W_ij, even across the contact (Saitoh & Makino 2013, sec. 4.1), so without
+    any conductivity what is left is the sum's sampling error where a particle's
+    kernel reaches few of the sparse side's particles (measured 8-10 %; 25 % with h
+    solved at hdx 1.2, 5 % there for a contact of 2): after the first step (where a
+    lagged h still has the initial density's) at most a quarter of the density
+    formulation's smallest, and the total energy is kept."""
+    def blip(formulation):
+        cfg = tube({"density": 1.0, "pressure": 1.0}, {"density": 0.25, "pressure": 1.0}, dx=0.0025, factor=4.0,
+                   end=0.2, periodic=True, physics={"formulation": formulation}, kernel={"grad_h": grad_h})
+        res = sphrun.run(cfg, tmp_path / formulation)
+        assert res.status == "completed"
+        obs = sphrun.load(res.outdir).observables
+        total = obs["kinetic_energy"] + obs["thermal_energy"]
+        assert abs(total[-1] - total[0]) <= 1e-5 * total[0]
+        return np.abs(_frames(res.outdir, "pressure") - 1.0).max(axis=1)[1:]
+
+    dens, pe = blip("density_energy"), blip("pressure_energy")
+    assert dens.min() > 0.4
+    assert pe.max() <= 0.25 * dens.min()

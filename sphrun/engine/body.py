@@ -391,10 +391,14 @@ def _moved_apart(x, xref, prm):
 
 # ------------------------------------------------------------------ SPH sums
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _summation_density(x, m, rhop, hk, ns, nb, mp, mn, iA, ib, iw, prm):
+def _summation_density(x, m, rhop, hk, Ep, p, pr, ns, nb, mp, mn, iA, ib, iw, prm):
     """Density by summation, paper eq. (2): rho_i = sum_j m_j W_ij (self included);
     with adaptive smoothing lengths W_ij = (W(r, h_i) + W(r, h_j)) / 2; with mirror
-    walls (MIRROR) also over the images of the neighbours and of i itself."""
+    walls (MIRROR) also over the images of the neighbours and of i itself.
+    Pressure-energy formulation (PRESSURE_ENERGY): with the same W_ij also
+    y_i = sum_j m_j E_j W_ij, p_i = (gamma - 1) y_i and pr_i = (gamma - 1) E_i / y_i
+    (the pair term (gamma-1)^2 E_i E_j / P_i = pr_i E_j; Saitoh & Makino 2013)."""
+    gm1 = prm.gamma - 1.0
     hinv = 1.0 / prm.h
     sup2 = prm.support2
     wn = prm.wnorm
@@ -405,6 +409,7 @@ def _summation_density(x, m, rhop, hk, ns, nb, mp, mn, iA, ib, iw, prm):
     for i in prange(x.shape[0]):
         xi0, xi1, xi2 = _position(x, i)
         s = m[i] * _kernel_w(0.0, hk[i, 1] if ADAPTIVE_H else wn)
+        y = s * Ep[i] if PRESSURE_ENERGY else 0.0
         for w in range(-1, nimg):  # -1: the particles; w >= 0: their images k = w
             if MIRROR and w >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w, sup2):
                 continue
@@ -417,10 +422,16 @@ def _summation_density(x, m, rhop, hk, ns, nb, mp, mn, iA, ib, iw, prm):
                 if r2 < sup2:  # (the list holds no particle twice and not i itself)
                     r = math.sqrt(r2)
                     if ADAPTIVE_H:
-                        s += m[j] * 0.5 * (_kernel_w(r * hk[i, 0], hk[i, 1]) + _kernel_w(r * hk[j, 0], hk[j, 1]))
+                        mw = m[j] * 0.5 * (_kernel_w(r * hk[i, 0], hk[i, 1]) + _kernel_w(r * hk[j, 0], hk[j, 1]))
                     else:
-                        s += m[j] * _kernel_w(r * hinv, wn)
+                        mw = m[j] * _kernel_w(r * hinv, wn)
+                    s += mw
+                    if PRESSURE_ENERGY:
+                        y += mw * Ep[j]
         rhop[i] = s
+        if PRESSURE_ENERGY:
+            p[i] = gm1 * y
+            pr[i] = gm1 * Ep[i] / y
 
 
 @njit(cache=True, inline="always")
@@ -472,7 +483,7 @@ def _smoothing_lengths(m, rho, hk, prm):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, mp, mn, iA, ib, iw, prm):
+def _grad_h_density(x, m, rho, rhop, hk, om, Ep, p, pr, ze, ns, nb, mp, mn, iA, ib, iw, prm):
     """Smoothing length and density solved together (Springel & Hernquist 2002,
     Mon. Not. R. Astron. Soc. 333; Price 2012, J. Comput. Phys. 231):
 
@@ -489,6 +500,16 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, mp, mn, iA, ib, iw, prm):
 
     and Omega_i = 1 where h_i is held at h_max (there dh_i/drho_i = 0).
 
+    Pressure-energy formulation (PRESSURE_ENERGY; Saitoh & Makino 2013, Hopkins
+    2013): the same pass sums y_i = sum_j m_j E_j W(r_ij, h_i) and dy_i/dh at the
+    solved h_i, and sets p_i = (gamma - 1) y_i and the coefficients of the pair
+    terms (gamma-1)^2 E_i E_j f_ij / P_i = A_i E_j - B_i / m_j:
+
+        A_i = (gamma - 1) E_i / y_i (in pr),
+        B_i = (gamma - 1) E_i m_i h_i (dy_i/dh) / (D rho_i Omega_i y_i) (in ze; 0 where h is held),
+
+    from Hopkins' f_ij = 1 - m_i h_i (dP_i/dh) / ((gamma - 1) m_j E_j D rho_i Omega_i).
+
     hk[i] = (1/h_i, sigma/h_i^D, sigma/h_i^(D+1), h_i).  Returns the number of
     particles held at h_max."""
     hdx = prm.hdx
@@ -497,6 +518,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, mp, mn, iA, ib, iw, prm):
     L0 = prm.period_x
     L1 = prm.period_y
     L2 = prm.period_z
+    gm1 = prm.gamma - 1.0
     capped = 0
     nimg = iA.shape[0] if MIRROR else 0
     for i in prange(x.shape[0]):
@@ -507,6 +529,8 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, mp, mn, iA, ib, iw, prm):
             h = hmax
         s = 0.0
         dsw = 0.0
+        y = 0.0
+        dy = 0.0
         held = 0
         for it in range(NEWTON_MAX):
             hinv = 1.0 / h
@@ -514,6 +538,9 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, mp, mn, iA, ib, iw, prm):
             gn = wn * hinv
             s = mi * _kernel_w(0.0, wn)
             dsw = -DIM * s * hinv  # dW/dh at r = 0: -D W(0) / h
+            if PRESSURE_ENERGY:
+                y = s * Ep[i]
+                dy = dsw * Ep[i]
             sup = 4.0 * h * h
             for w_ in range(-1, nimg):  # -1: the particles; w_ >= 0: their images k = w_
                 if MIRROR and w_ >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w_, sup):
@@ -529,7 +556,12 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, mp, mn, iA, ib, iw, prm):
                         q = r * hinv
                         w = _kernel_w(q, wn)
                         s += m[j] * w
-                        dsw -= m[j] * (DIM * w + (_kernel_f(q, r, gn, hinv) * r2 if r2 > 0.0 else 0.0)) * hinv
+                        dwdh = (DIM * w + (_kernel_f(q, r, gn, hinv) * r2 if r2 > 0.0 else 0.0)) * hinv
+                        dsw -= m[j] * dwdh
+                        if PRESSURE_ENERGY:
+                            me = m[j] * Ep[j]
+                            y += me * w
+                            dy -= me * dwdh
             rho_h = mi * wn / sig * hdx ** DIM  # m_i (hdx / h)^D
             dfdh = dsw + DIM * rho_h * hinv
             hn = h - (s - rho_h) / dfdh
@@ -547,6 +579,10 @@ def _grad_h_density(x, m, rho, rhop, hk, om, ns, nb, mp, mn, iA, ib, iw, prm):
         capped += held
         rhop[i] = s  # s, dsw and h are those of the last evaluation
         om[i] = 1.0 + h / (DIM * s) * dsw if held == 0 else 1.0  # held at h_max: h does not follow rho
+        if PRESSURE_ENERGY:
+            p[i] = gm1 * y
+            pr[i] = gm1 * Ep[i] / y
+            ze[i] = gm1 * Ep[i] * mi * h * dy / (DIM * s * om[i] * y) if held == 0 else 0.0
         _store_h(hk, i, h, sig)
     return capped
 
@@ -596,12 +632,17 @@ def _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0):
 @njit(cache=True, parallel=True)
 def _equation_of_state(rhop, Ep, p, c, pr, om, prm):
     """The equation of state (_eos_at) of every particle, after a summed density;
-    with the grad-h terms pr = p / (Omega rho^2)."""
+    with the grad-h terms pr = p / (Omega rho^2).  In the pressure-energy
+    formulation the density pass has set p and pr (_grad_h_density): here the
+    sound speed c = sqrt(gamma (gamma - 1) E) only."""
     gam = prm.gamma
     rho0 = prm.rho0
     p0 = prm.p0
     c0 = prm.c0
     for i in prange(rhop.shape[0]):
+        if PRESSURE_ENERGY:
+            c[i] = ideal_gas_sound_speed(Ep[i], gam)
+            continue
         _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0)
         if GRAD_SOLVE:
             pr[i] = pr[i] / om[i]
@@ -835,7 +876,7 @@ def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_MATH)
-def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn, al, dal, dc,
+def _rates(x, vp, rhop, Ep, T, m, ids, pr, ze, p, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn, al, dal, dc,
            flo, fhi, ft0, ft1, facc, mp, mn, iA, ib, iw, prm, t, dt):
     """Rates of change by gathering over each particle's neighbours.
 
@@ -848,6 +889,10 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
         or (ENERGY_ASYMMETRIC, Monaghan 1992) dE_i/dt = sum_j m_j (p_i/rho_i^2 + Pi_ij/2) u_ij . grad_i W_ij:
         both conserve the total energy with the symmetric momentum equation;
         the asymmetric form is the first law of each particle, dE_i = p_i/rho_i^2 drho_i.
+    Pressure-energy formulation (PRESSURE_ENERGY; Saitoh & Makino 2013, Hopkins 2013):
+        p_i/rho_i^2 -> (gamma-1)^2 E_i E_j f_ij / P_i (pr_i E_j - ze_i / m_j) and p_j/rho_j^2 -> (gamma-1)^2
+        E_i E_j f_ji / P_j in momentum and energy, P and the coefficients from the density pass
+        (_summation_density: f_ij = 1; _grad_h_density: Hopkins' grad-h f_ij).
     Artificial conductivity (CONDUCTION, Price 2008, pairs.conduction):
         dE_i/dt += sum_j m_j alpha_u v_sig (E_i - E_j)/rhobar_ij r^_ij . grad_i W_ij,
         v_sig = sqrt(|p_i - p_j|/rhobar_ij) (Price 2008) or |u_ij . r^_ij| (Wadsley et al. 2008).
@@ -950,6 +995,8 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
             continue
         rhoi = rhop[i]
         pri = pr[i]
+        zei = ze[i] if PRESSURE_ENERGY and GRAD_SOLVE else 0.0
+        inv_mi = 1.0 / m[i] if PRESSURE_ENERGY and GRAD_SOLVE else 0.0
         ci = c[i]
         a0 = 0.0
         a1 = 0.0
@@ -1062,7 +1109,19 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
                     pij += piv
                 else:
                     piv = 0.0
-                if GRAD_SOLVE:  # each particle's pressure with its own h (pr = p / (Omega rho^2))
+                if PRESSURE_ENERGY:  # m_j (gamma-1)^2 E_i E_j f_ij / P_i and f_ji / P_j (_grad_h_density)
+                    if GRAD_SOLVE:
+                        mti = m[j] * pri * Ep[j] - zei
+                        mtj = m[j] * (prj * Ei - ze[j] * inv_mi)
+                        gi = fi_
+                        gj = fj_
+                    else:  # f_ij = 1, grad W_ij the pair's (_summation_density)
+                        mti = m[j] * pri * Ep[j]
+                        mtj = m[j] * prj * Ei
+                        gi = f
+                        gj = f
+                    fac = mti * gi + mtj * gj + m[j] * piv * f
+                elif GRAD_SOLVE:  # each particle's pressure with its own h (pr = p / (Omega rho^2))
                     fac = m[j] * (pri * fi_ + prj * fj_ + piv * f)
                 else:
                     fac = m[j] * pij * f
@@ -1084,7 +1143,9 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, p, c, hk, ns, nb, a, drho, dE, nnb, a
                             ddr = ddr if ids[j] < nf else 0.0
                         dr += ddr
                 if ENERGY:
-                    if ENERGY_ASYMMETRIC and GRAD_SOLVE:
+                    if ENERGY_ASYMMETRIC and PRESSURE_ENERGY:
+                        de += (mti * gi + 0.5 * m[j] * piv * f) * udotr
+                    elif ENERGY_ASYMMETRIC and GRAD_SOLVE:
                         de += m[j] * (pri * fi_ + 0.5 * piv * f) * udotr
                     elif ENERGY_ASYMMETRIC:
                         de += m[j] * (pri + 0.5 * piv) * f * udotr
@@ -1249,16 +1310,17 @@ def _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
     _predict(S.v, S.rho, S.E, S.a, S.drho, S.dE, K.vp, K.rhop, K.Ep, K.p, K.c, K.pr, S.al, S.dal, prm, dt)
     if ADAPTIVE_H:
         if GRAD_SOLVE:
-            capped = _grad_h_density(S.x, S.m, S.rho, K.rhop, K.hk, K.om, ns, nb, W.mirror_point, W.mirror_normal,
-                                     W.image_map, W.image_shift, W.image_walls, prm)
+            capped = _grad_h_density(S.x, S.m, S.rho, K.rhop, K.hk, K.om, K.Ep, K.p, K.pr, K.ze, ns, nb,
+                                     W.mirror_point, W.mirror_normal, W.image_map, W.image_shift, W.image_walls,
+                                     prm)
         else:
             capped = _smoothing_lengths(S.m, S.rho, K.hk, prm)
         counters[C_HCAPPED] += capped
         counters[C_HMIN] = np.min(K.hk[:, 3])
     if SUMMATION:
         if not GRAD_SOLVE:
-            _summation_density(S.x, S.m, K.rhop, K.hk, ns, nb, W.mirror_point, W.mirror_normal, W.image_map,
-                               W.image_shift, W.image_walls, prm)
+            _summation_density(S.x, S.m, K.rhop, K.hk, K.Ep, K.p, K.pr, ns, nb, W.mirror_point, W.mirror_normal,
+                               W.image_map, W.image_shift, W.image_walls, prm)
         S.rho[:] = K.rhop
     if not EOS_IN_PREDICT:
         _equation_of_state(K.rhop, K.Ep, K.p, K.c, K.pr, K.om, prm)
@@ -1268,8 +1330,8 @@ def _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
         _boundary_pressure(S.x, K.vp, K.rhop, S.m, S.ids, K.p, K.c, K.pr, K.bn, K.inwall, ns, nb, prm)
     if DENSITY_DIFFUSION == DIFFUSION_ANTUONO:
         _density_gradient(S.x, K.rhop, S.m, S.ids, ns, nb, K.gr, prm)
-    _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.p, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb, K.ab,
-           K.gr, K.ds, K.bn, S.al, S.dal, K.dc,
+    _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.ze, K.p, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb,
+           K.ab, K.gr, K.ds, K.bn, S.al, S.dal, K.dc,
            X.lo, X.hi, X.t_start, X.t_end, X.acceleration, W.mirror_point, W.mirror_normal, W.image_map,
            W.image_shift, W.image_walls, prm, t, dt)
     if CD_SWITCH:

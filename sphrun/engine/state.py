@@ -51,6 +51,7 @@ class Scratch(NamedTuple):
     inwall: np.ndarray  # (N,) int32: per boundary particle, 1 + a fluid particle behind its face (0: none)
     hk: np.ndarray     # (N, 4) adaptive h: 1/h, sigma/h^D, sigma/h^(D+1), h
     om: np.ndarray     # (N,) grad-h correction Omega (smoothing lengths solved with the density)
+    ze: np.ndarray     # (N,) pressure-energy grad-h coefficient: B_i of f_ij/P_i = A_i E_j - B_i/m_j
     dc: np.ndarray     # (N, 2) div u and |curl u| (Cullen & Dehnen switch)
 
 

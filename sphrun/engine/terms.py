@@ -187,6 +187,7 @@ ARRAYS = (
     Array("Ep", "scratch"),
     Array("hk", "scratch", 4),
     Array("om", "scratch", label="grad-h correction Omega"),
+    Array("ze", "scratch", label="pressure-energy grad-h coefficient"),
     Array("dc", "scratch", 2, label="velocity divergence and curl (Cullen & Dehnen switch)"),
     Array("xref", "list", "D", always=True),                 # positions of the list's build
     Array("ns", "list", dtype="int64", always=True),         # list offsets
@@ -220,6 +221,8 @@ EXTERNAL = Switch("external", "physics.external_forces", of=_present, runtime=Tr
 WALLS = Switch("walls", "boundaries", of=_present, doc="wall collisions")
 ADAPTIVE_H = Switch("adaptive_h", "kernel.adaptive", doc="adaptive smoothing lengths")
 GRAD_H = Switch("grad_h", "kernel.grad_h", doc="smoothing lengths solved with the density, grad-h terms")
+PRESSURE_ENERGY = Switch("pressure_energy", "physics.formulation", of=lambda v: v == "pressure_energy",
+                         doc="pressure summed from the neighbours' energies (else from the density)")
 BOUNDARY_PARTICLES = Switch("boundary_particles", "particles.blocks", of=lambda blocks: any(b.boundary for b in blocks),
                             doc="fixed boundary particles")
 SHIFTING = Switch("shifting", "physics.shifting", of=_present, doc="particle shifting")
@@ -454,6 +457,16 @@ TERMS = (
          "+ Pi_ij (grad W(h_i) + grad W(h_j))/2); dE_i/dt from the same p/(Omega rho^2) terms",
          "Springel & Hernquist 2002, Mon. Not. R. Astron. Soc. 333; Monaghan 2002; Price 2012, J. Comput. Phys. 231",
          switch=GRAD_H, active=lambda s: s.adaptive_h and s.grad_h, arrays=("hk", "om")),
+    Term("pressure_energy", "pressure-energy formulation", "Hopkins 2013",
+         "P_i = (gamma - 1) sum_j m_j E_j W_ij (the density's W_ij); "
+         "du_i/dt = -sum_j m_j ((gamma-1)^2 E_i E_j) (f_ij/P_i + f_ji/P_j) grad W_ij - sum_j m_j Pi_ij grad W_ij, "
+         "f_ij = 1; dE_i/dt from the same terms (the energy form as set); with grad_h: W(r_ij, h_i) in P_i, "
+         "f_ij/P_i grad W(h_i) + f_ji/P_j grad W(h_j), f_ij = 1 - m_i h_i dP_i/dh / ((gamma - 1) m_j E_j D rho_i "
+         "Omega_i); "
+         "across a contact in pressure equilibrium the summed pressure is even: no blip from the density's smoothing",
+         "Saitoh & Makino 2013, Astrophys. J. 768, 44 (density-independent SPH); Hopkins 2013, Mon. Not. R. "
+         "Astron. Soc. 428, 2840 (the form with grad-h terms)", switch=PRESSURE_ENERGY,
+         arrays=lambda s: ("ze",) if s.adaptive_h and s.grad_h else ()),
     Term("boundary_particles", "boundary particles: Adami, Hu & Adams 2012", "their eq. 27",
          "fixed; p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf, u_w = 0; "
          "normal n_w along -sum_b grad_w W_wb V_b; a fluid particle within dx of w and behind its normal "
@@ -600,8 +613,8 @@ def general_spec(dim: int = 3, **overrides) -> "EngineSpec":
     on = dict(dim=dim, summation=False, energy=True, eos=TAIT, av=True, av_switch=AV_SWITCH_MM,
               conductivity=CONDUCTIVITY_PRESSURE, energy_asymmetric=False, visc=True,
               density_diffusion=DIFFUSION_MOLTENI, gravity=True, buoyancy=True, external=True, walls=True,
-              adaptive_h=False, grad_h=False, boundary_particles=True, shifting=True, free_slip=True, mirror=True,
-              transport=True, periodic=(True, True, True),
+              adaptive_h=False, grad_h=False, pressure_energy=False, boundary_particles=True, shifting=True,
+              free_slip=True, mirror=True, transport=True, periodic=(True, True, True),
               kernel=WENDLAND_C2, float32=False)
     on.update(overrides)
     return EngineSpec(**on)
