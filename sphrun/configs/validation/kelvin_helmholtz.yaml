@@ -13,13 +13,19 @@
 # sphrun/reference/).  What to look at: the mode growing from 0.01 after
 # t ~ 0.5 as the grid code's does and the layers rolling up by t = 2.
 #
-# The scheme: Wendland C4 (h = 2.2 dx), a Cullen & Dehnen (2010) viscosity
-# switch, so that the shear itself is not damped (at a constant alpha = 1 the
-# mode decays to 0.003 by t = 2), and a weak Price (2008) conductivity.
-# Measured here (mean relative error of the amplitude over t in [0, 2]):
-# 0.198, 0.159 and 0.094 at 32^2, 64^2 and 128^2 particles; at 64^2 with
-# alpha_u 1 0.194, without conductivity 0.163, with grad-h terms 0.190, with
-# the cubic spline at h = 1.3 dx 0.477.
+# The scheme: Wendland C4 (h = 2.2 dx), the pressure-energy formulation
+# (Saitoh & Makino 2013: the pressure summed from the neighbours' energies, so
+# the density step across each layer carries no pressure blip, the "surface
+# tension" that holds SPH shear layers apart), a Cullen & Dehnen (2010)
+# viscosity switch, so that the shear itself is not damped (at a constant
+# alpha = 1 the mode decays to 0.003 by t = 2), a weak Price (2008)
+# conductivity, and a Courant number of 0.2 (at 0.25 the total energy drifts by
+# 9.9e-5 of itself by t = 2, at 0.2 by 5.3e-5).  Measured here (mean relative
+# error of the amplitude over t in [0, 2]): 0.094, 0.080 and 0.067 at 32^2,
+# 64^2 and 128^2 particles, for 1.26 times the steps of Courant 0.25.  The
+# density formulation (p = (gamma - 1) rho E) at Courant 0.25: 0.198, 0.159 and
+# 0.094; at 64^2 with alpha_u 1 0.194, without conductivity 0.163, with grad-h
+# terms 0.190, with the cubic spline at h = 1.3 dx 0.477.
 name: kelvin_helmholtz
 description: "2D Kelvin-Helmholtz (McNally et al. 2012 smooth set-up), mode growth against a grid code"
 dimension: 2
@@ -48,6 +54,7 @@ physics:
   density: summation
   energy_equation: true
   artificial_viscosity: {alpha: 1.0, beta: 2.0, switch: {kind: cullen_dehnen, alpha_min: 0.0}}
+  formulation: pressure_energy
   artificial_conductivity: {alpha_u: 0.2, signal: pressure}
-time: {end: 2.0, cfl: 0.25}
+time: {end: 2.0, cfl: 0.2}
 output: {frames: 40}
