@@ -45,3 +45,19 @@ def test_ideal_gas():
     p = eos.ideal_gas_pressure(rho, e, gamma)
     assert p == pytest.approx(0.4 * 0.125 * 2.0)
     assert eos.ideal_gas_sound_speed(e, gamma) == pytest.approx(math.sqrt(gamma * p / rho))
+
+
+def test_inverse_tait_returns_the_density_of_a_pressure_and_holds_it_above_minus_p0():
+    """The engine's inverse of eq. 11 (boundary particles, mirror images across
+    gravity): tait_pressure of its density is the pressure given, to rounding; a
+    pressure at or below -p0, which no density has, is held at -0.999 p0."""
+    from sphrun.engine.eos import tait_density_of_pressure, tait_pressure
+
+    rho0, p0, gamma = 1000.0, 1000.0 * 20.0**2 / 7.0, 7.0
+    for p in (-0.5 * p0, 0.0, 123.4, 3.0 * p0):
+        held, rho = tait_density_of_pressure(p, rho0, p0, 1.0 / gamma)
+        assert held == p
+        assert tait_pressure(rho, rho0, p0, gamma) == pytest.approx(p, rel=1e-12, abs=1e-9 * p0)
+    for p in (-p0, -2.0 * p0):
+        held, rho = tait_density_of_pressure(p, rho0, p0, 1.0 / gamma)
+        assert held == -0.999 * p0 and rho == pytest.approx(rho0 * 0.001 ** (1.0 / gamma))

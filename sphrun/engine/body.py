@@ -39,8 +39,8 @@ from sphrun.engine.codes import (C_DT_NEXT, C_E0, C_E_SCALE, C_HCAPPED, C_HMIN, 
                                  S_DOMAIN, S_DT, S_ENERGY, S_NONFINITE, S_OK, S_POSITIVITY,
                                  S_WALL, DT_FLOOR)
 from sphrun.engine.collide import collide_particle, touches_no_wall
-from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_energy,
-                               tait_pressure_and_sound_speed)
+from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_density_of_pressure,
+                               tait_energy, tait_pressure_and_sound_speed)
 from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
 from sphrun.engine.kernels import (CUBIC_SPLINE, WENDLAND_C2, cubic_dwdr_over_r_select, kernel_dwdr_over_r, kernel_w,
                                    wendland_dwdr_over_r_in_support)
@@ -182,10 +182,7 @@ def _mirror_hydrostatic(y0, y1, y2, x, j, pj, rhoj, prj, g0, g1, g2, rho0, p0, i
         dz += g2 * nearest_image(y2 - x[j, 2], L2, PERIODIC_Z)
     if dz == 0.0:
         return rhoj, prj
-    pm = pj + rhoj * dz
-    if pm <= -p0:
-        pm = -0.999 * p0
-    rm = rho0 * (pm / p0 + 1.0) ** inv_gamma
+    pm, rm = tait_density_of_pressure(pj + rhoj * dz, rho0, p0, inv_gamma)
     return rm, pm / (rm * rm)
 
 
@@ -671,6 +668,7 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, inwall, ns, nb, prm):
     p0 = prm.p0
     c0 = prm.c0
     gam = prm.gamma
+    inv_gam = 1.0 / gam
     nf = prm.n_fluid
     L0 = prm.period_x
     L1 = prm.period_y
@@ -701,9 +699,7 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, inwall, ns, nb, prm):
         pw = spw / sw if sw > 0.0 else 0.0
         if FREE_SLIP:  # free-surface flows: a wall pushes the fluid and never pulls it (no sticking films)
             pw = max(pw, 0.0)
-        if pw <= -p0:
-            pw = -0.999 * p0
-        rw = rho0 * (pw / p0 + 1.0) ** (1.0 / gam)
+        pw, rw = tait_density_of_pressure(pw, rho0, p0, inv_gam)
         p[i] = pw
         rhop[i] = rw
         c[i] = c0 * (rw / rho0) ** (0.5 * (gam - 1.0))

@@ -71,6 +71,16 @@ def tait_pressure_and_sound_speed(rho, rho0, p0, c0, gamma):
 
 
 @njit(cache=True, inline="always")
+def tait_density_of_pressure(p, rho0, p0, inv_gamma):
+    """The inverse of eq. 11, rho = rho0 (p/p0 + 1)^(1/gamma), for a pressure set
+    from outside the EOS (boundary particles, mirror images).  A pressure at or
+    below -p0 (no density has it) is held at -0.999 p0.  Returns (p as held, rho)."""
+    if p <= -p0:
+        p = -0.999 * p0
+    return p, rho0 * (p / p0 + 1.0) ** inv_gamma
+
+
+@njit(cache=True, inline="always")
 def tait_energy(rho, rho0, p0, gamma):
     """Elastic energy per unit mass e(rho) = int_{rho0}^{rho} p/rho'^2 drho'."""
     r = rho / rho0
