@@ -14,7 +14,9 @@
 # density error over x in [-0.4, 0.4] and the largest |p - p*|/p* within 0.05
 # of the contact.  Measured here (400 particles per half metre): L1 0.00346,
 # blip 0.97 % (200 and 800 per half metre: 0.0062 and 1.8 %, 0.0021 and
-# 0.46 %).  The conductivity trades one for the other, and both targets hold
+# 0.46 %); the velocity's L1 error is 0.0087 (the star region is noisier than
+# with the density formulation's 0.0073), the pressure's 0.0024 (0.0030).  The
+# conductivity trades one for the other, and both targets hold
 # only for alpha_u in about [0.21, 0.24]: 0.2 gives 0.0034 and 1.02 %, 0.25
 # 0.0036 and 0.91 %, 0.02 0.0028 and 2.2 %.  With h solved with the density
 # and Hopkins' (2013) grad-h terms (kernel.grad_h) the blip is smaller for the
