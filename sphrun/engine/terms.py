@@ -457,7 +457,8 @@ TERMS = (
          "+ Pi_ij (grad W(h_i) + grad W(h_j))/2); dE_i/dt from the same p/(Omega rho^2) terms",
          "Springel & Hernquist 2002, Mon. Not. R. Astron. Soc. 333; Monaghan 2002; Price 2012, J. Comput. Phys. 231",
          switch=GRAD_H, active=lambda s: s.adaptive_h and s.grad_h, arrays=("hk", "om")),
-    Term("pressure_energy", "pressure-energy formulation", "Hopkins 2013",
+    Term("pressure_energy", "pressure-energy formulation",
+         lambda s: "Hopkins 2013" if s.adaptive_h and s.grad_h else "Saitoh & Makino 2013",
          "P_i = (gamma - 1) sum_j m_j E_j W_ij (the density's W_ij); "
          "du_i/dt = -sum_j m_j ((gamma-1)^2 E_i E_j) (f_ij/P_i + f_ji/P_j) grad W_ij - sum_j m_j Pi_ij grad W_ij, "
          "f_ij = 1; dE_i/dt from the same terms (the energy form as set); with grad_h: W(r_ij, h_i) in P_i, "
