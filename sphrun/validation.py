@@ -313,8 +313,9 @@ def sod_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
 
 
 # --------------------------------------------------------------------- Sedov
-#: xi0 of the Sedov-Taylor similarity solution R = xi0 (E t^2 / rho)^(1/(D+2)), by
-#: (dimension, gamma): Kamm & Timmes 2007 (LA-UR-07-2849), as in the codes' test suites
+#: xi0 of the Sedov-Taylor similarity solution R = xi0 (E t^2 / rho)^(1/(D+2)) as
+#: Kamm & Timmes 2007 (LA-UR-07-2849) tabulate it, by (dimension, gamma): the
+#: values sphrun.sedov's energy integral is tested against
 SEDOV_XI0 = {(2, 1.4): 1.00402, (3, 5.0 / 3.0): 1.15167}
 
 
@@ -346,35 +347,54 @@ def _parabola_peak(r, y, k):
     return float(r[k] + w * 0.5 * (y[k - 1] - y[k + 1]) / curv)
 
 
-def sedov_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
-    """Relative error of the shock radius (where the azimuthally averaged density
-    peaks, between bins by a parabola through the highest three) against
-    R = xi0 (E t^2 / rho)^(1/(D+2)), with E the run's initial total
-    energy; the peak density against (gamma + 1)/(gamma - 1) rho, at least 80 %
-    of it (else the case fails); every particle's thermal energy positive."""
-    d = cfg.dimension
-    gamma = cfg.material.eos.gamma
-    xi0 = next((v for (dd, g), v in SEDOV_XI0.items() if dd == d and abs(g - gamma) < 1e-9), None)
-    if xi0 is None:
-        known = ", ".join(f"{dd}D gamma {g:.4g}" for dd, g in SEDOV_XI0)
-        raise SphrunError(f"no Sedov constant xi0 for {d}D gamma {gamma:g}; known: {known}")
+def _sedov_reference(tr: Trajectory, cfg: C.SceneConfig):
+    """(similarity solution, initial total energy, ambient density, time) of a run."""
+    from .sedov import SedovSolution
+
+    sol = SedovSolution(cfg.dimension, cfg.material.eos.gamma)
     rho0 = cfg.particles.blocks[0].density or cfg.material.rho0
     obs = tr.observables
     energy = float(obs["thermal_energy"][0] + obs["kinetic_energy"][0])
-    t = float(tr.time[-1])
-    radius = xi0 * (energy * t * t / rho0) ** (1.0 / (d + 2))
+    return sol, energy, rho0, float(tr.time[-1])
+
+
+def sedov_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
+    """Relative error of the shock radius (where the azimuthally averaged density
+    peaks, between bins by a parabola through the highest three) against
+    R = xi0 (E t^2 / rho)^(1/(D+2)) (sphrun.sedov), with E the run's initial total
+    energy; the peak density against (gamma + 1)/(gamma - 1) rho, at least 80 %
+    of it (else the case fails); every particle's thermal energy positive.
+
+    Beside them, what the same bins make of the exact solution: its density
+    averaged in each bin as equal-mass particles average it (``binned_exact_peak``,
+    the most a scheme could show in these bins: behind the shock the exact
+    density falls from 6 to 4.6 within 2 % of R in 2D), the peak as a fraction of
+    it, and the L1 error of the averaged profile against the binned exact one over
+    r < 1.2 R (``L1_profile``, volume-weighted)."""
+    sol, energy, rho0, t = _sedov_reference(tr, cfg)
+    d, gamma = cfg.dimension, sol.gamma
+    radius = sol.shock_radius(energy, t, rho0)
     r, rho = sedov_profile(tr)
     k = int(np.argmax(rho))
     peak_exact = (gamma + 1.0) / (gamma - 1.0) * rho0
     r_peak = _parabola_peak(r, rho, k)
     err = abs(r_peak - radius) / radius
+    w = cfg.particles.spacing
+    exact = sol.binned_density(r - 0.5 * w, r + 0.5 * w, energy, t, rho0)
+    within = r < 1.2 * radius
+    vol = r[within] ** (d - 1)
+    l1 = float(np.sum(np.abs(rho[within] - exact[within]) * vol) / np.sum(vol))
     emin = float(np.min(tr.fields["internal_energy"]))
     details = {"shock_radius": float(r_peak), "shock_radius_exact": radius, "peak_density": float(rho[k]),
                "peak_density_exact": peak_exact, "peak_fraction": float(rho[k] / peak_exact),
+               "binned_exact_peak": float(exact.max()),
+               "binned_exact_fraction": float(exact.max() / peak_exact),
+               "peak_of_binned_exact": float(rho[k] / exact.max()), "L1_profile": l1,
                "energy": energy, "min_internal_energy": emin, "time": t}
     fails = []
     if not rho[k] >= 0.8 * peak_exact:
-        fails.append(f"peak density {rho[k] / peak_exact:.0%} of exact < 80 %")
+        fails.append(f"peak density {rho[k] / peak_exact:.0%} of exact < 80 % (the exact solution "
+                     f"averaged in the same bins: {exact.max() / peak_exact:.0%})")
     if not emin > 0:
         fails.append(f"thermal energy {emin:.3g} <= 0")
     details["fails"] = fails
@@ -389,6 +409,12 @@ def sedov_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
     axs[0].plot(np.sqrt(np.sum(x * x, axis=1)), tr.density[-1], ".", ms=1, color="0.7", label="particles")
     axs[0].plot(r, rho, "-", color="tab:red", label="azimuthal mean")
+    sol, energy, rho0, t = _sedov_reference(tr, cfg)
+    rr = np.linspace(0.0, float(r.max()), 2000)
+    axs[0].plot(rr, sol.profile(rr, energy, t, rho0)[0], "-", color="k", lw=1, label="exact (Sedov)")
+    w = cfg.particles.spacing
+    axs[0].plot(r, sol.binned_density(r - 0.5 * w, r + 0.5 * w, energy, t, rho0),
+                "--", color="tab:blue", lw=1, label="exact, averaged in the same bins")
     axs[0].axvline(det["shock_radius_exact"], color="k", lw=1, ls="--", label="exact shock radius")
     axs[0].axhline(det["peak_density_exact"], color="k", lw=1, ls=":", label="(gamma+1)/(gamma-1) rho")
     axs[0].set_xlabel("r")
