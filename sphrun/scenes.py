@@ -55,6 +55,47 @@ def _lattice_shape(lo, hi, dx) -> list[int]:
     return out
 
 
+#: row pitch / neighbour distance of a triangular lattice
+_HEX_ROW = math.sqrt(3.0) / 2.0
+
+
+def _hexagonal_shape(lo, hi, dx, periodic_rows: bool) -> list[int]:
+    """(columns, rows) of a 2D triangular lattice in the box [lo, hi) with dx^2 of
+    area per particle: neighbour distance a = dx (2/sqrt 3)^(1/2), rows sqrt(3)/2 a
+    apart, each count rounded to the box (an even number of rows where they
+    must tile a periodic axis)."""
+    a = dx * math.sqrt(1.0 / _HEX_ROW)
+    nx = max(1, int(round((hi[0] - lo[0]) / a)))
+    rows = (hi[1] - lo[1]) / (_HEX_ROW * a)
+    ny = max(2, 2 * int(round(rows / 2.0))) if periodic_rows else max(1, int(round(rows)))
+    return [nx, ny]
+
+
+def _periodic_rows(cfg: C.SceneConfig, b: C.LatticeBlock) -> bool:
+    """Whether a block's rows must tile a periodic y axis: it spans the whole domain in y."""
+    per = cfg.domain.periodic or [False] * cfg.dimension
+    return bool(per[1]) and abs(b.lo[1] - cfg.domain.lo[1]) < 1e-12 and abs(b.hi[1] - cfg.domain.hi[1]) < 1e-12
+
+
+def lattice_points(cfg: C.SceneConfig, b: C.LatticeBlock) -> tuple[np.ndarray, float]:
+    """A lattice block's positions and volume per particle.  Square: cell centres
+    dx apart from lo.  Hexagonal (2D): the triangular lattice of _hexagonal_shape,
+    stretched by under half a column or row to fill the box, odd rows shifted
+    by half a column (a quarter column in from each side), so that it tiles a
+    periodic box; the volume per particle is the box's area over the count."""
+    d = cfg.dimension
+    dx = block_spacing(cfg, b)
+    if b.arrangement == "hexagonal":
+        nx, ny = _hexagonal_shape(b.lo, b.hi, dx, _periodic_rows(cfg, b))
+        ax, ay = (b.hi[0] - b.lo[0]) / nx, (b.hi[1] - b.lo[1]) / ny
+        i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+        x = np.stack([b.lo[0] + ax * (i + 0.25 + 0.5 * (j % 2)), b.lo[1] + ay * (j + 0.5)], axis=-1)
+        return x.reshape(-1, 2), ax * ay
+    shape = _lattice_shape(b.lo, b.hi, dx)
+    axes = [b.lo[k] + dx * (np.arange(shape[k]) + 0.5) for k in range(d)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d), dx**d
+
+
 def block_spacing(cfg: C.SceneConfig, b: C.LatticeBlock) -> float:
     """A lattice block's spacing: its own, or spacing_factor x particles.spacing."""
     return b.spacing or cfg.particles.spacing * (b.spacing_factor or 1.0)
@@ -80,7 +121,10 @@ def count_particles(cfg: C.SceneConfig, source: str = "<config>") -> int:
     total = 0
     for i, b in enumerate(cfg.particles.blocks):
         if isinstance(b, C.LatticeBlock):
-            total += math.prod(_lattice_shape(b.lo, b.hi, block_spacing(cfg, b)))
+            if b.arrangement == "hexagonal":
+                total += math.prod(_hexagonal_shape(b.lo, b.hi, block_spacing(cfg, b), _periodic_rows(cfg, b)))
+            else:
+                total += math.prod(_lattice_shape(b.lo, b.hi, block_spacing(cfg, b)))
         elif isinstance(b, C.RandomBlock):
             total += b.count
         elif isinstance(b, C.MeshBlock):
@@ -154,10 +198,7 @@ def build_particles(cfg: C.SceneConfig, source: str = "<config>") -> ParticleSet
         path = f"particles.blocks.{bi}"
         if isinstance(b, C.LatticeBlock):
             dx = block_spacing(cfg, b)
-            shape = _lattice_shape(b.lo, b.hi, dx)
-            axes = [b.lo[k] + dx * (np.arange(shape[k]) + 0.5) for k in range(d)]
-            x = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
-            vol = dx**d
+            x, vol = lattice_points(cfg, b)
         elif isinstance(b, C.RandomBlock):
             lo = np.asarray(b.lo)
             hi = np.asarray(b.hi)

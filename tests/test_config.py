@@ -251,8 +251,8 @@ def test_unreadable_file_is_one_line(tmp_path):
 
 @pytest.mark.parametrize("override, words", [
     ({"material__eos__stiffness": 3}, "material.eos.stiffness: unknown key (valid keys: c0, gamma, kind)"),
-    ({"particles__blocks__0__colour": 1}, "particles.blocks.0.colour: unknown key (valid keys: boundary, density, "
-     "energy, fields, hi, hydrostatic, kind, lo, perturb, pressure, spacing, spacing_factor, temperature, velocity)"),
+    ({"particles__blocks__0__colour": 1}, "particles.blocks.0.colour: unknown key (valid keys: arrangement, "
+     "boundary, density, energy, fields, hi, hydrostatic, kind, lo, perturb, pressure, spacing, spacing_factor, temperature, velocity)"),
     ({"time__end": "y" * 80}, "time.end: must be a valid number, got '"
      + "y" * 56 + "..."),
     ({"material__eos__gamma": 0.5}, "material.eos.gamma: must be >= 1, got 0.5"),

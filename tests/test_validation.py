@@ -290,10 +290,11 @@ def test_blast_tube_shell_and_shock_with_positive_energy(tmp_path):
 
 @pytest.mark.slow
 def test_sedov_blast_radius_and_peak_density_with_resolution(tmp_path):
-    """2D Sedov-Taylor blast at 50 x 50 and 100 x 100 particles: the shock radius within
-    2 % of the similarity solution R = xi0 (E t^2 / rho)^(1/4) at 100 x 100 (the target),
-    the azimuthally averaged peak density rising with resolution, every particle's
-    energy positive, and the deposited energy the unit E of the set-up."""
+    """2D Sedov-Taylor blast at 50 x 50 and 100 x 100 particles (hexagonal lattices of as
+    many): the shock radius within 2 % of the similarity solution
+    R = xi0 (E t^2 / rho)^(1/4) at 100 x 100 (the target), the azimuthally averaged
+    peak density rising with resolution, every particle's energy positive, and the
+    deposited energy the unit E of the set-up."""
     ms = [V.run_case("sedov_2d", tmp_path / f"s{k}", {"particles.spacing": dx, "output.frames": 1})
           for k, dx in enumerate((0.02, 0.01))]
     assert all(m.status == "completed" for m in ms)

@@ -7,23 +7,34 @@
 # solution: a cylindrical shock at R = xi0 (E t^2 / rho)^(1/4), xi0 = 1.00402,
 # 0.3175 at t = 0.1, behind it the density jump (gamma + 1)/(gamma - 1) = 6
 # falling to 0 at the centre.  What to look at: the ring's radius and the
-# azimuthally averaged peak density against the exact ones (sphrun.validation).
-# Measured here: radius -1.5 %, peak 73 % of exact at 100 x 100 (-1.6 %, 60 %
-# at 50 x 50) with this scheme (lagged h, the asymmetric energy equation,
-# constant alpha); eq. 16's symmetric form drives a particle's energy below 0
-# at 50 x 50; grad-h terms give 63 %, with conductivity and the viscosity switch
-# 60 %.  The centre empties: h is held at kernel.h_max there (warned of).
+# azimuthally averaged peak density against the exact ones (sphrun.validation,
+# with the exact profiles of sphrun.sedov).  The particles start on a
+# hexagonal lattice (93 x 108, equal masses): on a square one the blast shoots
+# jets of particles ahead of the shock along the lattice's diagonals.
+# Measured here (lagged h, the asymmetric energy equation, constant alpha):
+#   spacing  radius   peak    the exact solution in the same bins   (square lattice)
+#   0.02     -1.0 %   59 %    72 %                                   -1.6 %, 60 %
+#   0.01     -1.1 %   73 %    82 %                                   -1.5 %, 73 %
+#   0.005    -2.1 %   79 %    83 %                                   -2.1 %, 81 %
+# The peak is a mean over bins one spacing wide, and behind the shock the exact
+# density falls from 6 to 4.6 within 2 % of R, so even the exact solution
+# averaged in these bins shows 82 % at 100 x 100 (third column).  On the
+# square lattice eq. 16's symmetric energy form drives a particle's energy
+# below 0 at 50 x 50; grad-h terms give 63 %, with conductivity and the
+# viscosity switch 60 %.  The centre empties: h is held at kernel.h_max there
+# (warned of).
 name: sedov_2d
 description: "2D Sedov-Taylor point blast, ideal gas, t = 0.1"
 dimension: 2
 seed: 0
 domain: {lo: [-0.5, -0.5], hi: [0.5, 0.5], periodic: [true, true]}
 particles:
-  spacing: 0.01              # 100 x 100 particles
+  spacing: 0.01              # 10,044 particles (93 x 108 hexagonal, as 100 x 100)
   blocks:
     - kind: lattice
       lo: [-0.5, -0.5]
       hi: [0.5, 0.5]
+      arrangement: hexagonal
       density: 1.0
       fields: {energy: "2.5e-5 + 795.7747154594767 * exp(-(x**2 + y**2) / 0.0004)"}
 kernel: {kind: cubic_spline, hdx: 1.2, adaptive: true}
