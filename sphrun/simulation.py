@@ -20,12 +20,13 @@ import numpy as np
 from . import config as C
 from .boundaries import Walls, build_walls
 from .engine import codes as L
-from .engine.build import CacheRefused, compiled_before, engine_module
+from .engine.build import CacheRefused, compiled_before, engine_module, variant_source
 from .engine.kernels import SUPPORT
 from .engine.state import GridArrays, Pushes, Scratch, State
 from .engine.terms import ARRAY, AV_SWITCH_CD, EngineSpec, Params, _lookup, pack_params, switches_of
 from .errors import ConfigError, SphrunError
 from .neighbours import make_grid
+from .precompile import compile_in_child
 from .scenes import ParticleSet
 
 
@@ -208,11 +209,18 @@ class Simulation:
         return float(self.counters[L.C_DT_NEXT])
 
     def initialize(self) -> StepReport:
-        """Sort, density, EOS, rates and the first dt at t = 0; compiles (or loads) the whole engine."""
-        status, bad, self.nb = self.engine.initialize(self.S, self.B, self.K, self.G, self.W, self.X, self.ns,
-                                                      self.nb, self.xref, self.params, self.counters, self.obs)
-        o = self.obs[0]
+        """Sort, density, EOS, rates and the first dt at t = 0; compiles (or loads) the
+        whole engine.  A variant not in the cache yet is compiled in a child process
+        and loaded from the cache (sphrun.precompile): the code a later run or a
+        resume loads, bit for bit."""
         cnt = self.counters
+        args = (self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref)
+        if not compiled_before(self.engine):
+            compile_in_child(self.engine, variant_source(self.spec), {
+                "initialize": args + (self.params, cnt, self.obs),
+                "advance": args + (False, self.params, cnt, 0.0, 0, self.obs[1:], self.warnings)})
+        status, bad, self.nb = self.engine.initialize(*args, self.params, cnt, self.obs)
+        o = self.obs[0]
         cnt[L.C_E0] = o[L.O_EKIN] + o[L.O_ETHERM] + o[L.O_EPOT]
         cnt[L.C_E_SCALE] = max(abs(cnt[L.C_E0]), o[L.O_EKIN], 1e-300)
         # a call that takes no step: compiles advance now, not inside the first timed chunk

@@ -380,3 +380,42 @@ def test_a_start_up_signal_wrapped_by_compiled_code_is_still_the_signal():
     with _StartSignals() as guard:
         guard.pending = signal.SIGINT
         assert _start_stop(ValueError("after the signal"), guard) == signal.SIGINT
+
+
+@pytest.mark.slow
+def test_the_run_that_compiles_its_engine_is_bit_for_bit_the_run_that_loads_it(tmp_path):
+    """The first run of a variant (a new cache folder: it compiles the engine) and
+    the same run again (it loads the engine from the cache) write the same frames,
+    observables and checkpoints, bit for bit, so a resume of a first run is too.
+    Taylor-Green (Wendland kernel, transport velocity, periodic axes): compiled in
+    the running process, its accelerations were 1.7e-13 apart from the cached
+    engine's after the first evaluation."""
+    import os
+
+    env = {**os.environ, "SPHRUN_CACHE_DIR": str(tmp_path / "cache"), "NUMBA_NUM_THREADS": "1"}
+    cfg = sphrun.__path__[0] + "/configs/validation/taylor_green.yaml"
+    outs = [tmp_path / "first", tmp_path / "again"]
+    for out in outs:
+        p = subprocess.run([*SPHRUN, "run", cfg, "-o", str(out), "-q", "--set", "particles.spacing=0.04",
+                            "--set", "time.end=0.02", "--set", "output.frames=3"],
+                           capture_output=True, text=True, timeout=900, env=env)
+        assert p.returncode == 0, p.stderr
+    import json
+
+    assert [json.loads((o / "summary.json").read_text())["engine_cached"] for o in outs] == [False, True]
+
+    def arrays(path):
+        out = {}
+        with h5py.File(path / "trajectory.h5", "r") as f:
+            def visit(name, obj):
+                if isinstance(obj, h5py.Dataset) and obj.dtype.kind == "f" and name.split("/")[0] in (
+                        "particles", "observables", "checkpoint"):
+                    out[name] = obj[...]
+            f.visititems(visit)
+        return out
+
+    a, b = arrays(outs[0]), arrays(outs[1])
+    assert a.keys() == b.keys() and any(k.startswith("checkpoint") for k in a)
+    assert any(k.endswith("kinetic_energy/value") for k in a)
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k

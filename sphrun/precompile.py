@@ -1,0 +1,81 @@
+"""Compile a new engine variant in a child process, so that every run executes
+the machine code numba's cache holds.
+
+Why: a variant compiled in the running process is not the code a later process
+loads from the cache.  numba compiles each engine function into its own library
+and links the callees' code into each caller, and the JIT then binds a caller's
+calls to the callee definitions it already holds (a callee compiled on its own),
+while the cache stores the caller with its own linked-in copies, optimised
+together with it.  The two differ in the last bits (fused multiply-adds taken in
+another place): a run that compiled its engine and the same run resumed, which
+loads the engine from the cache, parted from the first step (Taylor-Green:
+accelerations 1.7e-13 apart after the first evaluation).  Compiled in a child
+and loaded from the cache here, the first run of a variant and every later run
+execute the same code, and resume is bit for bit for it too.
+
+The parent hands the child the generated module's source (the text it already
+checked, never re-read from disk) and the numba types of the entry points'
+arguments; the child compiles them (numba writes the cache) and exits.  The
+child dies with its parent (Linux: PR_SET_PDEATHSIG), and a signal to the parent
+kills it.  Where the child fails, the parent compiles in-process as before
+(:func:`compile_in_child` returns False) and the run goes on.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+from types import ModuleType
+
+
+def compile_in_child(module: ModuleType, source: str, entries: dict[str, tuple]) -> bool:
+    """Compile ``module``'s dispatchers ``entries`` (name -> argument values) in a
+    child process for those arguments' numba types; True where the child
+    compiled them all (the cache now holds them), False otherwise."""
+    from numba import typeof
+
+    try:
+        sigs = {name: tuple(typeof(a) for a in args) for name, args in entries.items()}
+        payload = pickle.dumps((module.__name__, module.__file__, source, sigs))
+    except Exception:   # an argument numba cannot type, or a type that does not pickle
+        return False
+    root = str(Path(__file__).resolve().parent.parent)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    try:
+        done = subprocess.run([sys.executable, "-m", "sphrun.precompile"], input=payload, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
+    except OSError:
+        return False
+    return done.returncode == 0
+
+
+def _die_with_parent() -> None:
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))   # PR_SET_PDEATHSIG
+    except Exception:
+        pass
+
+
+def main() -> int:
+    _die_with_parent()
+    name, path, source, sigs = pickle.loads(sys.stdin.buffer.read())
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    exec(compile(source, path, "exec"), mod.__dict__)  # noqa: S102 - the parent's checked source
+    for entry, sig in sigs.items():
+        getattr(mod, entry).compile(sig)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
