@@ -112,9 +112,10 @@ class LatticeBlock(_BlockFields):
     spacing: Optional[float] = Field(None, gt=0.0, description="default: particles.spacing")
     spacing_factor: Optional[float] = Field(None, gt=0.0, description="spacing = this x particles.spacing "
                                                                       "(equal-mass blocks of different density)")
-    arrangement: Literal["square", "hexagonal"] = Field(
-        "square", description="square (cubic) cells, or 2D only hexagonal: rows of a triangular lattice "
-                              "with the same area per particle, spacing^2, fitted to the box")
+    arrangement: Literal["square", "hexagonal", "fcc"] = Field(
+        "square", description="square (cubic) cells; 2D hexagonal: rows of a triangular lattice; 3D fcc: "
+                              "face-centred cubic cells; both close-packed with spacing^D per particle, "
+                              "fitted to the box")
 
 
 class RandomBlock(_BlockFields):
@@ -682,8 +683,9 @@ def check_rules(cfg: SceneConfig) -> None:
         vec(p + ".velocity", b.velocity)
         if isinstance(b, LatticeBlock) and b.spacing is not None and b.spacing_factor is not None:
             raise RuleError(p + ".spacing_factor", "give either spacing or spacing_factor, not both")
-        if isinstance(b, LatticeBlock) and b.arrangement == "hexagonal" and d != 2:
-            raise RuleError(p + ".arrangement", f"hexagonal is a 2D arrangement; this scene is {d}D")
+        if isinstance(b, LatticeBlock) and b.arrangement != "square" and d != {"hexagonal": 2, "fcc": 3}[b.arrangement]:
+            raise RuleError(p + ".arrangement", f"{b.arrangement} is a {'2D' if b.arrangement == 'hexagonal' else '3D'} "
+                                                f"arrangement; this scene is {d}D")
         if isinstance(b, LatticeBlock) and b.spacing is not None and b.spacing > extent:
             raise RuleError(p + ".spacing", f"must not exceed the domain's size ({extent:g} m), got {b.spacing:g}")
         if isinstance(b, (LatticeBlock, RandomBlock)):

@@ -65,8 +65,8 @@ def _hexagonal_shape(lo, hi, dx, periodic_rows: bool) -> list[int]:
     apart, each count rounded to the box (an even number of rows where they
     must tile a periodic axis)."""
     a = dx * math.sqrt(1.0 / _HEX_ROW)
-    nx = max(1, int(round((hi[0] - lo[0]) / a)))
-    rows = (hi[1] - lo[1]) / (_HEX_ROW * a)
+    nx = max(1, int(round(min((hi[0] - lo[0]) / a, _HUGE))))
+    rows = min((hi[1] - lo[1]) / (_HEX_ROW * a), _HUGE)
     ny = max(2, 2 * int(round(rows / 2.0))) if periodic_rows else max(1, int(round(rows)))
     return [nx, ny]
 
@@ -77,12 +77,36 @@ def _periodic_rows(cfg: C.SceneConfig, b: C.LatticeBlock) -> bool:
     return bool(per[1]) and abs(b.lo[1] - cfg.domain.lo[1]) < 1e-12 and abs(b.hi[1] - cfg.domain.hi[1]) < 1e-12
 
 
+#: offsets of the four particles of a face-centred cubic cell, in cell units, a
+#: quarter cell in from its faces (so that the cells tile a periodic box)
+_FCC = np.array([[0.25, 0.25, 0.25], [0.75, 0.75, 0.25], [0.75, 0.25, 0.75], [0.25, 0.75, 0.75]])
+
+
+def _fcc_shape(lo, hi, dx) -> list[int]:
+    """Cells per axis of a face-centred cubic lattice in the box [lo, hi) with dx^3
+    of volume per particle: cell side 4^(1/3) dx (four particles a cell), each
+    count rounded to the box."""
+    a = dx * 4.0 ** (1.0 / 3.0)
+    return [max(1, int(round(min((h - l) / a, _HUGE)))) for l, h in zip(lo, hi)]
+
+
+def lattice_count(cfg: C.SceneConfig, b: C.LatticeBlock) -> int:
+    """How many particles a lattice block holds (without making them)."""
+    dx = block_spacing(cfg, b)
+    if b.arrangement == "hexagonal":
+        return math.prod(_hexagonal_shape(b.lo, b.hi, dx, _periodic_rows(cfg, b)))
+    if b.arrangement == "fcc":
+        return 4 * math.prod(_fcc_shape(b.lo, b.hi, dx))
+    return math.prod(_lattice_shape(b.lo, b.hi, dx))
+
+
 def lattice_points(cfg: C.SceneConfig, b: C.LatticeBlock) -> tuple[np.ndarray, float]:
     """A lattice block's positions and volume per particle.  Square: cell centres
     dx apart from lo.  Hexagonal (2D): the triangular lattice of _hexagonal_shape,
     stretched by under half a column or row to fill the box, odd rows shifted
-    by half a column (a quarter column in from each side), so that it tiles a
-    periodic box; the volume per particle is the box's area over the count."""
+    by half a column (a quarter column in from each side).  fcc (3D): the cells
+    of _fcc_shape stretched to fill the box.  Both tile a periodic box; their
+    volume per particle is the box's over the count."""
     d = cfg.dimension
     dx = block_spacing(cfg, b)
     if b.arrangement == "hexagonal":
@@ -91,6 +115,12 @@ def lattice_points(cfg: C.SceneConfig, b: C.LatticeBlock) -> tuple[np.ndarray, f
         i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
         x = np.stack([b.lo[0] + ax * (i + 0.25 + 0.5 * (j % 2)), b.lo[1] + ay * (j + 0.5)], axis=-1)
         return x.reshape(-1, 2), ax * ay
+    if b.arrangement == "fcc":
+        shape = _fcc_shape(b.lo, b.hi, dx)
+        side = np.array([(h - l) / n for l, h, n in zip(b.lo, b.hi, shape)])
+        cells = np.stack(np.meshgrid(*[np.arange(n) for n in shape], indexing="ij"), axis=-1).reshape(-1, 1, 3)
+        x = np.asarray(b.lo) + side * (cells + _FCC[None, :, :])
+        return x.reshape(-1, 3), float(np.prod(side)) / 4.0
     shape = _lattice_shape(b.lo, b.hi, dx)
     axes = [b.lo[k] + dx * (np.arange(shape[k]) + 0.5) for k in range(d)]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d), dx**d
@@ -121,10 +151,7 @@ def count_particles(cfg: C.SceneConfig, source: str = "<config>") -> int:
     total = 0
     for i, b in enumerate(cfg.particles.blocks):
         if isinstance(b, C.LatticeBlock):
-            if b.arrangement == "hexagonal":
-                total += math.prod(_hexagonal_shape(b.lo, b.hi, block_spacing(cfg, b), _periodic_rows(cfg, b)))
-            else:
-                total += math.prod(_lattice_shape(b.lo, b.hi, block_spacing(cfg, b)))
+            total += lattice_count(cfg, b)
         elif isinstance(b, C.RandomBlock):
             total += b.count
         elif isinstance(b, C.MeshBlock):

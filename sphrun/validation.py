@@ -369,7 +369,9 @@ def sedov_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     averaged in each bin as equal-mass particles average it (``binned_exact_peak``,
     the most a scheme could show in these bins: behind the shock the exact
     density falls from 6 to 4.6 within 2 % of R in 2D), the peak as a fraction of
-    it, and the L1 error of the averaged profile against the binned exact one over
+    it, the radius the same parabola reads on it (``shock_radius_binned_exact``:
+    the measurement's own bias, -1.6 % in 2D at 100 x 100, -0.9 % in 3D at 30^3),
+    and the L1 error of the averaged profile against the binned exact one over
     r < 1.2 R (``L1_profile``, volume-weighted)."""
     sol, energy, rho0, t = _sedov_reference(tr, cfg)
     d, gamma = cfg.dimension, sol.gamma
@@ -388,6 +390,7 @@ def sedov_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     details = {"shock_radius": float(r_peak), "shock_radius_exact": radius, "peak_density": float(rho[k]),
                "peak_density_exact": peak_exact, "peak_fraction": float(rho[k] / peak_exact),
                "binned_exact_peak": float(exact.max()),
+               "shock_radius_binned_exact": _parabola_peak(r, exact, int(np.argmax(exact))),
                "binned_exact_fraction": float(exact.max() / peak_exact),
                "peak_of_binned_exact": float(rho[k] / exact.max()), "L1_profile": l1,
                "energy": energy, "min_internal_energy": emin, "time": t}

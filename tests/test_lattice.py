@@ -1,5 +1,6 @@
-"""Lattice blocks: the hexagonal (triangular) arrangement in 2D, isotropic to a
-higher order than the square one, tiles a periodic box and fills an open one."""
+"""Lattice blocks: the close-packed arrangements, hexagonal (triangular) in 2D and
+face-centred cubic in 3D, isotropic to a higher order than the square one, tile
+a periodic box and fill an open one."""
 
 import math
 
@@ -52,7 +53,33 @@ def test_hexagonal_lattice_fills_an_open_box_inside_it():
     assert ps.x[:, 1].min() > 0.0 and ps.x[:, 1].max() < 0.3
 
 
-def test_hexagonal_lattice_is_2d_only(tmp_path):
-    data = scene(3, particles__blocks__0__arrangement="hexagonal")
-    with pytest.raises(ConfigError, match=r"particles\.blocks\.0\.arrangement: hexagonal is a 2D arrangement"):
+@pytest.mark.parametrize("dim, arrangement, words", [
+    (3, "hexagonal", "hexagonal is a 2D arrangement; this scene is 3D"),
+    (2, "fcc", "fcc is a 3D arrangement; this scene is 2D"),
+    (1, "hexagonal", "hexagonal is a 2D arrangement; this scene is 1D")])
+def test_a_close_packed_arrangement_of_another_dimension_is_refused(dim, arrangement, words):
+    data = scene(dim, particles__blocks__0__arrangement=arrangement)
+    with pytest.raises(ConfigError, match=r"particles\.blocks\.0\.arrangement: " + words):
         cfg_of(data)
+
+
+def test_fcc_lattice_has_twelve_equal_neighbours_across_a_periodic_box():
+    """A 1 m periodic cube at spacing 0.1: 6 cells a side of 4 particles, each with
+    twelve nearest neighbours at a/sqrt(2) (a the cell side, 1/6 m), across the
+    periodic faces too, the next shell at a; the volume per particle is the cube's
+    over the count (here 16 % above spacing^3: whole cells), and the mass is
+    the density times the cube's volume exactly."""
+    data = scene(3, particles__spacing=0.1, domain={"lo": [0.0] * 3, "hi": [1.0] * 3, "periodic": [True] * 3},
+                 particles__blocks=[{"kind": "lattice", "lo": [0.0] * 3, "hi": [1.0] * 3, "arrangement": "fcc",
+                                     "density": 3.0}])
+    ps = build_particles(cfg_of(data))
+    x = ps.x
+    assert len(x) == 4 * 6**3
+    dd = x[:, None, :] - x[None, :, :]
+    dd -= np.round(dd)
+    dist = np.sqrt(np.sum(dd * dd, axis=-1)) + np.eye(len(x)) * 9.0
+    near = np.sort(dist, axis=1)[:, :13]
+    assert near[:, :12] == pytest.approx(np.full((len(x), 12), (1.0 / 6.0) / math.sqrt(2.0)), rel=1e-12)
+    assert near[:, 12] == pytest.approx(np.full(len(x), 1.0 / 6.0), rel=1e-12)
+    assert np.sum(ps.mass) == pytest.approx(3.0, rel=1e-12)
+    assert np.all((x > 0.0) & (x < 1.0))

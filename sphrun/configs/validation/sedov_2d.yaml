@@ -18,7 +18,10 @@
 #   0.005    -2.1 %   79 %    83 %                                   -2.1 %, 81 %
 # The peak is a mean over bins one spacing wide, and behind the shock the exact
 # density falls from 6 to 4.6 within 2 % of R, so even the exact solution
-# averaged in these bins shows 82 % at 100 x 100 (third column).  On the
+# averaged in these bins shows 82 % at 100 x 100 (third column), and the
+# parabola through its bins reads its radius 1.6 % short there (3.1 % at
+# 50 x 50, 0.7 % at 200 x 200): the radius error carries that much of the
+# measurement's own (the case's details give both).  On the
 # square lattice eq. 16's symmetric energy form drives a particle's energy
 # below 0 at 50 x 50; grad-h terms give 63 %, with conductivity and the
 # viscosity switch 60 %.  The centre empties: h is held at kernel.h_max there

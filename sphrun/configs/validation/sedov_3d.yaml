@@ -12,6 +12,11 @@
 # alpha).  The centre empties: h is held at kernel.h_max there (warned of).
 # Measured here: radius -5.1 %, peak 51 % of exact at 30^3 (-5.0 %, 40 % at
 # 20^3; -2.8 %, 60 % at 40^3, 64,000 particles, about 5 minutes on 2 cores).
+# The exact solution averaged in the same bins, one spacing wide, shows only
+# 64 % at 30^3 (61 % at 20^3, 73 % at 40^3), and the parabola through them
+# reads its radius 0.9 % short (sphrun.sedov; the case's details).  On a
+# face-centred cubic lattice (arrangement: fcc, 27,436 particles) the radius
+# is -4.3 % and the peak 49 %.
 name: sedov_3d
 description: "3D Sedov-Taylor point blast, ideal gas gamma 5/3, t = 0.05"
 dimension: 3
