@@ -21,7 +21,10 @@
 # averaged in these bins shows 82 % at 100 x 100 (third column), and the
 # parabola through its bins reads its radius 1.6 % short there (3.1 % at
 # 50 x 50, 0.7 % at 200 x 200): the radius error carries that much of the
-# measurement's own (the case's details give both).  On the
+# measurement's own (the case's details give both).  The peak is held down
+# by the viscosity's quadratic term: at 100 x 100, alpha/beta 1/2 (the
+# standard, shipped) 73 %, 0.75/1.5 76 %, 0.5/2 76 %, 1/1 77 %, 0.5/1 79 %
+# (L1 profile 0.15 against 0.18), 0.5/0.5 76 % with twice the noise.  On the
 # square lattice eq. 16's symmetric energy form drives a particle's energy
 # below 0 at 50 x 50; grad-h terms give 63 %, with conductivity and the
 # viscosity switch 60 %.  The centre empties: h is held at kernel.h_max there
