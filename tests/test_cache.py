@@ -118,3 +118,47 @@ def test_any_permission_mode_is_refused_exactly_when_others_could_write(tmp_path
         assert build.cache_dir() == engines and not others
     except build.CacheRefused as exc:
         assert others and str(target) in str(exc)
+
+
+def _tiny_module(tmp_path, name="sphrun_test_tiny"):
+    """A module of one cached numba function, loaded as the engine's modules are."""
+    import importlib.util
+
+    source = ("from numba import njit\n\n\n@njit(cache=True)\ndef axpy(a, x, y):\n"
+              "    return a * x + y\n")
+    path = tmp_path / f"{name}.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    exec(compile(source, str(path), "exec"), mod.__dict__)
+    return mod, source
+
+
+def test_a_variant_compiled_in_the_child_is_loaded_from_the_cache_here(tmp_path):
+    """compile_in_child compiles for the arguments' types in another process: the
+    cache index appears beside the module, and the first call here loads that code
+    (a cache hit, no compile of its own)."""
+    import numpy as np
+
+    from sphrun.precompile import compile_in_child
+
+    mod, source = _tiny_module(tmp_path)
+    x = np.arange(4.0)
+    assert not build.compiled_before(mod)
+    assert compile_in_child(mod, source, {"axpy": (2.0, x, x)})
+    assert build.compiled_before(mod)
+    assert np.array_equal(mod.axpy(2.0, x, x), 3.0 * x)
+    assert mod.axpy.stats.cache_hits and not mod.axpy.stats.cache_misses
+
+
+def test_a_child_that_fails_hands_the_compile_back(tmp_path):
+    """A child that cannot compile (here: no such function) returns False and leaves
+    no cache behind: the caller compiles in-process as before."""
+    import numpy as np
+
+    from sphrun.precompile import compile_in_child
+
+    mod, source = _tiny_module(tmp_path, "sphrun_test_tiny_fail")
+    assert not compile_in_child(mod, source, {"no_such_function": (np.arange(2.0),)})
+    assert not build.compiled_before(mod)
