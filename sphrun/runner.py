@@ -495,9 +495,27 @@ def run(cfg: C.SceneConfig, outdir: str | Path, *, overwrite: bool = False,
         os.close(lock)
 
 
+def check_room_to_start(outdir: Path, cfg: C.SceneConfig, n: int) -> None:
+    """Refuse (DiskFull) a run whose folder has no room for its file, first frame and
+    checkpoint, before anything is written there: HDF5 creating a file on a disk
+    that fills under it leaves errors in its finalisers and can crash the process
+    at exit.  The need is 4 MiB (the file's metadata, the config) and
+    8 (8 D + 12) bytes a particle (a frame's fields and the engine state, a little
+    over either)."""
+    try:
+        free = shutil.disk_usage(outdir).free
+    except OSError:
+        return
+    need = (4 << 20) + 8 * (8 * cfg.dimension + 12) * n
+    if free < need:
+        raise DiskFull(f"{outdir}: disk full: {free / 2**20:.1f} MiB free, the run's file, first frame and "
+                       f"checkpoint need about {need / 2**20:.1f} MiB; nothing written: free space and run it again")
+
+
 def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progress, on_start, on_warning,
                 chunk_seconds, particles, walls, t_wall0) -> RunResult:
     prepare_outdir(outdir, overwrite)
+    check_room_to_start(outdir, cfg, particles.n)
     governor = ThreadGovernor(cfg.run.threads)  # run.threads, or the free cores; its first look spans the set-up
     cfg_text = C.dump_config(cfg)
     (outdir / "config.yaml").write_text(CONFIG_HEADER + cfg_text)

@@ -5,6 +5,7 @@ import copy
 import errno
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -838,3 +839,101 @@ def test_a_long_runs_memory_stays_flat(tmp_path):
     steps = sphrun.load(tmp_path / "r").summary["steps"]
     assert steps > 50_000, steps
     assert (r2 - r1) / 2**20 / (t2 - t1) < 1.5, ((r2 - r1) / 2**20, t2 - t1)
+
+
+@pytest.mark.slow
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(kib=st.integers(min_value=16, max_value=12 * 1024))
+def test_a_disk_of_any_size_stops_the_run_in_one_line_and_loses_nothing(tmp_path, kib):
+    """A real tmpfs of any size from 16 KiB (too small for the first file) to 12 MiB
+    (a run of 200 frames needs about 30 MiB): the run completes or stops with one
+    line, exit 2, never a traceback; once the disk is grown, resume finishes it
+    with the frames of a run on a roomy disk, bit for bit, or, where it stopped
+    before its first frame, refuses in one line and a run with --overwrite
+    completes there."""
+    import subprocess
+    import sys
+    import tempfile
+
+    import h5py
+
+    if os.getuid() != 0:
+        pytest.skip("needs root to mount a small tmpfs")
+    cmd = [sys.executable, "-m", "sphrun.cli"]
+    f = write_yaml(tmp_path / "s.yaml", scene(2, particles__spacing=0.02, time__end=0.4, output__frames=200))
+    ref = tmp_path / "ref"
+    if not (ref / "trajectory.h5").exists():
+        assert subprocess.run([*cmd, "run", str(f), "-o", str(ref), "-q"], capture_output=True,
+                              timeout=600).returncode == 0
+    mnt = Path(tempfile.mkdtemp(dir=tmp_path))
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={kib}k", "tmpfs", str(mnt)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        out = mnt / "run"
+        p = subprocess.run([*cmd, "run", str(f), "-o", str(out), "-q"], capture_output=True, text=True, timeout=600)
+        lines = [line for line in p.stderr.splitlines() if line.strip()]
+        assert "Traceback" not in p.stderr, p.stderr
+        assert p.returncode == 0 or (p.returncode == 2 and len(lines) == 1), (kib, p.returncode, p.stderr)
+        subprocess.run(["mount", "-o", "remount,size=128M", str(mnt)], check=True)
+        if p.returncode == 2:
+            p = subprocess.run([*cmd, "resume", str(out), "-q"], capture_output=True, text=True, timeout=600)
+            lines = [line for line in p.stderr.splitlines() if line.strip()]
+            assert "Traceback" not in p.stderr and p.returncode in (0, 2), (kib, p.stderr)
+            if p.returncode == 2:   # nothing to resume: one line, and the folder takes a new run
+                assert len(lines) == 1, p.stderr
+                p = subprocess.run([*cmd, "run", str(f), "-o", str(out), "-q", "--overwrite"], capture_output=True,
+                                   text=True, timeout=600)
+                assert p.returncode == 0, (kib, p.stderr)
+        with h5py.File(out / "trajectory.h5", "r") as a, h5py.File(ref / "trajectory.h5", "r") as b:
+            for name in ("position", "velocity", "density", "pressure"):
+                key = f"particles/fluid/{name}/value"
+                assert np.array_equal(a[key][...], b[key][...]), (kib, name)
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+@pytest.mark.slow
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(second=st.sampled_from(["run", "overwrite", "resume", "info"]), delay=st.floats(0.0, 6.0))
+def test_a_second_command_at_any_moment_never_damages_a_run_in_progress(tmp_path, second, delay):
+    """A run into a folder, and ``delay`` seconds after it starts (start-up, frames
+    or after its end) a second command on that folder: a run, a run with
+    --overwrite, a resume or info.  The second either succeeds or is refused in one
+    line (exit 2), never a traceback; the first completes, and the folder then
+    holds a completed run with the frames of a run made alone, bit for bit."""
+    import subprocess
+    import sys
+    import tempfile
+    import time
+
+    import h5py
+
+    cmd = [sys.executable, "-m", "sphrun.cli"]
+    # about 5 s: the second lands in the start-up (1.5 s), among the frames or after the end
+    f = write_yaml(tmp_path / "s.yaml", scene(2, particles__spacing=0.05, time__end=4.0, output__frames=160))
+    ref = tmp_path / "ref"
+    if not (ref / "trajectory.h5").exists():
+        assert subprocess.run([*cmd, "run", str(f), "-o", str(ref), "-q"], capture_output=True,
+                              timeout=600).returncode == 0
+    out = Path(tempfile.mkdtemp(dir=tmp_path)) / "run"
+    first = subprocess.Popen([*cmd, "run", str(f), "-o", str(out), "-q"], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    args = {"run": ["run", str(f), "-o", str(out), "-q"], "overwrite": ["run", str(f), "-o", str(out), "-q",
+                                                                         "--overwrite"],
+            "resume": ["resume", str(out), "-q"], "info": ["info", str(out)]}[second]
+    p = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=600)
+    _, err = first.communicate(timeout=600)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert "Traceback" not in p.stderr + err, (second, delay, p.stderr, err)
+    assert p.returncode == 0 or (p.returncode == 2 and len(lines) == 1), (second, delay, p.stderr)
+    # the first is refused only where the second took the folder before it (a refusal, in one line)
+    first_lines = [line for line in err.splitlines() if line.strip()]
+    assert first.returncode == 0 or (first.returncode == 2 and len(first_lines) == 1), (second, delay, err)
+    assert first.returncode == 0 or p.returncode == 0
+    assert sphrun.load(out).status == "completed"
+    with h5py.File(out / "trajectory.h5", "r") as a, h5py.File(ref / "trajectory.h5", "r") as b:
+        for name in ("position", "velocity", "density", "pressure"):
+            key = f"particles/fluid/{name}/value"
+            assert np.array_equal(a[key][...], b[key][...]), (second, delay, name)
