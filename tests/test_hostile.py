@@ -841,6 +841,31 @@ def test_a_long_runs_memory_stays_flat(tmp_path):
     assert (r2 - r1) / 2**20 / (t2 - t1) < 1.5, ((r2 - r1) / 2**20, t2 - t1)
 
 
+def _reference_run(tmp_path, **overrides):
+    """(the CLI, a scene file with ``overrides``, the folder of its run made alone),
+    the run made once per test function (hypothesis draws share tmp_path)."""
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "sphrun.cli"]
+    f = write_yaml(tmp_path / "s.yaml", scene(2, **overrides))
+    ref = tmp_path / "ref"
+    if not (ref / "trajectory.h5").exists():
+        assert subprocess.run([*cmd, "run", str(f), "-o", str(ref), "-q"], capture_output=True,
+                              timeout=600).returncode == 0
+    return cmd, f, ref
+
+
+def _assert_same_frames(out, ref, label):
+    """The frames of two runs' trajectories agree bit for bit."""
+    import h5py
+
+    with h5py.File(out / "trajectory.h5", "r") as a, h5py.File(ref / "trajectory.h5", "r") as b:
+        for name in ("position", "velocity", "density", "pressure"):
+            key = f"particles/fluid/{name}/value"
+            assert np.array_equal(a[key][...], b[key][...]), (label, name)
+
+
 @pytest.mark.slow
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(kib=st.integers(min_value=16, max_value=12 * 1024))
@@ -852,19 +877,11 @@ def test_a_disk_of_any_size_stops_the_run_in_one_line_and_loses_nothing(tmp_path
     before its first frame, refuses in one line and a run with --overwrite
     completes there."""
     import subprocess
-    import sys
     import tempfile
-
-    import h5py
 
     if os.getuid() != 0:
         pytest.skip("needs root to mount a small tmpfs")
-    cmd = [sys.executable, "-m", "sphrun.cli"]
-    f = write_yaml(tmp_path / "s.yaml", scene(2, particles__spacing=0.02, time__end=0.4, output__frames=200))
-    ref = tmp_path / "ref"
-    if not (ref / "trajectory.h5").exists():
-        assert subprocess.run([*cmd, "run", str(f), "-o", str(ref), "-q"], capture_output=True,
-                              timeout=600).returncode == 0
+    cmd, f, ref = _reference_run(tmp_path, particles__spacing=0.02, time__end=0.4, output__frames=200)
     mnt = Path(tempfile.mkdtemp(dir=tmp_path))
     if subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={kib}k", "tmpfs", str(mnt)],
                       capture_output=True).returncode != 0:
@@ -885,10 +902,7 @@ def test_a_disk_of_any_size_stops_the_run_in_one_line_and_loses_nothing(tmp_path
                 p = subprocess.run([*cmd, "run", str(f), "-o", str(out), "-q", "--overwrite"], capture_output=True,
                                    text=True, timeout=600)
                 assert p.returncode == 0, (kib, p.stderr)
-        with h5py.File(out / "trajectory.h5", "r") as a, h5py.File(ref / "trajectory.h5", "r") as b:
-            for name in ("position", "velocity", "density", "pressure"):
-                key = f"particles/fluid/{name}/value"
-                assert np.array_equal(a[key][...], b[key][...]), (kib, name)
+        _assert_same_frames(out, ref, kib)
     finally:
         subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
@@ -903,19 +917,11 @@ def test_a_second_command_at_any_moment_never_damages_a_run_in_progress(tmp_path
     line (exit 2), never a traceback; the first completes, and the folder then
     holds a completed run with the frames of a run made alone, bit for bit."""
     import subprocess
-    import sys
     import tempfile
     import time
 
-    import h5py
-
-    cmd = [sys.executable, "-m", "sphrun.cli"]
     # about 5 s: the second lands in the start-up (1.5 s), among the frames or after the end
-    f = write_yaml(tmp_path / "s.yaml", scene(2, particles__spacing=0.05, time__end=4.0, output__frames=160))
-    ref = tmp_path / "ref"
-    if not (ref / "trajectory.h5").exists():
-        assert subprocess.run([*cmd, "run", str(f), "-o", str(ref), "-q"], capture_output=True,
-                              timeout=600).returncode == 0
+    cmd, f, ref = _reference_run(tmp_path, particles__spacing=0.05, time__end=4.0, output__frames=160)
     out = Path(tempfile.mkdtemp(dir=tmp_path)) / "run"
     first = subprocess.Popen([*cmd, "run", str(f), "-o", str(out), "-q"], stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE, text=True)
@@ -933,7 +939,4 @@ def test_a_second_command_at_any_moment_never_damages_a_run_in_progress(tmp_path
     assert first.returncode == 0 or (first.returncode == 2 and len(first_lines) == 1), (second, delay, err)
     assert first.returncode == 0 or p.returncode == 0
     assert sphrun.load(out).status == "completed"
-    with h5py.File(out / "trajectory.h5", "r") as a, h5py.File(ref / "trajectory.h5", "r") as b:
-        for name in ("position", "velocity", "density", "pressure"):
-            key = f"particles/fluid/{name}/value"
-            assert np.array_equal(a[key][...], b[key][...]), (second, delay, name)
+    _assert_same_frames(out, ref, (second, delay))
