@@ -48,7 +48,7 @@ def compile_in_child(module: ModuleType, source: str, entries: dict[str, tuple])
     try:
         done = subprocess.run([sys.executable, "-m", "sphrun.precompile"], input=payload, env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
-    except OSError:
+    except (OSError, ValueError, TypeError):   # no interpreter to start (an embedded Python)
         return False
     return done.returncode == 0
 
