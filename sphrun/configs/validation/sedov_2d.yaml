@@ -26,7 +26,8 @@
 # standard, shipped) 73 %, 0.75/1.5 76 %, 0.5/2 76 %, 1/1 77 %, 0.5/1 79 %
 # (L1 profile 0.15 against 0.18), 0.5/0.5 76 % with twice the noise.  On the
 # square lattice eq. 16's symmetric energy form drives a particle's energy
-# below 0 at 50 x 50; grad-h terms give 63 %, with conductivity and the
+# below 0 at 50 x 50 (on the hexagonal one it stays positive there: radius
+# -2.5 %, peak 59 %); grad-h terms give 63 %, with conductivity and the
 # viscosity switch 60 %.  The centre empties: h is held at kernel.h_max there
 # (warned of).
 name: sedov_2d
