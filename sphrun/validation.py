@@ -427,7 +427,8 @@ def sedov_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     axs[1].set_aspect("equal")
     fig.colorbar(sc, ax=axs[1], label="density")
     fig.suptitle(f"Sedov-Taylor blast at t = {det['time']:.3g}: R = {det['shock_radius']:.4f} "
-                 f"(exact {det['shock_radius_exact']:.4f}), peak {det['peak_fraction']:.0%} of exact")
+                 f"(exact {det['shock_radius_exact']:.4f}), peak {det['peak_fraction']:.0%} of exact "
+                 f"(the exact solution in these bins: {det['binned_exact_fraction']:.0%})")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
