@@ -1,15 +1,17 @@
 """Compile a new engine variant in a child process, so that every run executes
 the machine code numba's cache holds.
 
-Why: a variant compiled in the running process is not the code a later process
-loads from the cache.  numba compiles each engine function into its own library
-and links the callees' code into each caller, and the JIT then binds a caller's
-calls to the callee definitions it already holds (a callee compiled on its own),
-while the cache stores the caller with its own linked-in copies, optimised
-together with it.  The two differ in the last bits (fused multiply-adds taken in
-another place): a run that compiled its engine and the same run resumed, which
-loads the engine from the cache, parted from the first step (Taylor-Green:
-accelerations 1.7e-13 apart after the first evaluation).  Compiled in a child
+Why: a variant compiled in the running process does not compute what a later
+process that loads it from the cache computes.  A run that compiled its engine
+and the same run resumed, which loads the engine from the cache, parted in the
+last bits from the first step (Taylor-Green: accelerations 1.7e-13 apart after
+the first evaluation, with equal inputs, densities and pressures), and loading
+the module again from the cache inside the compiling process did not change
+its result.  The likely reading (not proven): numba compiles each engine
+function into its own library and links the callees' code into each caller;
+in the compiling process the JIT binds a caller's calls to the callee
+definitions it already holds (compiled on their own), while the cache stores
+the caller with its own linked-in copies, optimised together with it.  Compiled in a child
 and loaded from the cache here, the first run of a variant and every later run
 execute the same code, and resume is bit for bit for it too.
 

@@ -347,18 +347,24 @@ def _parabola_peak(r, y, k):
     return float(r[k] + w * 0.5 * (y[k - 1] - y[k + 1]) / curv)
 
 
-def _sedov_reference(tr: Trajectory, cfg: C.SceneConfig):
-    """(similarity solution, initial total energy, ambient density, time) of a run."""
+def _sedov_measure(tr: Trajectory, cfg: C.SceneConfig):
+    """What the Sedov case and its figure both read of a run: (similarity solution,
+    initial total energy, ambient density, time, bin centres, the azimuthally
+    averaged density, the exact density averaged in the same bins)."""
     from .sedov import SedovSolution
 
     sol = SedovSolution(cfg.dimension, cfg.material.eos.gamma)
     rho0 = cfg.particles.blocks[0].density or cfg.material.rho0
     obs = tr.observables
     energy = float(obs["thermal_energy"][0] + obs["kinetic_energy"][0])
-    return sol, energy, rho0, float(tr.time[-1])
+    t = float(tr.time[-1])
+    r, rho = sedov_profile(tr)
+    w = cfg.particles.spacing
+    exact = sol.binned_density(r - 0.5 * w, r + 0.5 * w, energy, t, rho0)
+    return sol, energy, rho0, t, r, rho, exact
 
 
-def sedov_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
+def sedov_error(tr: Trajectory, cfg: C.SceneConfig, measured=None) -> tuple[float, dict]:
     """Relative error of the shock radius (where the azimuthally averaged density
     peaks, between bins by a parabola through the highest three) against
     R = xi0 (E t^2 / rho)^(1/(D+2)) (sphrun.sedov), with E the run's initial total
@@ -372,17 +378,15 @@ def sedov_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     it, the radius the same parabola reads on it (``shock_radius_binned_exact``:
     the measurement's own bias, -1.6 % in 2D at 100 x 100, -0.9 % in 3D at 30^3),
     and the L1 error of the averaged profile against the binned exact one over
-    r < 1.2 R (``L1_profile``, volume-weighted)."""
-    sol, energy, rho0, t = _sedov_reference(tr, cfg)
+    r < 1.2 R (``L1_profile``, volume-weighted).  ``measured``: what
+    _sedov_measure read of the run, where the caller has it."""
+    sol, energy, rho0, t, r, rho, exact = measured or _sedov_measure(tr, cfg)
     d, gamma = cfg.dimension, sol.gamma
     radius = sol.shock_radius(energy, t, rho0)
-    r, rho = sedov_profile(tr)
     k = int(np.argmax(rho))
     peak_exact = (gamma + 1.0) / (gamma - 1.0) * rho0
     r_peak = _parabola_peak(r, rho, k)
     err = abs(r_peak - radius) / radius
-    w = cfg.particles.spacing
-    exact = sol.binned_density(r - 0.5 * w, r + 0.5 * w, energy, t, rho0)
     within = r < 1.2 * radius
     vol = r[within] ** (d - 1)
     l1 = float(np.sum(np.abs(rho[within] - exact[within]) * vol) / np.sum(vol))
@@ -406,18 +410,16 @@ def sedov_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
 
 def sedov_figure(tr: Trajectory, cfg: C.SceneConfig, path: Path) -> Path:
     plt = pyplot()
-    _, det = sedov_error(tr, cfg)
-    r, rho = sedov_profile(tr)
+    measured = _sedov_measure(tr, cfg)
+    _, det = sedov_error(tr, cfg, measured)
+    sol, energy, rho0, t, r, rho, exact = measured
     x = tr.position[-1]
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
     axs[0].plot(np.sqrt(np.sum(x * x, axis=1)), tr.density[-1], ".", ms=1, color="0.7", label="particles")
     axs[0].plot(r, rho, "-", color="tab:red", label="azimuthal mean")
-    sol, energy, rho0, t = _sedov_reference(tr, cfg)
     rr = np.linspace(0.0, float(r.max()), 2000)
     axs[0].plot(rr, sol.profile(rr, energy, t, rho0)[0], "-", color="k", lw=1, label="exact (Sedov)")
-    w = cfg.particles.spacing
-    axs[0].plot(r, sol.binned_density(r - 0.5 * w, r + 0.5 * w, energy, t, rho0),
-                "--", color="tab:blue", lw=1, label="exact, averaged in the same bins")
+    axs[0].plot(r, exact, "--", color="tab:blue", lw=1, label="exact, averaged in the same bins")
     axs[0].axvline(det["shock_radius_exact"], color="k", lw=1, ls="--", label="exact shock radius")
     axs[0].axhline(det["peak_density_exact"], color="k", lw=1, ls=":", label="(gamma+1)/(gamma-1) rho")
     axs[0].set_xlabel("r")
