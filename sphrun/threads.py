@@ -7,8 +7,8 @@ two other CPU-bound processes on a 2-core machine (``sphrun bench --busy 2``),
 two threads ran 4-50 times slower than one.  So where ``run.threads`` is not
 set, a run uses only the cores the other work leaves free, re-measured every
 ``interval`` seconds while it runs: the CPU time the whole machine spent
-(``/proc/stat``) minus this process's own (``os.times``), over the wall time
-between two looks.  Results do not depend on the thread count (each sum is
+(``/proc/stat``) minus this process's own and its finished children's
+(``os.times``), over the wall time between two looks.  Results do not depend on the thread count (each sum is
 taken in one fixed order), so this changes the speed only.
 
 Off Linux (no ``/proc/stat``) the thread count stays as numba has it.
@@ -42,9 +42,11 @@ def _machine_busy() -> Optional[float]:
 
 
 def _own() -> float:
-    """CPU seconds this process (all its threads) has used."""
+    """CPU seconds this process (all its threads) and the children it has waited
+    for have used: a run's own work includes the engine compiled in a child
+    (sphrun.precompile), which is not other work taking the cores."""
     t = os.times()
-    return t.user + t.system
+    return t.user + t.system + t.children_user + t.children_system
 
 
 def cores() -> int:

@@ -59,6 +59,18 @@ def test_busy_processes_lower_the_count_and_it_is_given_back(two_threads):
             p.wait()
 
 
+def test_work_of_its_own_children_is_not_other_work(two_threads):
+    """A child the run waits for (the engine compiled in a child process) spins a
+    core for the whole look: that is the run's own work, so the governor sees no
+    other load and keeps both threads (before, it measured a busy core and fell
+    to one thread, and the summary blamed other work)."""
+    gov = ThreadGovernor(interval=0.0)
+    subprocess.run([sys.executable, "-c", SPIN.replace("60", "1.5")], check=True)
+    assert gov.update(force=True) == 2
+    assert gov.others < 0.5
+    assert gov.lowest == 2
+
+
 def test_a_scene_that_sets_its_threads_keeps_them(tmp_path, two_threads):
     """run.threads fixes the count: no adaptation, and the summary says so; the
     frames are those of a run with the other count (results do not depend on it)."""
