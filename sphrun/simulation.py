@@ -214,18 +214,14 @@ class Simulation:
         and loaded from the cache (sphrun.precompile): the code a later run or a
         resume loads, bit for bit."""
         cnt = self.counters
-        args = (self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref)
+        args = (self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref, False, self.params,
+                cnt, float(cnt[L.C_TIME]), 0, self.obs, self.warnings)
         if not compiled_before(self.engine):
-            compile_in_child(self.engine, variant_source(self.spec), {
-                "initialize": args + (self.params, cnt, self.obs),
-                "advance": args + (False, self.params, cnt, 0.0, 0, self.obs[1:], self.warnings)})
-        status, bad, self.nb = self.engine.initialize(*args, self.params, cnt, self.obs)
+            compile_in_child(self.engine, variant_source(self.spec), {"advance": args + (True,)})
+        _, status, bad, self.nb = self.engine.advance(*args, True)
         o = self.obs[0]
         cnt[L.C_E0] = o[L.O_EKIN] + o[L.O_ETHERM] + o[L.O_EPOT]
         cnt[L.C_E_SCALE] = max(abs(cnt[L.C_E0]), o[L.O_EKIN], 1e-300)
-        # a call that takes no step: compiles advance now, not inside the first timed chunk
-        self.engine.advance(self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref,
-                            False, self.params, cnt, float(cnt[L.C_TIME]), 0, self.obs[1:], self.warnings)
         self.initialized = True
         return StepReport(0, int(status), int(bad), self.obs[:1].copy())
 
@@ -236,7 +232,7 @@ class Simulation:
         max_steps = int(min(max_steps, self.obs.shape[0]))
         steps, status, bad, self.nb = self.engine.advance(
             self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref, self.relist,
-            self.params, self.counters, float(t_stop), max_steps, self.obs, self.warnings)
+            self.params, self.counters, float(t_stop), max_steps, self.obs, self.warnings, False)
         self.relist = False
         self.step += int(steps)
         return StepReport(int(steps), int(status), int(bad), self.obs[:steps].copy())

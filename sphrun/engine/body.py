@@ -15,7 +15,9 @@ Glossary (the names every pair loop uses, as in sphrun.engine.pairs):
   pij         p_i/rho_i^2 + p_j/rho_j^2 (+ Pi_ij with artificial viscosity)
   hij, eta2   the pair's smoothing length and (eta h_ij)^2
 
-Serial orchestrators (initialize, advance, observe) take named containers
+Serial orchestrators (advance, the one entry point, and the functions it
+calls that are marked inline="always": _initialize, _evaluate, observe, ...)
+take named containers
 (sphrun.engine.state): S and B (State: the particle state sorted by cell, and
 a second buffer the reorder gathers into), K (Scratch), G (GridArrays), W
 (WallArrays), X (Pushes); prm is the immutable Params tuple
@@ -26,6 +28,13 @@ was built from positions xref.  Boundary particles (BOUNDARY_PARTICLES) are the
 particles with ids >= prm.n_fluid.  Parallel kernels take plain arrays: numba
 0.68 loses prange writes into arrays unpacked from a tuple argument.  Arrays of
 a term that is off have length 0.
+
+The orchestrators are inlined and there is one entry point because numba links
+a copy of each compiled function's callees into it and emits their machine
+code again there: each parallel kernel was emitted into every caller on the
+way up to each of two entry points.  Inlined, the funnel's variant compiles
+in about a fifth less time (benchmarks/compile_time.py), and computes the
+same results bit for bit.
 """
 import math
 
@@ -234,7 +243,7 @@ def _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell, al, dal,
             dal2[k] = dal[o]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sort(S, B, G):
     """Counting sort by cell into B (the caller then swaps S and B)."""
     bin_particles(S.x, G.lo, G.inv_cell, G.ncell, S.cell, G.cell_start, G.fill, G.order)
@@ -242,7 +251,7 @@ def _sort(S, B, G):
             B.x, B.v, B.rho, B.E, B.T, B.m, B.ids, B.a, B.drho, B.dE, B.cell, B.al, B.dal)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _hand_back(S, B):
     """B <- S in the same order (once per call to advance, to hand the state back)."""
     _gather(np.arange(S.x.shape[0]), S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell, S.al,
@@ -283,7 +292,7 @@ def _candidates(x, cell, cell_start, ncell, ns, nb, prm, fill):
             ns[i + 1] = k + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def build_list(x, cell, G, ns, nb, xref, prm):
     """Verlet list (Verlet 1967, Phys. Rev. 159) of positions x, binned and
     sorted by cell: every particle within r_l = support + skin of particle i
@@ -308,7 +317,7 @@ def build_list(x, cell, G, ns, nb, xref, prm):
     return nb
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _relist(S, G, ns, nb, xref, prm):
     """The list again from xref, exactly as it was built: the state is still in
     the cell order of xref (it is sorted only where the list is rebuilt), so
@@ -1297,7 +1306,7 @@ def _cullen_dehnen(al, dal, dc, c, hk, ids, prm, dt):
         dal[i] = dc[i, 0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
     """Predict, then density, EOS and rates at time t on the sorted state.
 
@@ -1424,7 +1433,7 @@ def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, inwall, part, lo, hi, prm):
         part[b, 15] = bad_pos
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def observe(S, K, G, prm, obs, row):
     """Fill obs[row] (all but time, dt, limit, CFL); return (status, particle, |a|max).
 
@@ -1480,7 +1489,7 @@ def observe(S, K, G, prm, obs, row):
     return status, bad, math.sqrt(a2max)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def next_dt(prm, counters, umax, cmax, amax):
     """Time step from the named limits (Monaghan 1992; Morris et al. 1997):
     convective C h/(c + |u|)max, force C_f sqrt(h/|a|max), viscous C_v h^2/nu,
@@ -1509,11 +1518,13 @@ def next_dt(prm, counters, umax, cmax, amax):
 
 
 # ------------------------------------------------------------ time stepping
-@njit(cache=True)
-def initialize(S, B, K, G, W, X, ns, nb, xref, prm, counters, obs):
+@njit(cache=True, inline="always")
+def _initialize(S, B, K, G, W, X, ns, nb, xref, prm, counters, obs):
     """Sort, neighbour list, density, EOS and rates at t = counters[C_TIME] and the
     first dt; obs[0] describes the initial state.  Returns (status, particle at
-    fault, the neighbour list array nb)."""
+    fault, the neighbour list array nb).  Part of advance (``first``): one entry
+    point, so numba compiles and emits the engine's code once, not once for each
+    of two entry points."""
     _sort(S, B, G)
     nb = build_list(B.x, B.cell, G, ns, nb, xref, prm)
     if BOUNDARY_PARTICLES:
@@ -1592,20 +1603,20 @@ def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ds, ids, wp, wnrm, wnv, wv, w
                             x[i, d] = lo[d]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _step(S, K, G, W, prm, dt, gap):
     """Steps 1 and 2 of advance: the first half kick, the drift and the walls."""
     _kick_drift(S.x, S.v, S.rho, S.E, S.a, S.drho, S.dE, K.xo, K.ab, K.ds, S.ids, W.point, W.normal, W.nvert,
                 W.verts, W.restitution, W.friction, W.two_sided, W.solid, W.exit_face, dt, gap, G.lo, prm)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _kick_only(S, prm, dt):
     """Step 5 of advance: the second half kick."""
     _kick(S.v, S.rho, S.E, S.a, S.drho, S.dE, S.ids, prm.n_fluid, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _fastest(v, umax):
     """Index of the first particle moving at the maximum speed."""
     for i in range(v.shape[0]):
@@ -1618,8 +1629,10 @@ def _fastest(v, umax):
 
 
 @njit(cache=True)
-def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_steps, obs, wrn):
-    """Kick-drift-kick leap-frog steps until time t_stop or max_steps.
+def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_steps, obs, wrn, first):
+    """Kick-drift-kick leap-frog steps until time t_stop or max_steps; with
+    ``first``, instead, the state at t = counters[C_TIME] and the first dt
+    (:func:`_initialize`, obs[0] describes the state) and no step.
 
     Per step (paper eqs. 21-22):
       1. kick:    u, rho, E += dt/2 * rates(t)
@@ -1641,6 +1654,9 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
     obs[k] holds step k's observables.  The neighbour list array nb is returned
     as a fourth value: it is replaced where the list outgrows it.
     """
+    if first:
+        status, bad, nb = _initialize(S, B, K, G, W, X, ns, nb, xref, prm, counters, obs)
+        return 0, status, bad, nb
     steps = 0
     status = S_OK
     bad = -1

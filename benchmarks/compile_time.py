@@ -1,0 +1,60 @@
+"""How long a new engine variant takes to be ready, for one or more checkouts,
+in alternating fresh processes (these machines are shared: compare within one
+run only).
+
+    git worktree add /tmp/old <commit>
+    python benchmarks/compile_time.py --rounds 2 /tmp/old .
+
+Each round and checkout: a new process with that checkout first on the path
+and an empty engine cache, which builds the scene (default the funnel) and
+times ``Simulation.initialize()`` (the compile, in a child where the checkout
+does that, the load from the cache and the first evaluation).  Prints one line
+per process and the median per checkout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+CHILD = r"""
+import sys, time
+sys.path.insert(0, sys.argv[1])
+from sphrun.config import load_config
+from sphrun.scenes import build_particles
+from sphrun.simulation import Simulation
+cfg = load_config(sys.argv[2])
+sim = Simulation(cfg, build_particles(cfg))
+t = time.perf_counter()
+sim.initialize()
+print(time.perf_counter() - t)
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("checkouts", nargs="+", type=Path)
+    ap.add_argument("--scene", type=Path, default=Path(__file__).resolve().parent.parent / "configs" / "funnel.yaml")
+    ap.add_argument("--rounds", type=int, default=2)
+    a = ap.parse_args()
+    times: dict[Path, list[float]] = {c: [] for c in a.checkouts}
+    for r in range(a.rounds):
+        for c in a.checkouts:
+            with tempfile.TemporaryDirectory(prefix="sphrun-compile-") as cache:
+                env = dict(os.environ, SPHRUN_CACHE_DIR=cache)
+                out = subprocess.run([sys.executable, "-c", CHILD, str(c.resolve()), str(a.scene)], env=env,
+                                     capture_output=True, text=True, check=True)
+            t = float(out.stdout.split()[-1])
+            times[c].append(t)
+            print(f"round {r + 1}  {c}  {t:.1f} s", flush=True)
+    for c, ts in times.items():
+        print(f"median  {c}  {statistics.median(ts):.1f} s  ({len(ts)} rounds)")
+
+
+if __name__ == "__main__":
+    main()
