@@ -68,12 +68,9 @@ def _die_with_parent() -> None:
 def main() -> int:
     _die_with_parent()
     name, path, source, sigs = pickle.loads(sys.stdin.buffer.read())
-    import importlib.util
+    from sphrun.engine.build import load_module
 
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    exec(compile(source, path, "exec"), mod.__dict__)  # noqa: S102 - the parent's checked source
+    mod = load_module(name, path, source)   # the parent's checked source
     for entry, sig in sigs.items():
         getattr(mod, entry).compile(sig)
     return 0

@@ -20,7 +20,7 @@ import numpy as np
 from . import config as C
 from .boundaries import Walls, build_walls
 from .engine import codes as L
-from .engine.build import CacheRefused, compiled_before, engine_module, variant_source
+from .engine.build import CacheRefused, compiled_before, engine_module, source_of
 from .engine.kernels import SUPPORT
 from .engine.state import GridArrays, Pushes, Scratch, State
 from .engine.terms import ARRAY, AV_SWITCH_CD, EngineSpec, Params, _lookup, pack_params, switches_of
@@ -217,7 +217,7 @@ class Simulation:
         args = (self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref, False, self.params,
                 cnt, float(cnt[L.C_TIME]), 0, self.obs, self.warnings)
         if not compiled_before(self.engine):
-            compile_in_child(self.engine, variant_source(self.spec), {"advance": args + (True,)})
+            compile_in_child(self.engine, source_of(self.engine), {"advance": args + (True,)})
         _, status, bad, self.nb = self.engine.advance(*args, True)
         o = self.obs[0]
         cnt[L.C_E0] = o[L.O_EKIN] + o[L.O_ETHERM] + o[L.O_EPOT]

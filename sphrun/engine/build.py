@@ -31,6 +31,7 @@ from .terms import variant
 MARK = "# noqa: F401,F403  sphrun: variant switches"
 
 _loaded: dict = {}
+_sources: dict[str, str] = {}
 
 
 class CacheRefused(Exception):
@@ -145,12 +146,24 @@ def engine_module(spec) -> ModuleType:
         with os.fdopen(fd, "w") as f:
             f.write(source)
         os.replace(tmp, path)
-    # The module runs from the source just generated and compared, compiled here (~30 ms):
-    # never from a .pyc beside it, which the import system would trust on its recorded
-    # mtime and size alone.  numba finds its cache from the code's file name (path).
+    mod = load_module(name, str(path), source)
+    _loaded[key] = mod
+    _sources[name] = source
+    return mod
+
+
+def source_of(module: ModuleType) -> str:
+    """The text an engine module of :func:`engine_module` was run from."""
+    return _sources[module.__name__]
+
+
+def load_module(name: str, path: str, source: str) -> ModuleType:
+    """The generated module ``name`` run from ``source`` (the text sphrun generated
+    and compared, compiled here in ~30 ms), registered in sys.modules: never from
+    a .pyc beside it, which the import system would trust on its recorded mtime
+    and size alone.  numba finds its cache from the code's file name (path)."""
     spec_ = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec_)
     sys.modules[name] = mod
-    exec(compile(source, str(path), "exec"), mod.__dict__)  # noqa: S102 - sphrun's own generated source
-    _loaded[key] = mod
+    exec(compile(source, path, "exec"), mod.__dict__)  # noqa: S102 - sphrun's own generated source
     return mod
