@@ -597,7 +597,7 @@ def read_status(path: str | Path) -> str:
     path = Path(path)
     if path.is_dir():
         path = path / "trajectory.h5"
-    with reading(path), h5py.File(path, "r", locking=False) as f:
+    with reading(path), open_for_reading(path) as f:
         return str(_s(f[H.PARAMETERS].attrs.get(H.STATUS, "unknown")))
 
 

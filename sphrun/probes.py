@@ -89,6 +89,7 @@ import numpy as np
 from . import config as C
 from . import h5layout as H
 from .errors import ConfigError
+from .integrity import open_for_reading, reading
 from .kernels import KERNELS, SUPPORT, w as kernel_w
 
 #: the simulation fields each quantity reads (besides position, density and mass), and the unit of its values
@@ -481,5 +482,5 @@ def read_probes(source: Union[str, Path, h5py.File, h5py.Group]) -> dict[str, tu
     path = Path(source)
     if path.is_dir():
         path = path / "trajectory.h5"
-    with h5py.File(path, "r", locking=False) as f:
+    with reading(path), open_for_reading(path) as f:   # (a run may be writing it: see open_for_reading)
         return read_probes(f)

@@ -284,6 +284,49 @@ def test_info_lists_the_probes(runs):
     assert "probes: mid 21 samples" in p.stdout
 
 
+def test_probes_and_status_of_a_file_caught_mid_write_are_read_once_it_is_whole(runs, tmp_path):
+    """A reader can open a running run's file between HDF5 recording a new end of
+    file and the data that fills it going out ("truncated file").  ``sphrun info``
+    reads the probes in a second open after ``load``; that open (and read_status)
+    waits while the file changes, as load does, instead of a traceback.  Here the
+    file's last 4 KiB are written back 512 bytes every 10 ms, as a writer would; a
+    file that stays cut short is one DamagedTrajectory line."""
+    import threading
+    import time
+
+    from sphrun.integrity import DamagedTrajectory
+    from sphrun.io import read_status
+
+    whole = runs.root / "a" / "trajectory.h5"
+    data = whole.read_bytes()
+    cut = len(data) - 4096
+    want = read_probes(whole)
+
+    def write_back(path):
+        for k in range(cut, len(data), 512):
+            time.sleep(0.01)
+            with open(path, "r+b") as fh:
+                fh.seek(k)
+                fh.write(data[k:k + 512])
+
+    for read in (read_probes, read_status):
+        path = tmp_path / f"{read.__name__}.h5"
+        path.write_bytes(data[:cut])
+        writer = threading.Thread(target=write_back, args=(path,))
+        writer.start()
+        got = read(path)
+        writer.join()
+        assert path.read_bytes() == data
+        if read is read_probes:
+            assert list(got) == list(want) and all(np.array_equal(got[k][1], want[k][1], equal_nan=True)
+                                                   for k in want)
+        else:
+            assert got == "completed"
+        path.write_bytes(data[:cut])
+        with pytest.raises(DamagedTrajectory, match="cannot read"):
+            read(path)
+
+
 @pytest.mark.parametrize("probes, over, key", [
     ([{"name": "a", "at": [0.1]}], {}, "probes.0.at"),
     ([{"name": "a", "at": [0.1, 0.1], "span": [0.1, 0.0, 0.0]}], {}, "probes.0.span"),
