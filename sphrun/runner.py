@@ -704,10 +704,11 @@ def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seco
             obs_before = writer.read_observables()
         sim.raise_energy_scale(float(obs_before[:, L.O_EKIN].max()))
         sampler = _probe_sampler(cfg, sim, writer, source)
+        with reading(path, "resume"):   # the first write: damage the checks did not see shows here
+            writer.set_status("running", f"resumed at step {sim.step}, t = {sim.time:.6g} s")
     except BaseException:
         writer.close()
         raise
-    writer.set_status("running", f"resumed at step {sim.step}, t = {sim.time:.6g} s")
     return _drive(cfg, sim, writer, run_dir, obs_before, t_wall0, compile_time, max_steps, on_progress,
                   chunk_seconds, None, [], sampler, governor)
 

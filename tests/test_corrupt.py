@@ -13,7 +13,7 @@ import shutil
 import h5py
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, example, given, settings, strategies as st
 from typer.testing import CliRunner
 
 import sphrun
@@ -229,6 +229,7 @@ def _frames(h5):
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(where=st.lists(st.tuples(st.floats(0, 1, exclude_max=True), st.integers(1, 255)), min_size=1, max_size=8))
+@example(where=[(0.05, 1)])   # found by this test: resume's first write ("create attribute") had raised OSError
 def test_random_flipped_bytes_never_traceback_nor_carry_on(tmp_path_factory, runs, where):
     """Bytes flipped anywhere: each command answers in one line or cleanly; a resume
     that succeeds writes the frames an undamaged resume writes, bit for bit (the
