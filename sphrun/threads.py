@@ -8,8 +8,9 @@ two threads ran 4-50 times slower than one.  So where ``run.threads`` is not
 set, a run uses only the cores the other work leaves free, re-measured every
 ``interval`` seconds while it runs: the CPU time the whole machine spent
 (``/proc/stat``) minus this process's own and its finished children's
-(``os.times``), over the wall time between two looks.  Results do not depend on the thread count (each sum is
-taken in one fixed order), so this changes the speed only.
+(``os.times``), over the wall time between two looks.  Results do not depend
+on the thread count (each sum is taken in one fixed order), so this changes
+the speed only.
 
 Off Linux (no ``/proc/stat``) the thread count stays as numba has it.
 """
