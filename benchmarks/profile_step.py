@@ -25,7 +25,7 @@ from sphrun.scenes import build_particles
 
 
 #: the parts a list rebuild adds to a step (bin is part of sort)
-REBUILD = ("bin (serial)", "sort", "list build")
+REBUILD = ("bin (serial)", "sort", "list build", "list rebuild")
 
 
 def main() -> None:
@@ -49,11 +49,17 @@ def main() -> None:
     S, K, G, prm = sim.S, sim.K, sim.G, sim.params
     cnt = sim.counters.copy()
     obs = np.zeros((4, L.N_OBS))
+    ident = np.arange(sim.n)
     kernels = {
         "bin (serial)": lambda: M.bin_particles(S.x, G.lo, G.inv_cell, G.ncell, S.cell.copy(), G.cell_start,
                                                 G.fill, G.order),
         "sort": lambda: M._sort(S, sim.B, G),  # bin + gather into the second buffer
-        "list build": lambda: M.build_list(S.x, S.cell, G, sim.ns, sim.nb, sim.xref, prm),
+        # from nothing (count, then fill), as at the start and after a resume
+        "list build": lambda: M.build_list(S.x, S.cell, G, sim.ns, sim.nb, sim.xref, prm, False),
+        # a rebuild in a run: one pass into room sized from the previous counts (the order is
+        # the identity here, so the cost of copying it in is part of the figure)
+        "list rebuild": lambda: (G.order.__setitem__(slice(None), ident),
+                                 M.build_list(S.x, S.cell, G, sim.ns, sim.nb, sim.xref, prm, True)),
         "list check": lambda: M._moved_apart(S.x, sim.xref, prm),
         "evaluate": lambda: M._evaluate(S, K, G, sim.W, sim.X, sim.ns, sim.nb, prm, cnt, 0.0, 1e-9),
         "observe": lambda: M.observe(S, K, G, prm, obs, 0),

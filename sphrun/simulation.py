@@ -182,7 +182,7 @@ class Simulation:
         self.G = GridArrays(g.lo, np.asarray(cfg.domain.hi, np.float64), g.inv_cell, g.ncell,
                             np.zeros(g.total + 1, np.int64), np.zeros(g.total, np.int64), np.zeros(n, np.int64))
         # neighbour list: offsets, entries (grown by the engine when needed), positions at its build
-        self.ns = np.zeros(n + 1, np.int64)
+        self.ns = np.zeros(2 * n + 2, np.int64)  # list starts, room's end, ends, flag (build_list)
         self.nb = np.zeros(max(16, int(n * neighbour_list_entries(cfg))), np.int32)
         self.xref = np.zeros((n, d), f8)
         self.relist = False  # set where the state is replaced (restore): advance rebuilds the list first
@@ -312,7 +312,7 @@ class Simulation:
         """Bytes of per-particle arrays actually allocated, divided by N."""
         K = self.K
         per = [*self.S, *self.B, *(a for name, a in K._asdict().items() if name != "part"), self.G.order,
-               self.ns[:-1], self.xref, self.nb]
+               self.ns[:2 * self.n], self.xref, self.nb]
         return sum(a.nbytes for a in per) / self.n
 
     def frame_fields(self) -> list[str]:

@@ -18,12 +18,16 @@ from conftest import cfg_of, scene
 
 
 def _lists(x, radius):
-    """The engine's list layout (nb[ns[i]:ns[i+1]-1], a spare slot each) from the brute-force search."""
+    """The engine's list layout (body.build_list: starts ns[:n], ends ns[n+1:2n+1],
+    nb[ns[i]:ns[n+1+i]] and a spare slot each) from the brute-force search."""
     lists = brute_force_lists(x, radius)
-    ns = np.zeros(len(x) + 1, np.int64)
+    n = len(x)
+    ns = np.zeros(2 * n + 2, np.int64)
     for i, nbrs in enumerate(lists):
         ns[i + 1] = ns[i] + len(nbrs) + 1
-    nb = np.zeros(ns[-1], np.int32)
+        ns[n + 1 + i] = ns[i] + len(nbrs)
+    ns[2 * n + 1] = 1
+    nb = np.zeros(ns[n], np.int32)
     for i, nbrs in enumerate(lists):
         nb[ns[i]:ns[i] + len(nbrs)] = sorted(nbrs)
     return ns, nb
@@ -48,7 +52,7 @@ def test_renormalised_density_gradient_is_exact_for_a_linear_field():
     # the same sum without L_i at a corner particle: far from exact
     i = int(np.argmin(x.sum(axis=1)))
     plain = np.zeros(3)
-    for j in nb[ns[i]:ns[i + 1] - 1]:
+    for j in nb[ns[i]:ns[len(x) + 1 + i]]:
         r_ij = x[i] - x[j]
         r = np.linalg.norm(r_ij)
         q = r / prm.h

@@ -57,6 +57,41 @@ def test_every_pair_within_the_support_is_found_while_particles_move(dim):
     assert 3 <= rebuilt < 320  # rebuilt when needed, not every step
 
 
+def _lists_of(ns, nb, n):
+    """Each particle's list, in its order (body.build_list: nb[ns[i]:ns[n + 1 + i]])."""
+    return [nb[ns[i]:ns[n + 1 + i]].copy() for i in range(n)]
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_list_rebuilt_into_room_from_the_previous_counts_is_the_list_built_from_nothing(dim):
+    """A rebuild in a run sizes each list from the particle's previous count and
+    fills it in one pass (body.build_list, seeded); a list that outgrows its room
+    is walked again into room after the others.  Seeded with the true counts,
+    with none (every list outgrows its room) and with every other count zero,
+    each particle's list is the one built from nothing (count, then fill), entry
+    for entry and in the same order, and that is the brute-force set within
+    support + skin."""
+    sim = _sim(_collapse(dim))
+    sim.advance(1e9, 40)
+    M, G, prm, n = sim.engine, sim.G, sim.params, sim.n
+    M._sort(sim.S, sim.B, G)  # binned and sorted at the current positions, into B
+    x, cell = sim.B.x, sim.B.cell
+    ns, xref = sim.ns, sim.xref
+    nb = M.build_list(x, cell, G, ns, sim.nb, xref, prm, False)
+    built = _lists_of(ns, nb, n)
+    want = brute_force_lists(x, np.sqrt(prm.list2))
+    assert [sorted(map(int, a)) for a in built] == [sorted(w) for w in want]  # (no entry twice)
+    counts = ns[n + 1:2 * n + 1] - ns[:n]
+    for seed in ("true", "none", "every other"):
+        if seed != "true":
+            ns[n + 1:2 * n + 1] = ns[:n] + np.where(np.arange(n) % 2 == 0, 0, counts) * (seed != "none")
+        G.order[:] = np.arange(n)  # the new order is the old one
+        nb = M.build_list(x, cell, G, ns, nb, xref, prm, True)
+        moved = int((ns[:n] >= ns[n]).sum())  # lists placed after the others' room
+        assert moved == {"true": 0, "none": n, "every other": (n + 1) // 2}[seed]
+        assert all(np.array_equal(a, b) for a, b in zip(_lists_of(ns, nb, n), built)), seed
+
+
 def test_periodic_pairs_are_found_across_the_seam_while_particles_move():
     """The Taylor-Green case (periodic in x and y, Wendland kernel, summation
     density, transport velocity) at a coarse spacing."""
@@ -92,7 +127,7 @@ def test_list_memory_is_estimated_before_allocating():
     cfg = cfg_of(_collapse(2))
     sim = Simulation(cfg, build_particles(cfg))
     sim.initialize()
-    used = sim.ns[-1] / sim.n  # entries and one spare slot per particle
+    used = sim.ns[sim.n] / sim.n  # entries and one spare slot per particle
     est = neighbour_list_entries(cfg)
     assert used <= est <= 2.0 * used  # enough for the lattice, not wildly more
     assert bytes_per_particle(sim.spec, est) - bytes_per_particle(sim.spec) == 4 * np.ceil(est)

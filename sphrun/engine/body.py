@@ -23,7 +23,7 @@ a second buffer the reorder gathers into), K (Scratch), G (GridArrays), W
 (WallArrays), X (Pushes); prm is the immutable Params tuple
 (sphrun.engine.terms.PARAMS) and counters the counters array (sphrun.engine.codes
 C_*).  The neighbour list is ns, nb, xref: particle i's candidates are
-nb[ns[i]:ns[i+1]-1], every particle within support + skin of it when the list
+nb[ns[i]:_list_end(ns, i)], every particle within support + skin of it when the list
 was built from positions xref.  Boundary particles (BOUNDARY_PARTICLES) are the
 particles with ids >= prm.n_fluid.  Parallel kernels take plain arrays: numba
 0.68 loses prange writes into arrays unpacked from a tuple argument.  Arrays of
@@ -259,58 +259,118 @@ def _hand_back(S, B):
 
 
 # ------------------------------------------------------------ neighbour list
-@njit(cache=True, parallel=True)
-def _candidates(x, cell, cell_start, ncell, ns, nb, prm, fill):
-    """The particles within support + skin of each particle (itself excluded),
-    walking the cell rows (sphrun.engine.grid.row_span).  Counting (fill False):
-    ns[i + 1] <- that number plus one spare slot.  Filling: nb[ns[i]:ns[i+1]-1]
-    <- them, in the order of the cell rows, so each list runs through memory in
-    order.  Without branches: every candidate is written and the slot advanced
-    only for one in range, so the last candidates may overwrite the spare slot."""
-    rad2 = prm.list2
-    ry = ncell[3] if DIM >= 2 else 0
-    rz = ncell[3] if DIM >= 3 else 0
-    L0 = prm.period_x
-    L1 = prm.period_y
-    L2 = prm.period_z
-    for i in prange(x.shape[0]):
-        xi0, xi1, xi2 = _position(x, i)
-        k = ns[i] if fill else 0
-        cx, cy, cz = cell_coords(cell[i], ncell)
-        for oz in range(-rz, rz + 1):
-            for oy in range(-ry, ry + 1):
-                j0, j1, j2, j3 = row_span(cx, cy + oy, cz + oz, ncell, cell_start, PERIODIC_X, PERIODIC_Y, PERIODIC_Z)
-                for jj in range(j0, j1 + j3 - j2):
-                    j = jj
-                    if PERIODIC and jj >= j1:
-                        j = jj - j1 + j2  # the wrapped part of a periodic row
-                    d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
-                    if fill:
-                        nb[k] = j
-                    k += (r2 < rad2) & (j != i)
-        if not fill:
-            ns[i + 1] = k + 1
+@njit(cache=True, inline="always")
+def _list_end(ns, i):
+    """One past the last entry of particle i's list: its entries are
+    nb[ns[i]:_list_end(ns, i)] (ns holds N + 1 starts, then N ends and a flag;
+    see build_list)."""
+    return ns[ns.shape[0] // 2 + i]
 
 
 @njit(cache=True, inline="always")
-def build_list(x, cell, G, ns, nb, xref, prm):
+def _walk(i, x, cell, cell_start, ncell, nb, k, lim, rad2, L0, L1, L2, fill):
+    """Particle i's candidates within sqrt(rad2) (itself excluded), walking the
+    cell rows (sphrun.engine.grid.row_span) from slot k: returns k plus their
+    number.  Filling, each is written to nb[min(k, lim)] and the slot advanced
+    only for one in range (no branch), so the slot lim is spare and a list that
+    would run past it leaves k > lim (overflow) with the count still exact."""
+    ry = ncell[3] if DIM >= 2 else 0
+    rz = ncell[3] if DIM >= 3 else 0
+    xi0, xi1, xi2 = _position(x, i)
+    cx, cy, cz = cell_coords(cell[i], ncell)
+    for oz in range(-rz, rz + 1):
+        for oy in range(-ry, ry + 1):
+            j0, j1, j2, j3 = row_span(cx, cy + oy, cz + oz, ncell, cell_start, PERIODIC_X, PERIODIC_Y, PERIODIC_Z)
+            for jj in range(j0, j1 + j3 - j2):
+                j = jj
+                if PERIODIC and jj >= j1:
+                    j = jj - j1 + j2  # the wrapped part of a periodic row
+                d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
+                if fill:
+                    nb[k if k < lim else lim] = j
+                k += (r2 < rad2) & (j != i)
+    return k
+
+
+@njit(cache=True, parallel=True)
+def _candidates(x, cell, cell_start, ncell, ns, nb, prm, fill):
+    """The particles within support + skin of each particle (:func:`_walk`), in
+    the order of the cell rows, so each list runs through memory in order.
+    Counting (fill False): ns[i + 1] <- their number plus one spare slot.
+    Filling: nb[ns[i]:end] <- them, end = ns[N + 1 + i], within the room up to
+    ns[i + 1] - 1 (the spare slot); end > ns[i + 1] - 1 marks a list that did
+    not fit (build_list places it again)."""
+    rad2 = prm.list2
+    L0 = prm.period_x
+    L1 = prm.period_y
+    L2 = prm.period_z
+    n = x.shape[0]
+    for i in prange(n):
+        if fill:
+            ns[n + 1 + i] = _walk(i, x, cell, cell_start, ncell, nb, ns[i], ns[i + 1] - 1, rad2, L0, L1, L2, True)
+        else:
+            ns[i + 1] = _walk(i, x, cell, cell_start, ncell, nb, 0, 0, rad2, L0, L1, L2, False) + 1
+
+
+@njit(cache=True, inline="always")
+def build_list(x, cell, G, ns, nb, xref, prm, seeded):
     """Verlet list (Verlet 1967, Phys. Rev. 159) of positions x, binned and
     sorted by cell: every particle within r_l = support + skin of particle i
-    in nb[ns[i]:ns[i+1]-1] (the last slot of each is spare); xref <- x.  While
-    no two particles have moved a skin relative to each other since
-    (:func:`_moved_apart`), every pair within the support is still in the list,
-    so the pair loops need not search the grid again.  Returns nb, replaced by
-    a larger array when the list outgrows it."""
+    in nb[ns[i]:_list_end(ns, i)]; xref <- x.  While no two particles have moved
+    a skin relative to each other since (:func:`_moved_apart`), every pair within
+    the support is still in the list, so the pair loops need not search the
+    grid again.
+
+    ns (2N + 2 entries): starts ns[0:N], the room's end ns[N], ends ns[N+1:2N+1],
+    and ns[2N+1] = 1 once it holds a list.  Built from nothing (or ``seeded``
+    False), a counting pass sizes each list exactly, then a pass fills it.
+    ``seeded`` (a rebuild right after _sort, whose G.order maps each new index
+    to the old one): each particle gets room for its previous count plus an
+    eighth and two, and one pass fills; a list that outgrows its room (the
+    count is still exact) is walked again into room after the others.  Which
+    slots a list occupies never changes what it holds or its order, so results
+    are the same either way, bit for bit.  Returns nb, replaced by a larger
+    array when the list outgrows it."""
     ncell = G.ncell
     cell_start = G.cell_start
     n = x.shape[0]
-    _candidates(x, cell, cell_start, ncell, ns, nb, prm, False)
-    ns[0] = 0
-    for i in range(n):
-        ns[i + 1] += ns[i]
+    e = n + 1
+    if seeded and ns[e + n] == 1:
+        order = G.order
+        room = np.empty(n, np.int64)
+        for k in range(n):
+            o = order[k]
+            c = ns[e + o] - ns[o]
+            room[k] = c + c // 8 + 3  # (with the spare slot)
+        ns[0] = 0
+        for k in range(n):
+            ns[k + 1] = ns[k] + room[k]
+    else:
+        _candidates(x, cell, cell_start, ncell, ns, nb, prm, False)
+        ns[0] = 0
+        for i in range(n):
+            ns[i + 1] += ns[i]
     if ns[n] > nb.shape[0]:
         nb = np.empty(ns[n] + ns[n] // 4 + 16, np.int32)
     _candidates(x, cell, cell_start, ncell, ns, nb, prm, True)
+    tail = ns[n]
+    need = tail
+    for i in range(n):
+        if ns[e + i] > ns[i + 1] - 1:
+            need += ns[e + i] - ns[i] + 1
+    if need > tail:  # lists that outgrew their room: walked again after the others
+        if need > nb.shape[0]:
+            grown = np.empty(need + need // 4 + 16, np.int32)
+            grown[:tail] = nb[:tail]
+            nb = grown
+        for i in range(n):
+            if ns[e + i] > ns[i + 1] - 1:
+                c = ns[e + i] - ns[i]
+                ns[i] = tail
+                ns[e + i] = _walk(i, x, cell, cell_start, ncell, nb, tail, tail + c, prm.list2, prm.period_x,
+                                  prm.period_y, prm.period_z, True)
+                tail += c + 1
+    ns[e + n] = 1
     for i in range(n):  # (x may be xref itself: see _relist)
         for d in range(DIM):
             xref[i, d] = x[i, d]
@@ -325,7 +385,7 @@ def _relist(S, G, ns, nb, xref, prm):
     the same order.  A resumed run therefore repeats the uninterrupted one bit
     for bit."""
     bin_particles(xref, G.lo, G.inv_cell, G.ncell, S.cell, G.cell_start, G.fill, G.order)
-    return build_list(xref, S.cell, G, ns, nb, xref, prm)
+    return build_list(xref, S.cell, G, ns, nb, xref, prm, False)
 
 
 @njit(cache=True, parallel=True)
@@ -419,7 +479,7 @@ def _summation_density(x, m, rhop, hk, Ep, p, pr, ns, nb, mp, mn, iA, ib, iw, pr
         for w in range(-1, nimg):  # -1: the particles; w >= 0: their images k = w
             if MIRROR and w >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w, sup2):
                 continue
-            for k in range(ns[i] - 1 if MIRROR and w >= 0 else ns[i], ns[i + 1] - 1):  # the list (build_list)
+            for k in range(ns[i] - 1 if MIRROR and w >= 0 else ns[i], _list_end(ns, i)):  # the list (build_list)
                 j = nb[k] if not MIRROR or k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
                 if MIRROR and w >= 0:
                     d0, d1, d2, r2 = _image_separation(xi0, xi1, xi2, x, j, iA, ib, w, L0, L1, L2)
@@ -551,7 +611,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, Ep, p, pr, ze, ns, nb, mp, mn, iA, 
             for w_ in range(-1, nimg):  # -1: the particles; w_ >= 0: their images k = w_
                 if MIRROR and w_ >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w_, sup):
                     continue
-                for k in range(ns[i] - 1 if MIRROR and w_ >= 0 else ns[i], ns[i + 1] - 1):
+                for k in range(ns[i] - 1 if MIRROR and w_ >= 0 else ns[i], _list_end(ns, i)):
                     j = nb[k] if not MIRROR or k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
                     if MIRROR and w_ >= 0:
                         d0, d1, d2, r2 = _image_separation(xi0, xi1, xi2, x, j, iA, ib, w_, L0, L1, L2)
@@ -692,7 +752,7 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, inwall, ns, nb, prm):
         intruder = 0
         sw = 0.0
         spw = 0.0
-        for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
+        for k in range(ns[i], _list_end(ns, i)):  # the neighbour list (build_list)
             j = nb[k]
             if ids[j] >= nf:
                 continue
@@ -741,7 +801,7 @@ def _boundary_normals(x, m, ids, bn, ns, nb, prm):
         n2 = 0.0
         if ids[i] >= nf:
             xi0, xi1, xi2 = _position(x, i)
-            for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
+            for k in range(ns[i], _list_end(ns, i)):  # the neighbour list (build_list)
                 j = nb[k]
                 if ids[j] < nf:
                     continue
@@ -781,7 +841,7 @@ def _transport(x, rhop, m, ns, nb, ab, prm):
         b0 = 0.0
         b1 = 0.0
         b2 = 0.0
-        for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
+        for k in range(ns[i], _list_end(ns, i)):  # the neighbour list (build_list)
             j = nb[k]
             d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
             if r2 >= sup2 or r2 == 0.0:
@@ -832,7 +892,7 @@ def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
         m11 = 0.0
         m12 = 0.0
         m22 = 0.0
-        for k in range(ns[i], ns[i + 1] - 1):  # the neighbour list (build_list)
+        for k in range(ns[i], _list_end(ns, i)):  # the neighbour list (build_list)
             j = nb[k]
             d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
             if r2 >= sup2 or r2 == 0.0:
@@ -1042,7 +1102,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, ze, p, c, hk, ns, nb, a, drho, dE, nn
         for w in range(-1, nimg):  # -1: the particles; w >= 0: their images k = w
             if MIRROR and w >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w, sup2):
                 continue
-            for k in range(ns[i] - 1 if MIRROR and w >= 0 else ns[i], ns[i + 1] - 1):  # the list (build_list)
+            for k in range(ns[i] - 1 if MIRROR and w >= 0 else ns[i], _list_end(ns, i)):  # the list (build_list)
                 j = nb[k] if not MIRROR or k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
                 if MIRROR and w >= 0:
                     if BOUNDARY_PARTICLES and ids[j] >= nf:
@@ -1526,7 +1586,7 @@ def _initialize(S, B, K, G, W, X, ns, nb, xref, prm, counters, obs):
     point, so numba compiles and emits the engine's code once, not once for each
     of two entry points."""
     _sort(S, B, G)
-    nb = build_list(B.x, B.cell, G, ns, nb, xref, prm)
+    nb = build_list(B.x, B.cell, G, ns, nb, xref, prm, False)
     if BOUNDARY_PARTICLES:
         _boundary_normals(B.x, B.m, B.ids, K.bn, ns, nb, prm)
     _evaluate(B, K, G, W, X, ns, nb, prm, counters, counters[C_TIME], 0.0)
@@ -1683,7 +1743,7 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
             _sort(cur, buf, G)                      # 3
             cur, buf = buf, cur
             flipped = not flipped
-            nb = build_list(cur.x, cur.cell, G, ns, nb, xref, prm)
+            nb = build_list(cur.x, cur.cell, G, ns, nb, xref, prm, True)
             if BOUNDARY_PARTICLES:
                 _boundary_normals(cur.x, cur.m, cur.ids, K.bn, ns, nb, prm)
         _evaluate(cur, K, G, W, X, ns, nb, prm, counters, t + dt, dt)  # 4

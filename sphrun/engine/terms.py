@@ -190,7 +190,7 @@ ARRAYS = (
     Array("ze", "scratch", label="pressure-energy grad-h coefficient"),
     Array("dc", "scratch", 2, label="velocity divergence and curl (Cullen & Dehnen switch)"),
     Array("xref", "list", "D", always=True),                 # positions of the list's build
-    Array("ns", "list", dtype="int64", always=True),         # list offsets
+    Array("ns", "list", 2, dtype="int64", always=True),      # list starts and ends
 )
 ARRAY = {a.name: a for a in ARRAYS}
 
