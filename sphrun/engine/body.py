@@ -297,19 +297,97 @@ def _candidates(x, cell, cell_start, ncell, ns, nb, prm, fill):
     """The particles within support + skin of each particle (:func:`_walk`), in
     the order of the cell rows, so each list runs through memory in order.
     Counting (fill False): ns[i + 1] <- their number plus one spare slot.
-    Filling: nb[ns[i]:end] <- them, end = ns[N + 1 + i], within the room up to
-    ns[i + 1] - 1 (the spare slot); end > ns[i + 1] - 1 marks a list that did
-    not fit (build_list places it again)."""
+    Filling: ns[N + 1 + i] holds the last slot of i's room (spare), and
+    nb[ns[i]:end] <- the list, ns[N + 1 + i] <- end; an end past the room marks
+    a list that did not fit.  A particle whose ns[N + 1 + i] is negative is
+    skipped (build_list's second pass)."""
     rad2 = prm.list2
     L0 = prm.period_x
     L1 = prm.period_y
     L2 = prm.period_z
     n = x.shape[0]
     for i in prange(n):
-        if fill:
-            ns[n + 1 + i] = _walk(i, x, cell, cell_start, ncell, nb, ns[i], ns[i + 1] - 1, rad2, L0, L1, L2, True)
+        lim = ns[n + 1 + i] if fill else 0
+        if lim >= 0:
+            k = _walk(i, x, cell, cell_start, ncell, nb, ns[i] if fill else 0, lim, rad2, L0, L1, L2, fill)
+            if fill:
+                ns[n + 1 + i] = k
+            else:
+                ns[i + 1] = k + 1
+
+
+@njit(cache=True)
+def _open_rooms(ns, nb, order, seeded):
+    """Room in nb for each list (build_list): from the counts of a counting pass
+    in ns[1:N+1], or ``seeded``, from the previous list's counts (ends - starts,
+    in the old order: new index k was old order[k]) plus an eighth and two; the
+    room's last slot is spare and its index goes into the ends as the limit.
+    Returns nb, replaced by a larger array where the rooms outgrow it."""
+    n = order.shape[0]
+    e = n + 1
+    if seeded:
+        room = np.empty(n, np.int64)
+        for k in range(n):
+            o = order[k]
+            c = ns[e + o] - ns[o]
+            room[k] = c + c // 8 + 3  # (with the spare slot)
+        ns[0] = 0
+        for k in range(n):
+            ns[k + 1] = ns[k] + room[k]
+    else:
+        ns[0] = 0
+        for i in range(n):
+            ns[i + 1] += ns[i]
+    if ns[n] > nb.shape[0]:
+        nb = np.empty(ns[n] + ns[n] // 4 + 16, np.int32)
+    for i in range(n):
+        ns[e + i] = ns[i + 1] - 1
+    return nb
+
+
+@njit(cache=True)
+def _rehouse(ns, nb):
+    """After a filling pass: each list that outgrew its room (its end, an exact
+    count all the same, lies past the room) gets room after the others, and
+    every other list is marked done (its end stored as -1 - end) for a second
+    pass that walks the outgrown alone.  Returns (nb, grown larger where needed;
+    whether a second pass is needed)."""
+    n = (ns.shape[0] - 2) // 2
+    e = n + 1
+    tail = ns[n]
+    need = tail
+    for i in range(n):
+        if ns[e + i] > ns[i + 1] - 1:
+            need += ns[e + i] - ns[i] + 1
+    if need == tail:
+        return nb, False
+    if need > nb.shape[0]:
+        grown = np.empty(need + need // 4 + 16, np.int32)
+        grown[:tail] = nb[:tail]
+        nb = grown
+    for i in range(n):
+        if ns[e + i] > ns[i + 1] - 1:  # (ns[i + 1] is still the next room's start)
+            c = ns[e + i] - ns[i]
+            ns[i] = tail
+            ns[e + i] = tail + c
+            tail += c + 1
         else:
-            ns[i + 1] = _walk(i, x, cell, cell_start, ncell, nb, 0, 0, rad2, L0, L1, L2, False) + 1
+            ns[e + i] = -1 - ns[e + i]
+    return nb, True
+
+
+@njit(cache=True)
+def _close_list(ns, x, xref):
+    """The list is whole: ends unmarked (_rehouse), the flag set, xref <- x."""
+    n = x.shape[0]
+    e = n + 1
+    for i in range(n):
+        if ns[e + i] < 0:
+            ns[e + i] = -1 - ns[e + i]
+    ns[e + n] = 1
+    for i in range(n):  # (x may be xref itself: see _relist)
+        for d in range(DIM):
+            xref[i, d] = x[i, d]
 
 
 @njit(cache=True, inline="always")
@@ -321,59 +399,26 @@ def build_list(x, cell, G, ns, nb, xref, prm, seeded):
     the support is still in the list, so the pair loops need not search the
     grid again.
 
-    ns (2N + 2 entries): starts ns[0:N], the room's end ns[N], ends ns[N+1:2N+1],
-    and ns[2N+1] = 1 once it holds a list.  Built from nothing (or ``seeded``
-    False), a counting pass sizes each list exactly, then a pass fills it.
-    ``seeded`` (a rebuild right after _sort, whose G.order maps each new index
-    to the old one): each particle gets room for its previous count plus an
-    eighth and two, and one pass fills; a list that outgrows its room (the
-    count is still exact) is walked again into room after the others.  Which
-    slots a list occupies never changes what it holds or its order, so results
-    are the same either way, bit for bit.  Returns nb, replaced by a larger
-    array when the list outgrows it."""
-    ncell = G.ncell
-    cell_start = G.cell_start
-    n = x.shape[0]
-    e = n + 1
-    if seeded and ns[e + n] == 1:
-        order = G.order
-        room = np.empty(n, np.int64)
-        for k in range(n):
-            o = order[k]
-            c = ns[e + o] - ns[o]
-            room[k] = c + c // 8 + 3  # (with the spare slot)
-        ns[0] = 0
-        for k in range(n):
-            ns[k + 1] = ns[k] + room[k]
-    else:
-        _candidates(x, cell, cell_start, ncell, ns, nb, prm, False)
-        ns[0] = 0
-        for i in range(n):
-            ns[i + 1] += ns[i]
-    if ns[n] > nb.shape[0]:
-        nb = np.empty(ns[n] + ns[n] // 4 + 16, np.int32)
-    _candidates(x, cell, cell_start, ncell, ns, nb, prm, True)
-    tail = ns[n]
-    need = tail
-    for i in range(n):
-        if ns[e + i] > ns[i + 1] - 1:
-            need += ns[e + i] - ns[i] + 1
-    if need > tail:  # lists that outgrew their room: walked again after the others
-        if need > nb.shape[0]:
-            grown = np.empty(need + need // 4 + 16, np.int32)
-            grown[:tail] = nb[:tail]
-            nb = grown
-        for i in range(n):
-            if ns[e + i] > ns[i + 1] - 1:
-                c = ns[e + i] - ns[i]
-                ns[i] = tail
-                ns[e + i] = _walk(i, x, cell, cell_start, ncell, nb, tail, tail + c, prm.list2, prm.period_x,
-                                  prm.period_y, prm.period_z, True)
-                tail += c + 1
-    ns[e + n] = 1
-    for i in range(n):  # (x may be xref itself: see _relist)
-        for d in range(DIM):
-            xref[i, d] = x[i, d]
+    ns (2N + 2 entries): starts ns[0:N], the end of the rooms ns[N], ends
+    ns[N+1:2N+1], and ns[2N+1] = 1 once it holds a list.  Built from nothing (or
+    ``seeded`` False), a counting pass sizes each list exactly, then a pass
+    fills it.  ``seeded`` (a rebuild right after _sort, whose G.order maps each
+    new index to the old one): each particle gets room for its previous count
+    plus an eighth and two, and one pass fills them; the lists that outgrew
+    their room (their counts are exact all the same) get room after the others
+    and a second pass fills those alone (_rehouse).  Which slots a list occupies
+    never changes what it holds or its order, so results are the same either
+    way, bit for bit.  Returns nb, replaced by a larger array when the list
+    outgrows it."""
+    seed = seeded and ns[ns.shape[0] - 1] == 1
+    if not seed:
+        _candidates(x, cell, G.cell_start, G.ncell, ns, nb, prm, False)
+    nb = _open_rooms(ns, nb, G.order, seed)
+    _candidates(x, cell, G.cell_start, G.ncell, ns, nb, prm, True)
+    nb, again = _rehouse(ns, nb)
+    if again:
+        _candidates(x, cell, G.cell_start, G.ncell, ns, nb, prm, True)
+    _close_list(ns, x, xref)
     return nb
 
 
