@@ -112,9 +112,9 @@ def test_spec_terms_fields_and_bytes_follow_the_registry():
     wendland = engine_spec(cfg_of(scene(2, kernel={"kind": "wendland_c2", "hdx": 2.0})))
     assert wendland.terms()[0][:2] == ("kernel: Wendland C2", "Dehnen & Aly 2012")
     # bytes: 2 x state (x, v, a, rho, m, ids, cell, drho, E, dE) + scratch (p, c, vp, rhop, pr, nnb, order, Ep)
-    # + list (xref, offsets), in 2D float64
+    # + list (xref, list starts and ends), in 2D float64
     assert terms.bytes_per_particle(spec) == 2 * (3 * 2 * 8 + 2 * 8 + 2 * 8 + 3 * 8) + (2 * 8 + 2 * 8 + 2 * 8
-                                                                                    + 4 + 8 + 8) + 2 * 8 + 8
+                                                                                    + 4 + 8 + 8) + 2 * 8 + 2 * 8
 
 
 def test_runtime_switches_share_one_variant():
