@@ -21,10 +21,19 @@ arguments; the child compiles them (numba writes the cache) and exits.  The
 child dies with its parent (Linux: PR_SET_PDEATHSIG), and a signal to the parent
 kills it.  Where the child fails, the parent compiles in-process as before
 (:func:`compile_in_child` returns False) and the run goes on.
+
+One variant is compiled once, however many processes ask for it at the same
+time (the workers of a sweep, the runs of a batch, a test suite on several
+cores): the compile holds an exclusive lock on a file beside the generated
+module (``<module>.lock``, :func:`variant_lock`), and a process that waited
+for the lock finds the cache filled and loads it instead of compiling again.
+The lock is the kernel's (``flock``): a process that dies holding it, or is
+killed, lets it go.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
 import subprocess
@@ -33,10 +42,42 @@ from pathlib import Path
 from types import ModuleType
 
 
+@contextlib.contextmanager
+def variant_lock(module: ModuleType):
+    """Hold the exclusive lock of ``module``'s compile (``<module>.lock`` beside its
+    file, in the private engine cache) for the block; waits while another process
+    holds it.  Where the lock file cannot be made (a read-only folder), the block
+    runs unlocked: a duplicate compile, never a wrong one."""
+    import fcntl
+
+    path = Path(module.__file__).with_suffix(".lock")
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o600)
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)   # closing the descriptor releases the lock
+
+
 def compile_in_child(module: ModuleType, source: str, entries: dict[str, tuple]) -> bool:
     """Compile ``module``'s dispatchers ``entries`` (name -> argument values) in a
-    child process for those arguments' numba types; True where the child
-    compiled them all (the cache now holds them), False otherwise."""
+    child process for those arguments' numba types; True where the cache now holds
+    them (compiled by the child, or by another process while this one waited for
+    :func:`variant_lock`), False otherwise."""
+    from sphrun.engine.build import compiled_before
+
+    with variant_lock(module):
+        if compiled_before(module):   # another process compiled it while this one waited
+            return True
+        return _compile_in_child(module, source, entries)
+
+
+def _compile_in_child(module: ModuleType, source: str, entries: dict[str, tuple]) -> bool:
+    """The child's compile, unlocked (:func:`compile_in_child`)."""
     from numba import typeof
 
     try:

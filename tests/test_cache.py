@@ -162,3 +162,33 @@ def test_a_child_that_fails_hands_the_compile_back(tmp_path):
     mod, source = _tiny_module(tmp_path, "sphrun_test_tiny_fail")
     assert not compile_in_child(mod, source, {"no_such_function": (np.arange(2.0),)})
     assert not build.compiled_before(mod)
+
+
+def test_a_process_that_waited_for_the_variant_lock_loads_what_the_holder_compiled(tmp_path, monkeypatch):
+    """Two processes that need the same new variant compile it once: the second
+    waits for the first's lock (variant_lock), then finds the cache filled and
+    starts no child of its own.  Here the holder is this thread and the waiter a
+    second thread; children are counted at the one place they are started."""
+    import threading
+
+    import numpy as np
+
+    from sphrun import precompile
+
+    mod, source = _tiny_module(tmp_path, "sphrun_test_tiny_lock")
+    x = np.arange(3.0)
+    children = []
+    real = precompile._compile_in_child
+    monkeypatch.setattr(precompile, "_compile_in_child", lambda *a: children.append(a[0]) or real(*a))
+    result = {}
+    with precompile.variant_lock(mod):
+        waiter = threading.Thread(target=lambda: result.setdefault(
+            "ok", precompile.compile_in_child(mod, source, {"axpy": (2.0, x, x)})))
+        waiter.start()
+        waiter.join(0.5)
+        assert waiter.is_alive() and not result          # blocked on the lock
+        assert precompile._compile_in_child(mod, source, {"axpy": (2.0, x, x)})   # the holder compiles
+    waiter.join(60)
+    assert result == {"ok": True} and len(children) == 1   # the waiter started no child
+    assert (tmp_path / "sphrun_test_tiny_lock.lock").exists()
+    assert np.array_equal(mod.axpy(2.0, x, x), 3.0 * x) and mod.axpy.stats.cache_hits
