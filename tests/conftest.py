@@ -1,8 +1,11 @@
-"""Shared helpers: small scenes built as dicts, validated through the real schema."""
+"""Shared helpers: small scenes built as dicts, validated through the real schema;
+the suite's share of the cores when pytest-xdist runs it on several workers."""
 
 from __future__ import annotations
 
 import copy
+import os
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -58,7 +61,7 @@ def tmp_results(tmp_path):
     return tmp_path / "results"
 
 
-def wait_for_frames(h5: Path, frames: int, timeout: float = 120.0) -> None:
+def wait_for_frames(h5: Path, frames: int, timeout: float = 300.0) -> None:
     """Poll a trajectory another process is writing until it holds ``frames`` frames."""
     import time
 
@@ -86,3 +89,39 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if item.nodeid.split("/")[-1] in SLOW_ELSEWHERE:
             item.add_marker(pytest.mark.slow)
+
+
+# -- several workers (pytest-xdist) --------------------------------------------------
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto``: one worker a core, at most four (each compiles engine variants,
+    a few hundred MiB apiece, and a variant another worker is compiling waits for it)."""
+    return max(1, min(4, len(os.sched_getaffinity(0))))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """Under pytest-xdist each test, from its fixtures' set-up to their teardown,
+    holds a shared lock of the run, and a ``quiet`` test the exclusive one: it
+    starts when the other workers' tests have ended, and theirs wait until it has.
+    A turnstile taken before either keeps a waiting quiet test from being overtaken."""
+    workerinput = getattr(item.config, "workerinput", None)
+    if workerinput is None:
+        yield
+        return
+    import fcntl
+
+    factory = getattr(item.config, "_tmp_path_factory", None)   # the run's folder, shared by its workers
+    root = factory.getbasetemp().parent if factory is not None else Path(tempfile.gettempdir())
+    stem = root / f"sphrun-tests-{workerinput['testrunuid']}"
+    quiet = item.get_closest_marker("quiet") is not None
+    gate = os.open(f"{stem}.gate", os.O_RDWR | os.O_CREAT, 0o600)
+    share = os.open(f"{stem}.cores", os.O_RDWR | os.O_CREAT, 0o600)
+    try:
+        fcntl.flock(gate, fcntl.LOCK_EX)
+        fcntl.flock(share, fcntl.LOCK_EX if quiet else fcntl.LOCK_SH)
+        if not quiet:
+            fcntl.flock(gate, fcntl.LOCK_UN)
+        yield
+    finally:
+        os.close(share)
+        os.close(gate)

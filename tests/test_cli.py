@@ -137,23 +137,26 @@ def test_signal_stops_cleanly_and_marks_the_file(tmp_path, sig, code):
     assert tr.time[-1] > 0
 
 
+SHIPPED = sorted(p for p in (ROOT / "configs").rglob("*.yaml") if "sweeps" not in p.parts)
+
+
+def test_the_configs_are_shipped():
+    assert len(SHIPPED) >= 20 and ROOT / "configs" / "funnel.yaml" in SHIPPED
+
+
 @pytest.mark.slow
-def test_every_shipped_config_runs_two_steps(tmp_path):
-    """Smoke test: each config in configs/ validates and takes two steps cleanly."""
-    paths = sorted(p for p in (ROOT / "configs").rglob("*.yaml") if "sweeps" not in p.parts)
-    assert paths
-    runs = []
-    for path in paths:
-        cfg = load_config(path)
-        res = sphrun.run(cfg, tmp_path / path.stem, max_steps=2, source=str(path))
-        assert res.status == "stopped" and res.steps == 2, (path, res.reason)
-        assert res.reason.startswith("at the step cap --max-steps = 2")
-        runs.append(sphrun.load(tmp_path / path.stem))
-    # every output opens in the readers people use, with the right points and fields
-    for tr in runs:
-        for reader in (read_vtk, read_meshio, read_pyvista):
-            check_frames(reader(tr.path.with_suffix(".xdmf")), tr)
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.relative_to(ROOT / "configs").with_suffix("").as_posix())
+def test_every_shipped_config_runs_two_steps(tmp_path, path):
+    """Smoke test: each config in configs/ validates, takes two steps cleanly, and
+    its output opens in the readers people use, with the right points and fields
+    (one test a config, so that the suite's workers share them)."""
+    cfg = load_config(path)
+    res = sphrun.run(cfg, tmp_path / path.stem, max_steps=2, source=str(path))
+    assert res.status == "stopped" and res.steps == 2, (path, res.reason)
+    assert res.reason.startswith("at the step cap --max-steps = 2")
+    tr = sphrun.load(tmp_path / path.stem)
+    for reader in (read_vtk, read_meshio, read_pyvista):
+        check_frames(reader(tr.path.with_suffix(".xdmf")), tr)
     if paraview_available():
-        got = read_paraview([tr.path.with_suffix(".xdmf") for tr in runs])
-        for tr in runs:
-            check_frames([f[:3] for f in got[tr.path.with_suffix(".xdmf")]], tr)
+        got = read_paraview([tr.path.with_suffix(".xdmf")])
+        check_frames([f[:3] for f in got[tr.path.with_suffix(".xdmf")]], tr)

@@ -808,6 +808,7 @@ def test_any_set_path_and_value_is_ok_or_one_line(tmp_path, path, value):
 
 
 @pytest.mark.slow
+@pytest.mark.quiet
 def test_a_long_runs_memory_stays_flat(tmp_path):
     """A run of tens of thousands of steps a second: resident memory between 4 s and
     14 s grows by less than 1.5 MiB/s (it grew by 9 MiB/s when every step's

@@ -37,6 +37,7 @@ def test_threads_for_counts_the_free_cores(others, cores, cap, expected):
     assert threads_for(others, cores, cap) == expected
 
 
+@pytest.mark.quiet
 def test_busy_processes_lower_the_count_and_it_is_given_back(two_threads):
     """Two CPU-bound processes on the cores: the governor measures about two busy
     cores of others (its own CPU time left out) and goes down to one thread;
@@ -59,6 +60,7 @@ def test_busy_processes_lower_the_count_and_it_is_given_back(two_threads):
             p.wait()
 
 
+@pytest.mark.quiet
 def test_work_of_its_own_children_is_not_other_work(two_threads):
     """A child the run waits for (the engine compiled in a child process) spins a
     core for the whole look: that is the run's own work, so the governor sees no
