@@ -127,7 +127,8 @@ def test_list_memory_is_estimated_before_allocating():
     cfg = cfg_of(_collapse(2))
     sim = Simulation(cfg, build_particles(cfg))
     sim.initialize()
-    used = sim.ns[sim.n] / sim.n  # entries and one spare slot per particle
+    n = sim.n
+    used = (sim.ns[n + 1:2 * n + 1] - sim.ns[:n] + 1).sum() / n  # entries and one spare slot per particle
     est = neighbour_list_entries(cfg)
     assert used <= est <= 2.0 * used  # enough for the lattice, not wildly more
     assert bytes_per_particle(sim.spec, est) - bytes_per_particle(sim.spec) == 4 * np.ceil(est)

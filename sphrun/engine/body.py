@@ -268,12 +268,12 @@ def _list_end(ns, i):
 
 
 @njit(cache=True, inline="always")
-def _walk(i, x, cell, cell_start, ncell, nb, k, lim, rad2, L0, L1, L2, fill):
+def _walk(i, x, cell, cell_start, ncell, nb, k, lim, rad2, L0, L1, L2):
     """Particle i's candidates within sqrt(rad2) (itself excluded), walking the
     cell rows (sphrun.engine.grid.row_span) from slot k: returns k plus their
-    number.  Filling, each is written to nb[min(k, lim)] and the slot advanced
-    only for one in range (no branch), so the slot lim is spare and a list that
-    would run past it leaves k > lim (overflow) with the count still exact."""
+    number.  Each is written to nb[min(k, lim)] and the slot advanced only for
+    one in range (no branch), so the slot lim is spare and a list that would
+    run past it leaves k > lim (overflow) with the count still exact."""
     ry = ncell[3] if DIM >= 2 else 0
     rz = ncell[3] if DIM >= 3 else 0
     xi0, xi1, xi2 = _position(x, i)
@@ -286,58 +286,49 @@ def _walk(i, x, cell, cell_start, ncell, nb, k, lim, rad2, L0, L1, L2, fill):
                 if PERIODIC and jj >= j1:
                     j = jj - j1 + j2  # the wrapped part of a periodic row
                 d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
-                if fill:
-                    nb[k if k < lim else lim] = j
+                nb[k if k < lim else lim] = j
                 k += (r2 < rad2) & (j != i)
     return k
 
 
 @njit(cache=True, parallel=True)
-def _candidates(x, cell, cell_start, ncell, ns, nb, prm, fill):
+def _candidates(x, cell, cell_start, ncell, ns, nb, prm):
     """The particles within support + skin of each particle (:func:`_walk`), in
-    the order of the cell rows, so each list runs through memory in order.
-    Counting (fill False): ns[i + 1] <- their number plus one spare slot.
-    Filling: ns[N + 1 + i] holds the last slot of i's room (spare), and
-    nb[ns[i]:end] <- the list, ns[N + 1 + i] <- end; an end past the room marks
-    a list that did not fit.  A particle whose ns[N + 1 + i] is negative is
-    skipped (build_list's second pass)."""
+    the order of the cell rows, so each list runs through memory in order:
+    ns[N + 1 + i] holds the last slot of i's room (spare), and nb[ns[i]:end] <-
+    the list, ns[N + 1 + i] <- end; an end past the room marks a list that did
+    not fit (its count is exact all the same).  A particle whose ns[N + 1 + i]
+    is negative is skipped (build_list's second pass)."""
     rad2 = prm.list2
     L0 = prm.period_x
     L1 = prm.period_y
     L2 = prm.period_z
     n = x.shape[0]
     for i in prange(n):
-        lim = ns[n + 1 + i] if fill else 0
+        lim = ns[n + 1 + i]
         if lim >= 0:
-            k = _walk(i, x, cell, cell_start, ncell, nb, ns[i] if fill else 0, lim, rad2, L0, L1, L2, fill)
-            if fill:
-                ns[n + 1 + i] = k
-            else:
-                ns[i + 1] = k + 1
+            ns[n + 1 + i] = _walk(i, x, cell, cell_start, ncell, nb, ns[i], lim, rad2, L0, L1, L2)
 
 
 @njit(cache=True)
 def _open_rooms(ns, nb, order, seeded):
-    """Room in nb for each list (build_list): from the counts of a counting pass
-    in ns[1:N+1], or ``seeded``, from the previous list's counts (ends - starts,
-    in the old order: new index k was old order[k]) plus an eighth and two; the
-    room's last slot is spare and its index goes into the ends as the limit.
-    Returns nb, replaced by a larger array where the rooms outgrow it."""
+    """Room in nb for each list (build_list): ``seeded``, the previous list's
+    count (ends - starts, in the old order: new index k was old order[k]) plus
+    an eighth and two; otherwise none, so that every list with a candidate
+    outgrows it and _rehouse gives it its exact count.  The room's last slot is
+    spare and its index goes into the ends as the limit.  Returns nb, replaced
+    by a larger array where the rooms outgrow it."""
     n = order.shape[0]
     e = n + 1
+    room = np.ones(n, np.int64)  # (the spare slot)
     if seeded:
-        room = np.empty(n, np.int64)
         for k in range(n):
             o = order[k]
             c = ns[e + o] - ns[o]
-            room[k] = c + c // 8 + 3  # (with the spare slot)
-        ns[0] = 0
-        for k in range(n):
-            ns[k + 1] = ns[k] + room[k]
-    else:
-        ns[0] = 0
-        for i in range(n):
-            ns[i + 1] += ns[i]
+            room[k] = c + c // 8 + 3
+    ns[0] = 0
+    for k in range(n):
+        ns[k + 1] = ns[k] + room[k]
     if ns[n] > nb.shape[0]:
         nb = np.empty(ns[n] + ns[n] // 4 + 16, np.int32)
     for i in range(n):
@@ -400,24 +391,27 @@ def build_list(x, cell, G, ns, nb, xref, prm, seeded):
     grid again.
 
     ns (2N + 2 entries): starts ns[0:N], the end of the rooms ns[N], ends
-    ns[N+1:2N+1], and ns[2N+1] = 1 once it holds a list.  Built from nothing (or
-    ``seeded`` False), a counting pass sizes each list exactly, then a pass
-    fills it.  ``seeded`` (a rebuild right after _sort, whose G.order maps each
-    new index to the old one): each particle gets room for its previous count
-    plus an eighth and two, and one pass fills them; the lists that outgrew
-    their room (their counts are exact all the same) get room after the others
-    and a second pass fills those alone (_rehouse).  Which slots a list occupies
-    never changes what it holds or its order, so results are the same either
-    way, bit for bit.  Returns nb, replaced by a larger array when the list
-    outgrows it."""
-    seed = seeded and ns[ns.shape[0] - 1] == 1
-    if not seed:
-        _candidates(x, cell, G.cell_start, G.ncell, ns, nb, prm, False)
+    ns[N+1:2N+1], and ns[2N+1] = 1 once it holds a list.  ``seeded`` (a
+    rebuild right after _sort, whose G.order maps each new index to the old
+    one): each particle gets room for its previous count plus an eighth and
+    two, and one pass fills them.  The lists that outgrew their room (their
+    counts are exact all the same) get room after the others and a second pass
+    fills those alone (_rehouse).  Built from nothing (or ``seeded`` False),
+    every list starts with no room, so the first pass counts and the second
+    fills.  Which slots a list occupies never changes what it holds or its
+    order, so results are the same either way, bit for bit.  Returns nb,
+    replaced by a larger array when the list outgrows it.
+
+    One compiled _candidates and _open_rooms serve every call: the flag is
+    combined with ``&``, not ``and``, so that a constant ``seeded`` does not
+    reach _open_rooms as a literal (numba compiles a function once for each
+    literal argument it is called with)."""
+    seed = seeded & (ns[ns.shape[0] - 1] == 1)
     nb = _open_rooms(ns, nb, G.order, seed)
-    _candidates(x, cell, G.cell_start, G.ncell, ns, nb, prm, True)
+    _candidates(x, cell, G.cell_start, G.ncell, ns, nb, prm)
     nb, again = _rehouse(ns, nb)
     if again:
-        _candidates(x, cell, G.cell_start, G.ncell, ns, nb, prm, True)
+        _candidates(x, cell, G.cell_start, G.ncell, ns, nb, prm)
     _close_list(ns, x, xref)
     return nb
 
@@ -1696,7 +1690,9 @@ def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ds, ids, wp, wnrm, wnv, wv, w
             else:
                 x[i, d] += dt * v[i, d]
         if WALLS and not touches_no_wall(i, x, xo, wp, wnrm, wnv, ws):
-            collide_particle(i, x, xo, v, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, gap)
+            # (an int64 index: the parfor's own index is unsigned, and numba would compile
+            # collide_particle once for each index type)
+            collide_particle(np.int64(i), x, xo, v, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, gap)
         if PERIODIC:
             for d in range(DIM):
                 if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
