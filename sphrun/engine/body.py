@@ -16,7 +16,7 @@ Glossary (the names every pair loop uses, as in sphrun.engine.pairs):
   hij, eta2   the pair's smoothing length and (eta h_ij)^2
 
 Serial orchestrators (advance, the one entry point, and the functions it
-calls that are marked inline="always": _initialize, _evaluate, observe, ...)
+calls that are marked inline="always": _evaluate, build_list, observe, ...)
 take named containers
 (sphrun.engine.state): S and B (State: the particle state sorted by cell, and
 a second buffer the reorder gathers into), K (Scratch), G (GridArrays), W
@@ -1618,31 +1618,6 @@ def next_dt(prm, counters, umax, cmax, amax):
 
 # ------------------------------------------------------------ time stepping
 @njit(cache=True, inline="always")
-def _initialize(S, B, K, G, W, X, ns, nb, xref, prm, counters, obs):
-    """Sort, neighbour list, density, EOS and rates at t = counters[C_TIME] and the
-    first dt; obs[0] describes the initial state.  Returns (status, particle at
-    fault, the neighbour list array nb).  Part of advance (``first``): one entry
-    point, so numba compiles and emits the engine's code once, not once for each
-    of two entry points."""
-    _sort(S, B, G)
-    nb = build_list(B.x, B.cell, G, ns, nb, xref, prm, False)
-    if BOUNDARY_PARTICLES:
-        _boundary_normals(B.x, B.m, B.ids, K.bn, ns, nb, prm)
-    _evaluate(B, K, G, W, X, ns, nb, prm, counters, counters[C_TIME], 0.0)
-    _hand_back(B, S)
-    status, bad, amax = observe(S, K, G, prm, obs, 0)
-    dt, lim = next_dt(prm, counters, obs[0, O_UMAX], obs[0, O_CMAX], amax)
-    counters[C_DT_NEXT] = dt
-    counters[C_LIMIT_NEXT] = lim
-    obs[0, O_TIME] = counters[C_TIME]
-    obs[0, O_DT] = 0.0
-    obs[0, O_LIMIT] = lim
-    obs[0, O_CFL] = 0.0
-    obs[0, O_COURANT] = 0.0
-    return status, bad, nb
-
-
-@njit(cache=True, inline="always")
 def _kick_at(i, v, rho, E, a, drho, dE, hdt):
     """Leap-frog half kick of particle i, paper eq. (21): u, rho, E advanced by
     hdt = dt/2 with their rates."""
@@ -1732,8 +1707,12 @@ def _fastest(v, umax):
 @njit(cache=True)
 def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_steps, obs, wrn, first):
     """Kick-drift-kick leap-frog steps until time t_stop or max_steps; with
-    ``first``, instead, the state at t = counters[C_TIME] and the first dt
-    (:func:`_initialize`, obs[0] describes the state) and no step.
+    ``first``, instead, the state at t = counters[C_TIME] and the first dt,
+    and no step: the loop's body once with dt = 0 and no kicks, drift or
+    checks, the list built from nothing (obs[0] describes the state, with the
+    first dt's limit).  One call site per function keeps numba's work small:
+    each inlined orchestrator is typed and lowered once for each place it is
+    called from.
 
     Per step (paper eqs. 21-22):
       1. kick:    u, rho, E += dt/2 * rates(t)
@@ -1755,9 +1734,6 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
     obs[k] holds step k's observables.  The neighbour list array nb is returned
     as a fourth value: it is replaced where the list outgrows it.
     """
-    if first:
-        status, bad, nb = _initialize(S, B, K, G, W, X, ns, nb, xref, prm, counters, obs)
-        return 0, status, bad, nb
     steps = 0
     status = S_OK
     bad = -1
@@ -1771,57 +1747,65 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
         if BOUNDARY_PARTICLES:
             _boundary_normals(cur.x, cur.m, cur.ids, K.bn, ns, nb, prm)
     warn = int(prm.warn)
-    while steps < max_steps and counters[C_TIME] < t_stop * (1.0 - 1e-12) and status == S_OK:
+    while first or (steps < max_steps and counters[C_TIME] < t_stop * (1.0 - 1e-12) and status == S_OK):
         t = counters[C_TIME]
-        dt = counters[C_DT_NEXT]
-        lim = counters[C_LIMIT_NEXT]
-        if t + dt >= t_end * (1.0 - 1e-12):
-            dt = t_end - t
-            lim = LIMIT_END
-        _step(cur, K, G, W, prm, dt, gap)           # 1, 2
-        rebuilt = _moved_apart(cur.x, xref, prm) >= prm.skin
+        dt = 0.0
+        lim = LIMIT_END
+        if not first:
+            dt = counters[C_DT_NEXT]
+            lim = counters[C_LIMIT_NEXT]
+            if t + dt >= t_end * (1.0 - 1e-12):
+                dt = t_end - t
+                lim = LIMIT_END
+            _step(cur, K, G, W, prm, dt, gap)           # 1, 2
+        rebuilt = first or _moved_apart(cur.x, xref, prm) >= prm.skin
         if rebuilt:
             _sort(cur, buf, G)                      # 3
             cur, buf = buf, cur
             flipped = not flipped
-            nb = build_list(cur.x, cur.cell, G, ns, nb, xref, prm, True)
+            nb = build_list(cur.x, cur.cell, G, ns, nb, xref, prm, not first)
             if BOUNDARY_PARTICLES:
                 _boundary_normals(cur.x, cur.m, cur.ids, K.bn, ns, nb, prm)
         _evaluate(cur, K, G, W, X, ns, nb, prm, counters, t + dt, dt)  # 4
-        _kick_only(cur, prm, dt)                    # 5
-        t = t + dt if lim != LIMIT_END else t_end
-        counters[C_TIME] = t
+        if not first:
+            _kick_only(cur, prm, dt)                # 5
+            t = t + dt if lim != LIMIT_END else t_end
+            counters[C_TIME] = t
         status, bad, amax = observe(cur, K, G, prm, obs, steps)  # 6
         umax = obs[steps, O_UMAX]
         cfl = umax * dt / prm.dx
+        h_now = counters[C_HMIN] if ADAPTIVE_H else prm.h
         obs[steps, O_TIME] = t
         obs[steps, O_DT] = dt
-        obs[steps, O_LIMIT] = lim
-        obs[steps, O_REBUILT] = 1.0 if rebuilt else 0.0
-        obs[steps, O_CFL] = cfl
-        h_now = counters[C_HMIN] if ADAPTIVE_H else prm.h
-        obs[steps, O_COURANT] = (obs[steps, O_CMAX] + umax) * dt / h_now
-        if status == S_OK and not cfl <= prm.cfl_max:
-            status = S_CFL
-            bad = _fastest(cur.v, umax)
-        if status == S_OK and prm.e_growth > 0.0:
-            ek = obs[steps, O_EKIN]
-            if ek > counters[C_E_SCALE]:
-                counters[C_E_SCALE] = ek
-            growth = (ek + obs[steps, O_ETHERM] + obs[steps, O_EPOT] - counters[C_E0]) / counters[C_E_SCALE]
-            if not growth <= prm.e_growth:
-                status = S_ENERGY
+        obs[steps, O_CFL] = 0.0 if first else cfl
+        obs[steps, O_COURANT] = 0.0 if first else (obs[steps, O_CMAX] + umax) * dt / h_now
+        if not first:
+            obs[steps, O_REBUILT] = 1.0 if rebuilt else 0.0
+            if status == S_OK and not cfl <= prm.cfl_max:
+                status = S_CFL
+                bad = _fastest(cur.v, umax)
+            if status == S_OK and prm.e_growth > 0.0:
+                ek = obs[steps, O_EKIN]
+                if ek > counters[C_E_SCALE]:
+                    counters[C_E_SCALE] = ek
+                growth = (ek + obs[steps, O_ETHERM] + obs[steps, O_EPOT] - counters[C_E0]) / counters[C_E_SCALE]
+                if not growth <= prm.e_growth:
+                    status = S_ENERGY
+                    bad = -1
+            if status != S_OK and status != S_NONFINITE and (warn >> status) & 1:
+                if wrn[status, 0] == 0:
+                    wrn[status, 1] = counters[C_TIME]
+                    wrn[status, 2] = cur.ids[bad] if bad >= 0 else -1  # its id: the order changes
+                wrn[status, 0] += 1
+                status = S_OK
                 bad = -1
-        if status != S_OK and status != S_NONFINITE and (warn >> status) & 1:
-            if wrn[status, 0] == 0:
-                wrn[status, 1] = counters[C_TIME]
-                wrn[status, 2] = cur.ids[bad] if bad >= 0 else -1  # its id: the order changes
-            wrn[status, 0] += 1
-            status = S_OK
-            bad = -1
         dtn, limn = next_dt(prm, counters, umax, obs[steps, O_CMAX], amax)
         counters[C_DT_NEXT] = dtn
         counters[C_LIMIT_NEXT] = limn
+        if first:  # obs[0] describes the state at t and the first dt's limit
+            obs[0, O_LIMIT] = limn
+            break
+        obs[steps, O_LIMIT] = lim
         if status == S_OK and t < t_end and not dtn > DT_FLOOR * t_end:  # time would not advance: stop
             status = S_DT
             bad = -1
