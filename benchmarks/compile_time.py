@@ -10,6 +10,13 @@ and an empty engine cache, which builds the scene (default the funnel) and
 times ``Simulation.initialize()`` (the compile, in a child where the checkout
 does that, the load from the cache and the first evaluation).  Prints one line
 per process and the median per checkout.
+
+``--set KEY=VALUE`` (YAML values, repeatable) changes the timed scene;
+``--after`` first compiles the scene as it is into the same cache, untimed, so
+the figure is a new variant's beside one the cache already holds (a sweep's
+second combination of terms):
+
+    python benchmarks/compile_time.py --after --set 'physics.density_diffusion={kind: molteni}' /tmp/old .
 """
 
 from __future__ import annotations
@@ -28,7 +35,8 @@ sys.path.insert(0, sys.argv[1])
 from sphrun.config import load_config
 from sphrun.scenes import build_particles
 from sphrun.simulation import Simulation
-cfg = load_config(sys.argv[2])
+import json
+cfg = load_config(sys.argv[2], json.loads(sys.argv[3]))
 sim = Simulation(cfg, build_particles(cfg))
 t = time.perf_counter()
 sim.initialize()
@@ -41,14 +49,26 @@ def main() -> None:
     ap.add_argument("checkouts", nargs="+", type=Path)
     ap.add_argument("--scene", type=Path, default=Path(__file__).resolve().parent.parent / "configs" / "funnel.yaml")
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a config override of the timed scene (the value is YAML)")
+    ap.add_argument("--after", action="store_true",
+                    help="compile the scene without the overrides into the same cache first, untimed")
     a = ap.parse_args()
+    import json
+
+    import yaml
+
+    sets = dict((k, yaml.safe_load(v)) for k, v in (kv.split("=", 1) for kv in a.set))
     times: dict[Path, list[float]] = {c: [] for c in a.checkouts}
     for r in range(a.rounds):
         for c in a.checkouts:
             with tempfile.TemporaryDirectory(prefix="sphrun-compile-") as cache:
                 env = dict(os.environ, SPHRUN_CACHE_DIR=cache)
-                out = subprocess.run([sys.executable, "-c", CHILD, str(c.resolve()), str(a.scene)], env=env,
-                                     capture_output=True, text=True, check=True)
+                if a.after:
+                    subprocess.run([sys.executable, "-c", CHILD, str(c.resolve()), str(a.scene), "{}"], env=env,
+                                   capture_output=True, text=True, check=True)
+                out = subprocess.run([sys.executable, "-c", CHILD, str(c.resolve()), str(a.scene), json.dumps(sets)],
+                                     env=env, capture_output=True, text=True, check=True)
             t = float(out.stdout.split()[-1])
             times[c].append(t)
             print(f"round {r + 1}  {c}  {t:.1f} s", flush=True)

@@ -19,6 +19,7 @@ import numpy as np
 from sphrun import bench as B
 from sphrun import layout as L
 from sphrun.config import load_config, parse_config
+from sphrun.engine.grid import bin_particles
 from sphrun.simulation import Simulation
 from sphrun.paper import configs_dir
 from sphrun.scenes import build_particles
@@ -51,7 +52,7 @@ def main() -> None:
     obs = np.zeros((4, L.N_OBS))
     ident = np.arange(sim.n)
     kernels = {
-        "bin (serial)": lambda: M.bin_particles(S.x, G.lo, G.inv_cell, G.ncell, S.cell.copy(), G.cell_start,
+        "bin (serial)": lambda: bin_particles(S.x, G.lo, G.inv_cell, G.ncell, S.cell.copy(), G.cell_start,
                                                 G.fill, G.order),
         "sort": lambda: M._sort(S, sim.B, G),  # bin + gather into the second buffer
         # from nothing (count, then fill), as at the start and after a resume

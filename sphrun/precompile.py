@@ -15,9 +15,10 @@ the caller with its own linked-in copies, optimised together with it.  Compiled 
 and loaded from the cache here, the first run of a variant and every later run
 execute the same code, and resume is bit for bit for it too.
 
-The parent hands the child the generated module's source (the text it already
-checked, never re-read from disk) and the numba types of the entry point's
-arguments; the child compiles them (numba writes the cache) and exits.  The
+The parent hands the child the generated module's source and that of the
+generated module it imports (the geometry module of sphrun.engine.lists: the
+texts it already checked, never re-read from disk) and the numba types of the
+entry point's arguments; the child compiles them (numba writes the cache) and exits.  The
 child dies with its parent (Linux: PR_SET_PDEATHSIG), and a signal to the parent
 kills it.  Where the child fails, the parent compiles in-process as before
 (:func:`compile_in_child` returns False) and the run goes on.
@@ -80,9 +81,12 @@ def _compile_in_child(module: ModuleType, source: str, entries: dict[str, tuple]
     """The child's compile, unlocked (:func:`compile_in_child`)."""
     from numba import typeof
 
+    from sphrun.engine.build import needs
+
     try:
         sigs = {name: tuple(typeof(a) for a in args) for name, args in entries.items()}
-        payload = pickle.dumps((module.__name__, module.__file__, source, sigs))
+        modules = needs(module) + [(module.__name__, module.__file__, source)]
+        payload = pickle.dumps((modules, sigs))
     except Exception:   # an argument numba cannot type, or a type that does not pickle
         return False
     root = str(Path(__file__).resolve().parent.parent)
@@ -108,10 +112,11 @@ def _die_with_parent() -> None:
 
 def main() -> int:
     _die_with_parent()
-    name, path, source, sigs = pickle.loads(sys.stdin.buffer.read())
+    modules, sigs = pickle.loads(sys.stdin.buffer.read())
     from sphrun.engine.build import load_module
 
-    mod = load_module(name, path, source)   # the parent's checked source
+    for name, path, source in modules:   # the modules it imports first (its geometry module), then itself
+        mod = load_module(name, path, source)   # the parent's checked source
     for entry, sig in sigs.items():
         getattr(mod, entry).compile(sig)
     return 0

@@ -8,6 +8,14 @@ globals as compile-time constants, so a disabled term is absent from the
 machine code, not skipped by a branch per pair; ``cache=True`` keeps each
 variant's machine code on disk, shared by every run with the same spec.
 
+The neighbour list and the sort (:mod:`sphrun.engine.lists`) depend on the
+dimension and the periodic axes alone: they go into a module of their own,
+``sphrun_lists_<key>.py``, generated the same way with those switches
+(:data:`GEOMETRY`), which the variant imports in place of
+``sphrun.engine.lists`` (the line ending in :data:`GEOMETRY_IMPORT`).  Every
+variant of one geometry shares it and its numba cache, so a new combination
+of terms does not compile the neighbour search again.
+
 numba's cache does not notice changes in the functions a compiled function
 calls, so the key hashes the variant's header and every file of the
 :mod:`sphrun.engine` package: any edit to what numba compiles (or to the code
@@ -29,9 +37,17 @@ from .terms import variant
 
 #: the end of the body's switch import, replaced by the variant's constants
 MARK = "# noqa: F401,F403  sphrun: variant switches"
+#: the end of the geometry module's switch import (sphrun/engine/lists.py), replaced by its constants
+GEOMETRY_MARK = "# noqa: F401  sphrun: geometry switches"
+#: the end of the body's import line from the geometry module, which a variant takes from its own
+GEOMETRY_IMPORT = "# sphrun: geometry module"
+#: the switches the geometry module reads
+GEOMETRY = ("DIM", "PERIODIC_X", "PERIODIC_Y", "PERIODIC_Z")
 
 _loaded: dict = {}
 _sources: dict[str, str] = {}
+_geometries: dict[tuple[str, str], ModuleType] = {}
+_needs: dict[str, list[tuple[str, str, str]]] = {}
 
 
 class CacheRefused(Exception):
@@ -109,15 +125,49 @@ def package_digest() -> str:
     return h.hexdigest()
 
 
-def variant_source(spec) -> str:
-    """The generated module's text for a spec: the body with its switches set."""
-    body = resources.files("sphrun.engine").joinpath("body.py").read_text()
-    lines = body.split("\n")
-    marked = [k for k, line in enumerate(lines) if line.endswith(MARK)]
+def _marked_line(text: str, mark: str, where: str) -> tuple[list[str], int]:
+    """The lines of ``text`` and the index of its one line ending in ``mark``."""
+    lines = text.split("\n")
+    marked = [k for k, line in enumerate(lines) if line.endswith(mark)]
     if len(marked) != 1:
-        raise RuntimeError(f"sphrun/engine/body.py: expected one line ending in {MARK!r}, found {len(marked)}")
-    k = marked[0]
+        raise RuntimeError(f"{where}: expected one line ending in {mark!r}, found {len(marked)}")
+    return lines, marked[0]
+
+
+def geometry_source(spec) -> str:
+    """The generated geometry module's text for a spec: sphrun/engine/lists.py with
+    its switches (:data:`GEOMETRY`) set."""
+    text = resources.files("sphrun.engine").joinpath("lists.py").read_text()
+    lines, k = _marked_line(text, GEOMETRY_MARK, "sphrun/engine/lists.py")
+    consts = variant(spec).constants()
+    header = ["# sphrun engine geometry " + ", ".join(f"{n}={consts[n]!r}" for n in GEOMETRY),
+              "# generated file: do not edit"] + [f"{n} = {consts[n]!r}" for n in GEOMETRY]
+    return "\n".join(lines[:k] + header + lines[k + 1:])
+
+
+def variant_source(spec, geometry: str = "sphrun.engine.lists") -> str:
+    """The generated module's text for a spec: the body with its switches set, and
+    its neighbour list and sort taken from the module ``geometry``."""
+    body = resources.files("sphrun.engine").joinpath("body.py").read_text()
+    lines, g = _marked_line(body, GEOMETRY_IMPORT, "sphrun/engine/body.py")
+    lines[g] = lines[g].replace("from sphrun.engine.lists import", f"from {geometry} import", 1)
+    _, k = _marked_line(body, MARK, "sphrun/engine/body.py")
     return "\n".join(lines[:k]) + "\n" + variant(spec).header() + "\n".join(lines[k + 1:])
+
+
+def _generated(prefix: str, source: str) -> tuple[str, str]:
+    """Name and path of the generated module ``<prefix>_<key>`` of ``source`` in the
+    cache folder, written there (atomically: concurrent runs, sweeps, may
+    generate the same module) unless it already holds that text."""
+    digest = hashlib.sha256((package_digest() + source).encode()).hexdigest()[:16]
+    name = f"{prefix}_{digest}"
+    path = cache_dir() / f"{name}.py"
+    if not path.exists() or path.read_text() != source:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(source)
+        os.replace(tmp, path)
+    return name, str(path)
 
 
 def compiled_before(module: ModuleType) -> bool:
@@ -136,25 +186,30 @@ def engine_module(spec) -> ModuleType:
     mod = _loaded.get(key)
     if mod is not None:
         return mod
-    source = variant_source(key)
-    digest = hashlib.sha256((package_digest() + source).encode()).hexdigest()[:16]
-    name = f"sphrun_engine_{digest}"
-    path = cache_dir() / f"{name}.py"
-    if not path.exists() or path.read_text() != source:
-        # write atomically: concurrent runs (sweeps) may generate the same variant
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(source)
-        os.replace(tmp, path)
-    mod = load_module(name, str(path), source)
+    gsource = geometry_source(key)
+    gname, gpath = _generated("sphrun_lists", gsource)
+    geo = _geometries.get((gname, gpath))
+    if geo is None:
+        geo = _geometries[(gname, gpath)] = load_module(gname, gpath, gsource)
+    sys.modules[gname] = geo  # the one the variant imports (a test may have loaded another cache folder's)
+    source = variant_source(key, gname)
+    name, path = _generated("sphrun_engine", source)
+    mod = load_module(name, path, source)
     _loaded[key] = mod
     _sources[name] = source
+    _needs[name] = [(gname, gpath, gsource)]
     return mod
 
 
 def source_of(module: ModuleType) -> str:
     """The text an engine module of :func:`engine_module` was run from."""
     return _sources[module.__name__]
+
+
+def needs(module: ModuleType) -> list[tuple[str, str, str]]:
+    """(name, path, source) of the generated modules ``module`` imports (its
+    geometry module), to load before it; none for a module built elsewhere."""
+    return list(_needs.get(module.__name__, ()))
 
 
 def load_module(name: str, path: str, source: str) -> ModuleType:

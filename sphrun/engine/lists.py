@@ -1,0 +1,327 @@
+"""The neighbour list and the reordering by cell: the part of the engine that
+depends on the dimension and the periodic axes alone.
+
+sphrun.engine.build generates one module per geometry from this file (its
+marked switch import replaced by DIM and PERIODIC_X/Y/Z) and the variants
+import it, so every variant of a geometry shares these kernels and their
+numba cache: a new combination of terms compiles the neighbour search, the
+list test and the sort no more (about a fifth of a variant's compile).
+Imported as it is, it is the general build's (sphrun.engine.switches).
+
+The list layout (build_list): particle i's candidates are
+nb[ns[i]:_list_end(ns, i)], every particle within support + skin of it when
+the list was built from positions xref.
+"""
+import numpy as np
+from numba import njit, prange
+
+from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
+from sphrun.engine.switches import DIM, PERIODIC_X, PERIODIC_Y, PERIODIC_Z  # noqa: F401  sphrun: geometry switches
+
+PERIODIC = PERIODIC_X or PERIODIC_Y or PERIODIC_Z
+BLOCK = 512   # particles per reduction block (fixed: sums do not depend on threads)
+
+
+# ------------------------------------------------------------------ positions
+@njit(cache=True, inline="always")
+def _separation(xi0, xi1, xi2, x, j, L0, L1, L2):
+    """r_ij = x_i - x_j (nearest image along periodic axes) and r_ij^2, given x_i."""
+    d0 = nearest_image(xi0 - x[j, 0], L0, PERIODIC_X)
+    d1 = nearest_image(xi1 - x[j, 1], L1, PERIODIC_Y) if DIM >= 2 else 0.0
+    d2 = nearest_image(xi2 - x[j, 2], L2, PERIODIC_Z) if DIM >= 3 else 0.0
+    return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
+
+
+@njit(cache=True, inline="always")
+def _period(prm, d):
+    """The period of axis d."""
+    if d == 0:
+        return prm.period_x
+    return prm.period_y if d == 1 else prm.period_z
+
+
+@njit(cache=True, inline="always")
+def _position(x, i):
+    """x_i, padded with zeros to three components."""
+    return x[i, 0], x[i, 1] if DIM >= 2 else 0.0, x[i, 2] if DIM >= 3 else 0.0
+
+
+# ------------------------------------------------------------------ reordering
+@njit(cache=True, parallel=True)
+def _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell, al, dal,
+            x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2, al2, dal2):
+    """Copy the state into the second buffer in cell order: slot k <- particle
+    order[k].  The optional arrays (density rate, energy, temperature, alpha)
+    are copied where the variant carries them: their length is 0 otherwise, a
+    test LLVM takes out of the loop."""
+    for k in prange(x.shape[0]):
+        o = order[k]
+        for d in range(DIM):
+            x2[k, d] = x[o, d]
+            v2[k, d] = v[o, d]
+            a2[k, d] = a[o, d]
+        rho2[k] = rho[o]
+        m2[k] = m[o]
+        ids2[k] = ids[o]
+        cell2[k] = cell[o]
+        if drho.shape[0] > 0:  # (each optional array has length 0 where the variant does not carry it)
+            drho2[k] = drho[o]
+        if E.shape[0] > 0:
+            E2[k] = E[o]
+            dE2[k] = dE[o]
+        if T.shape[0] > 0:
+            T2[k] = T[o]
+        if al.shape[0] > 0:
+            al2[k] = al[o]
+            dal2[k] = dal[o]
+
+
+@njit(cache=True, inline="always")
+def _sort(S, B, G):
+    """Counting sort by cell into B (the caller then swaps S and B)."""
+    bin_particles(S.x, G.lo, G.inv_cell, G.ncell, S.cell, G.cell_start, G.fill, G.order)
+    _gather(G.order, S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell, S.al, S.dal,
+            B.x, B.v, B.rho, B.E, B.T, B.m, B.ids, B.a, B.drho, B.dE, B.cell, B.al, B.dal)
+
+
+@njit(cache=True, inline="always")
+def _hand_back(S, B):
+    """B <- S in the same order (once per call to advance, to hand the state back)."""
+    _gather(np.arange(S.x.shape[0]), S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell, S.al,
+            S.dal, B.x, B.v, B.rho, B.E, B.T, B.m, B.ids, B.a, B.drho, B.dE, B.cell, B.al, B.dal)
+
+
+# ------------------------------------------------------------ neighbour list
+@njit(cache=True, inline="always")
+def _list_end(ns, i):
+    """One past the last entry of particle i's list: its entries are
+    nb[ns[i]:_list_end(ns, i)] (ns holds N + 1 starts, then N ends and a flag;
+    see build_list)."""
+    return ns[ns.shape[0] // 2 + i]
+
+
+@njit(cache=True, inline="always")
+def _walk(i, x, cell, cell_start, ncell, nb, k, lim, rad2, L0, L1, L2):
+    """Particle i's candidates within sqrt(rad2) (itself excluded), walking the
+    cell rows (sphrun.engine.grid.row_span) from slot k: returns k plus their
+    number.  Each is written to nb[min(k, lim)] and the slot advanced only for
+    one in range (no branch), so the slot lim is spare and a list that would
+    run past it leaves k > lim (overflow) with the count still exact."""
+    ry = ncell[3] if DIM >= 2 else 0
+    rz = ncell[3] if DIM >= 3 else 0
+    xi0, xi1, xi2 = _position(x, i)
+    cx, cy, cz = cell_coords(cell[i], ncell)
+    for oz in range(-rz, rz + 1):
+        for oy in range(-ry, ry + 1):
+            j0, j1, j2, j3 = row_span(cx, cy + oy, cz + oz, ncell, cell_start, PERIODIC_X, PERIODIC_Y, PERIODIC_Z)
+            for jj in range(j0, j1 + j3 - j2):
+                j = jj
+                if PERIODIC and jj >= j1:
+                    j = jj - j1 + j2  # the wrapped part of a periodic row
+                d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
+                nb[k if k < lim else lim] = j
+                k += (r2 < rad2) & (j != i)
+    return k
+
+
+@njit(cache=True, parallel=True)
+def _candidates(x, cell, cell_start, ncell, ns, nb, prm):
+    """The particles within support + skin of each particle (:func:`_walk`), in
+    the order of the cell rows, so each list runs through memory in order:
+    ns[N + 1 + i] holds the last slot of i's room (spare), and nb[ns[i]:end] <-
+    the list, ns[N + 1 + i] <- end; an end past the room marks a list that did
+    not fit (its count is exact all the same).  A particle whose ns[N + 1 + i]
+    is negative is skipped (build_list's second pass)."""
+    rad2 = prm.list2
+    L0 = prm.period_x
+    L1 = prm.period_y
+    L2 = prm.period_z
+    n = x.shape[0]
+    for i in prange(n):
+        lim = ns[n + 1 + i]
+        if lim >= 0:
+            ns[n + 1 + i] = _walk(i, x, cell, cell_start, ncell, nb, ns[i], lim, rad2, L0, L1, L2)
+
+
+@njit(cache=True)
+def _open_rooms(ns, nb, order, seeded):
+    """Room in nb for each list (build_list): ``seeded``, the previous list's
+    count (ends - starts, in the old order: new index k was old order[k]) plus
+    an eighth and two; otherwise none, so that every list with a candidate
+    outgrows it and _rehouse gives it its exact count.  The room's last slot is
+    spare and its index goes into the ends as the limit.  Returns nb, replaced
+    by a larger array where the rooms outgrow it."""
+    n = order.shape[0]
+    e = n + 1
+    room = np.ones(n, np.int64)  # (the spare slot)
+    if seeded:
+        for k in range(n):
+            o = order[k]
+            c = ns[e + o] - ns[o]
+            room[k] = c + c // 8 + 3
+    ns[0] = 0
+    for k in range(n):
+        ns[k + 1] = ns[k] + room[k]
+    if ns[n] > nb.shape[0]:
+        nb = np.empty(ns[n] + ns[n] // 4 + 16, np.int32)
+    for i in range(n):
+        ns[e + i] = ns[i + 1] - 1
+    return nb
+
+
+@njit(cache=True)
+def _rehouse(ns, nb):
+    """After a filling pass: each list that outgrew its room (its end, an exact
+    count all the same, lies past the room) gets room after the others, and
+    every other list is marked done (its end stored as -1 - end) for a second
+    pass that walks the outgrown alone.  Returns (nb, grown larger where needed;
+    whether a second pass is needed)."""
+    n = (ns.shape[0] - 2) // 2
+    e = n + 1
+    tail = ns[n]
+    need = tail
+    for i in range(n):
+        if ns[e + i] > ns[i + 1] - 1:
+            need += ns[e + i] - ns[i] + 1
+    if need == tail:
+        return nb, False
+    if need > nb.shape[0]:
+        grown = np.empty(need + need // 4 + 16, np.int32)
+        grown[:tail] = nb[:tail]
+        nb = grown
+    for i in range(n):
+        if ns[e + i] > ns[i + 1] - 1:  # (ns[i + 1] is still the next room's start)
+            c = ns[e + i] - ns[i]
+            ns[i] = tail
+            ns[e + i] = tail + c
+            tail += c + 1
+        else:
+            ns[e + i] = -1 - ns[e + i]
+    return nb, True
+
+
+@njit(cache=True)
+def _close_list(ns, x, xref):
+    """The list is whole: ends unmarked (_rehouse), the flag set, xref <- x."""
+    n = x.shape[0]
+    e = n + 1
+    for i in range(n):
+        if ns[e + i] < 0:
+            ns[e + i] = -1 - ns[e + i]
+    ns[e + n] = 1
+    for i in range(n):  # (x may be xref itself: see _relist)
+        for d in range(DIM):
+            xref[i, d] = x[i, d]
+
+
+@njit(cache=True, inline="always")
+def build_list(x, cell, G, ns, nb, xref, prm, seeded):
+    """Verlet list (Verlet 1967, Phys. Rev. 159) of positions x, binned and
+    sorted by cell: every particle within r_l = support + skin of particle i
+    in nb[ns[i]:_list_end(ns, i)]; xref <- x.  While no two particles have moved
+    a skin relative to each other since (:func:`_moved_apart`), every pair within
+    the support is still in the list, so the pair loops need not search the
+    grid again.
+
+    ns (2N + 2 entries): starts ns[0:N], the end of the rooms ns[N], ends
+    ns[N+1:2N+1], and ns[2N+1] = 1 once it holds a list.  ``seeded`` (a
+    rebuild right after _sort, whose G.order maps each new index to the old
+    one): each particle gets room for its previous count plus an eighth and
+    two, and one pass fills them.  The lists that outgrew their room (their
+    counts are exact all the same) get room after the others and a second pass
+    fills those alone (_rehouse).  Built from nothing (or ``seeded`` False),
+    every list starts with no room, so the first pass counts and the second
+    fills.  Which slots a list occupies never changes what it holds or its
+    order, so results are the same either way, bit for bit.  Returns nb,
+    replaced by a larger array when the list outgrows it.
+
+    One compiled _candidates and _open_rooms serve every call: the flag is
+    combined with ``&``, not ``and``, so that a constant ``seeded`` does not
+    reach _open_rooms as a literal (numba compiles a function once for each
+    literal argument it is called with)."""
+    seed = seeded & (ns[ns.shape[0] - 1] == 1)
+    nb = _open_rooms(ns, nb, G.order, seed)
+    _candidates(x, cell, G.cell_start, G.ncell, ns, nb, prm)
+    nb, again = _rehouse(ns, nb)
+    if again:
+        _candidates(x, cell, G.cell_start, G.ncell, ns, nb, prm)
+    _close_list(ns, x, xref)
+    return nb
+
+
+@njit(cache=True, inline="always")
+def _relist(S, G, ns, nb, xref, prm):
+    """The list again from xref, exactly as it was built: the state is still in
+    the cell order of xref (it is sorted only where the list is rebuilt), so
+    binning xref gives back the same cells and the walk the same candidates in
+    the same order.  A resumed run therefore repeats the uninterrupted one bit
+    for bit."""
+    bin_particles(xref, G.lo, G.inv_cell, G.ncell, S.cell, G.cell_start, G.fill, G.order)
+    return build_list(xref, S.cell, G, ns, nb, xref, prm, False)
+
+
+@njit(cache=True, parallel=True)
+def _moved_apart(x, xref, prm):
+    """A bound on how far any two particles have moved relative to each other
+    since the list was built, max_ij |d_i - d_j| with d_i = x_i - xref_i (nearest
+    image along periodic axes): the smaller of
+
+      |d|_(1) + |d|_(2)  (the two largest displacements; |d_i - d_j| <= |d_i| + |d_j|)
+      |max_i d_i - min_i d_i|  (the diagonal of the displacements' bounding box,
+                              which holds every d_i, so every difference)
+
+    A pair that was farther apart than support + skin is still beyond the
+    support while the bound is below the skin, so the list holds every pair
+    within the support (Verlet 1967; the two-largest form as in Allen &
+    Tildesley, Computer Simulation of Liquids, 2nd ed., sec. 5.3).  The box
+    makes the test Galilean: a block that moves as one (or a flow over walls at
+    rest, whose box spans the fluid's displacement once, not twice) keeps its
+    list, where the largest displacement alone rebuilt it every skin/2.
+    Blocks of BLOCK particles in parallel; maxima, minima and the two largest
+    values do not depend on the order, so neither does the bound."""
+    n = x.shape[0]
+    nb = (n + BLOCK - 1) // BLOCK
+    top = np.zeros((nb, 2))
+    lo = np.full((nb, DIM), np.inf)
+    hi = np.full((nb, DIM), -np.inf)
+    for b in prange(nb):
+        s1 = 0.0
+        s2 = 0.0
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            s = 0.0
+            for d in range(DIM):
+                e = x[i, d] - xref[i, d]
+                if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
+                    e = nearest_image(e, _period(prm, d), True)
+                s += e * e
+                if e < lo[b, d]:
+                    lo[b, d] = e
+                if e > hi[b, d]:
+                    hi[b, d] = e
+            if s > s1:
+                s2 = s1
+                s1 = s
+            elif s > s2:
+                s2 = s
+        top[b, 0] = s1
+        top[b, 1] = s2
+    s1 = 0.0
+    s2 = 0.0
+    for b in range(nb):
+        for k in range(2):
+            s = top[b, k]
+            if s > s1:
+                s2 = s1
+                s1 = s
+            elif s > s2:
+                s2 = s
+    box = 0.0
+    for d in range(DIM):
+        lo_d = np.inf
+        hi_d = -np.inf
+        for b in range(nb):
+            lo_d = min(lo_d, lo[b, d])
+            hi_d = max(hi_d, hi[b, d])
+        if hi_d > lo_d:
+            box += (hi_d - lo_d) ** 2
+    return min(np.sqrt(s1) + np.sqrt(s2), np.sqrt(box))
