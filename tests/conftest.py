@@ -92,6 +92,7 @@ def pytest_collection_modifyitems(items):
 
 
 # -- several workers (pytest-xdist) --------------------------------------------------
+@pytest.hookimpl(optionalhook=True)  # (pytest-xdist's hook: the suite also runs without it)
 def pytest_xdist_auto_num_workers(config):
     """``-n auto``: one worker a core, at most four (each compiles engine variants,
     a few hundred MiB apiece, and a variant another worker is compiling waits for it)."""
