@@ -16,7 +16,7 @@ and loaded from the cache here, the first run of a variant and every later run
 execute the same code, and resume is bit for bit for it too.
 
 The parent hands the child the generated module's source and that of the
-generated module it imports (the geometry module of sphrun.engine.lists: the
+generated module it imports (the geometry module of sphrun.engine.shared: the
 texts it already checked, never re-read from disk) and the numba types of the
 entry point's arguments; the child compiles them (numba writes the cache) and exits.  The
 child dies with its parent (Linux: PR_SET_PDEATHSIG), and a signal to the parent

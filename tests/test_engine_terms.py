@@ -24,7 +24,7 @@ from sphrun.simulation import Simulation, engine_inputs, engine_spec, scene_para
 from conftest import cfg_of, scene
 
 BODY = resources.files("sphrun.engine").joinpath("body.py").read_text()
-LISTS = resources.files("sphrun.engine").joinpath("lists.py").read_text()  # the geometry module
+SHARED = resources.files("sphrun.engine").joinpath("shared.py").read_text()  # the geometry module
 
 
 def test_switches_module_is_the_general_build():
@@ -39,13 +39,13 @@ def test_every_compile_time_switch_is_read_by_the_body():
         assert re.search(rf"\b{name}\b(?! =[^=])", BODY), name
     for s in SWITCHES:
         if s.runtime:
-            assert not re.search(rf"\b{s.name.upper()}\b", BODY + LISTS), s.name
+            assert not re.search(rf"\b{s.name.upper()}\b", BODY + SHARED), s.name
 
 
 def test_params_are_declared_once_and_each_read():
     names = [p.name for p in PARAMS]
     assert len(names) == len(set(names)) and Params._fields == tuple(names)
-    readers = BODY + LISTS + resources.files("sphrun").joinpath("simulation.py").read_text()
+    readers = BODY + SHARED + resources.files("sphrun").joinpath("simulation.py").read_text()
     registry = resources.files("sphrun.engine").joinpath("terms.py").read_text()
     for p in PARAMS:  # read by the engine, by its driver, or by another parameter's derivation
         assert f"prm.{p.name}" in readers or f"params.{p.name}" in readers or f'v["{p.name}"]' in registry, p.name
@@ -120,14 +120,17 @@ def test_spec_terms_fields_and_bytes_follow_the_registry():
 
 
 def test_runtime_switches_share_one_variant():
-    """Gravity and scripted pushes are runtime values: scenes with and without them
-    load the same generated module."""
+    """Gravity, scripted pushes and walls are runtime values: scenes with and without
+    them load the same generated module (walls are told by the pre-drift positions,
+    which only a scene with walls carries)."""
     plain = engine_spec(cfg_of(scene(2)))
     pushed = engine_spec(cfg_of(scene(2, physics__gravity=[0.0, -9.81], physics__external_forces=[
-        {"lo": [0.0, 0.0], "hi": [0.5, 0.5], "t_end": 1.0, "acceleration": [1.0, 0.0]}])))
-    assert pushed.gravity and pushed.external and not plain.gravity
+        {"lo": [0.0, 0.0], "hi": [0.5, 0.5], "t_end": 1.0, "acceleration": [1.0, 0.0]}],
+        boundaries=[{"kind": "box", "lo": [-0.5, -0.5], "hi": [1.5, 1.5]}])))
+    assert pushed.gravity and pushed.external and pushed.walls and not plain.gravity and not plain.walls
     assert variant(plain) == variant(pushed)
     assert build.engine_module(plain) is build.engine_module(pushed)  # generated and imported, not compiled yet
+    assert pushed.carries("xo") and not plain.carries("xo")
 
 
 def test_generated_source_sets_the_switches_in_place_of_the_marked_import():
@@ -138,13 +141,13 @@ def test_generated_source_sets_the_switches_in_place_of_the_marked_import():
     assert len(src.splitlines()) == len(BODY.splitlines()) - 1 + len(spec.header().splitlines())
 
 
-def test_variants_of_one_geometry_share_one_neighbour_list_module():
-    """The neighbour list and the sort depend on the dimension and the periodic axes
-    alone (sphrun.engine.lists): two variants of a 2D box with different terms take
-    them from one generated geometry module, the same compiled functions, so they
-    compile once for both; a periodic axis or another dimension gets a module of
-    its own, with its switches in place of the marked import.  (Generated and
-    imported, not compiled.)"""
+def test_variants_of_one_geometry_share_one_geometry_module():
+    """The neighbour list, the sort and the kick and drift depend on the dimension and
+    the periodic axes alone (sphrun.engine.shared): two variants of a 2D box with
+    different terms take them from one generated geometry module, the same compiled
+    functions, so they compile once for both; a periodic axis or another dimension
+    gets a module of its own, with its switches in place of the marked import.
+    (Generated and imported, not compiled.)"""
     plain = build.engine_module(engine_spec(cfg_of(scene(2))))
     diffused = build.engine_module(engine_spec(cfg_of(scene(2, physics={"density_diffusion": {"kind": "molteni", "delta": 0.1}}))))
     periodic = build.engine_module(engine_spec(cfg_of(scene(2, domain={"lo": [0.0, 0.0], "hi": [1.0, 1.0],
@@ -152,9 +155,9 @@ def test_variants_of_one_geometry_share_one_neighbour_list_module():
     deep = build.engine_module(engine_spec(cfg_of(scene(3))))
     assert plain is not diffused and plain.DENSITY_DIFFUSION != diffused.DENSITY_DIFFUSION
     assert plain.build_list is diffused.build_list and plain._moved_apart is diffused._moved_apart
-    assert plain._sort is diffused._sort
+    assert plain._sort is diffused._sort and plain._step is diffused._step
     geometry = sys.modules[plain.build_list.py_func.__module__]
-    assert geometry.__name__.startswith("sphrun_lists_") and geometry.__file__.startswith(str(build.cache_dir()))
+    assert geometry.__name__.startswith("sphrun_shared_") and geometry.__file__.startswith(str(build.cache_dir()))
     for other in (periodic, deep):
         assert other._moved_apart is not plain._moved_apart
     assert sys.modules[periodic._moved_apart.py_func.__module__].PERIODIC_X
@@ -164,7 +167,7 @@ def test_variants_of_one_geometry_share_one_neighbour_list_module():
     assert "\nDIM = 2\nPERIODIC_X = False\n" in src and "SUMMATION" not in src
     assert [m[0] for m in build.needs(plain)] == [geometry.__name__]
     body = build.variant_source(engine_spec(cfg_of(scene(2))), geometry.__name__)
-    assert f"from {geometry.__name__} import (" in body and "from sphrun.engine.lists import" not in body
+    assert f"from {geometry.__name__} import (" in body and "from sphrun.engine.shared import" not in body
 
 
 def test_cache_key_hashes_every_engine_file_and_nothing_else(tmp_path, monkeypatch):

@@ -5,8 +5,9 @@ replacing the marked switch import below with the variant's constants (DIM,
 SUMMATION, ENERGY, ...; see sphrun.engine.terms), so numba folds every
 disabled term out of the compiled code.  Imported as it is, the body is the
 general build of sphrun.engine.switches (every term on, in 3D).  The
-neighbour list and the sort by cell come from sphrun.engine.lists, generated
-once per geometry (dimension and periodic axes) and shared by its variants.
+neighbour list, the sort by cell, and the kicks and drift with the walls
+come from sphrun.engine.shared, generated once per geometry (dimension and
+periodic axes) and shared by its variants.
 
 Glossary (the names every pair loop uses, as in sphrun.engine.pairs):
   i, j        the particle and its neighbour (sorted indices); k runs over i's list
@@ -49,7 +50,6 @@ from sphrun.engine.codes import (C_DT_NEXT, C_E0, C_E_SCALE, C_HCAPPED, C_HMIN, 
                                  O_NEIGHBOURS, O_REBUILT, O_RHO_DEV, O_TIME, O_UMAX, S_CFL, S_DENSITY,
                                  S_DOMAIN, S_DT, S_ENERGY, S_NONFINITE, S_OK, S_POSITIVITY,
                                  S_WALL, DT_FLOOR)
-from sphrun.engine.collide import collide_particle, touches_no_wall
 from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_density_of_pressure,
                                tait_energy, tait_pressure_and_sound_speed)
 from sphrun.engine.grid import nearest_image
@@ -59,8 +59,9 @@ from sphrun.engine.pairs import (alpha_rate, antuono_correction, conduction, con
                                  density_diffusion,
                                  hydrostatic_difference, monaghan_pi, morris_viscosity, shifting_weight,
                                  transport_push, transport_stress)
-from sphrun.engine.lists import (  # sphrun: geometry module
-    BLOCK, _hand_back, _list_end, _moved_apart, _period, _position, _relist, _separation, _sort, build_list)
+from sphrun.engine.shared import (  # sphrun: geometry module
+    BLOCK, _hand_back, _kick_only, _list_end, _moved_apart, _period, _position, _relist, _separation, _sort, _step,
+    build_list)
 from sphrun.engine.switches import *  # noqa: F401,F403  sphrun: variant switches
 from sphrun.engine.terms import (AV_SWITCH_CD, AV_SWITCH_NONE, CONDUCTIVITY_NONE, CONDUCTIVITY_PRESSURE,
                                  DIFFUSION_ANTUONO, DIFFUSION_FOURTAKAS, DIFFUSION_NONE)
@@ -1319,81 +1320,6 @@ def next_dt(prm, counters, umax, cmax, amax):
 
 
 # ------------------------------------------------------------ time stepping
-@njit(cache=True, inline="always")
-def _kick_at(i, v, rho, E, a, drho, dE, hdt):
-    """Leap-frog half kick of particle i, paper eq. (21): u, rho, E advanced by
-    hdt = dt/2 with their rates."""
-    for d in range(DIM):
-        v[i, d] += hdt * a[i, d]
-    if CONTINUITY:
-        rho[i] += hdt * drho[i]
-    if ENERGY:
-        E[i] += hdt * dE[i]
-
-
-@njit(cache=True, parallel=True)
-def _kick(v, rho, E, a, drho, dE, ids, nf, dt):
-    """The second half kick of a step (boundary particles, ids >= nf, stay at rest)."""
-    hdt = 0.5 * dt
-    for i in prange(v.shape[0]):
-        if BOUNDARY_PARTICLES and ids[i] >= nf:
-            continue
-        _kick_at(i, v, rho, E, a, drho, dE, hdt)
-
-
-@njit(cache=True, parallel=True)
-def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ds, ids, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, dt, gap, lo,
-                prm):
-    """The first half kick, then positions advanced a whole step with the
-    half-step velocity (plus dt/2 ab with the transport velocity, Adami et al.
-    2013, and the shifting velocity ds of the last evaluation), then walls; along a periodic axis a particle leaving [lo, lo + L)
-    re-enters at the other side.  Boundary particles do not move.  One loop for
-    both: each parallel loop costs microseconds to start, which small scenes feel."""
-    nf = prm.n_fluid
-    hdt = 0.5 * dt
-    for i in prange(x.shape[0]):
-        if BOUNDARY_PARTICLES and ids[i] >= nf:
-            continue
-        _kick_at(i, v, rho, E, a, drho, dE, hdt)
-        for d in range(DIM):
-            if WALLS:
-                xo[i, d] = x[i, d]
-            if TRANSPORT and SHIFTING:
-                x[i, d] += dt * (v[i, d] + 0.5 * dt * ab[i, d] + ds[i, d])
-            elif TRANSPORT:
-                x[i, d] += dt * (v[i, d] + 0.5 * dt * ab[i, d])
-            elif SHIFTING:
-                x[i, d] += dt * (v[i, d] + ds[i, d])
-            else:
-                x[i, d] += dt * v[i, d]
-        if WALLS and not touches_no_wall(i, x, xo, wp, wnrm, wnv, ws):
-            # (an int64 index: the parfor's own index is unsigned, and numba would compile
-            # collide_particle once for each index type)
-            collide_particle(np.int64(i), x, xo, v, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, gap)
-        if PERIODIC:
-            for d in range(DIM):
-                if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
-                    length = _period(prm, d)
-                    f = (x[i, d] - lo[d]) / length
-                    if f < 0.0 or f >= 1.0:
-                        x[i, d] -= length * math.floor(f)
-                        if x[i, d] >= lo[d] + length:  # rounding of a position just below lo
-                            x[i, d] = lo[d]
-
-
-@njit(cache=True, inline="always")
-def _step(S, K, G, W, prm, dt, gap):
-    """Steps 1 and 2 of advance: the first half kick, the drift and the walls."""
-    _kick_drift(S.x, S.v, S.rho, S.E, S.a, S.drho, S.dE, K.xo, K.ab, K.ds, S.ids, W.point, W.normal, W.nvert,
-                W.verts, W.restitution, W.friction, W.two_sided, W.solid, W.exit_face, dt, gap, G.lo, prm)
-
-
-@njit(cache=True, inline="always")
-def _kick_only(S, prm, dt):
-    """Step 5 of advance: the second half kick."""
-    _kick(S.v, S.rho, S.E, S.a, S.drho, S.dE, S.ids, prm.n_fluid, dt)
-
-
 @njit(cache=True, inline="always")
 def _fastest(v, umax):
     """Index of the first particle moving at the maximum speed."""

@@ -8,13 +8,13 @@ globals as compile-time constants, so a disabled term is absent from the
 machine code, not skipped by a branch per pair; ``cache=True`` keeps each
 variant's machine code on disk, shared by every run with the same spec.
 
-The neighbour list and the sort (:mod:`sphrun.engine.lists`) depend on the
-dimension and the periodic axes alone: they go into a module of their own,
-``sphrun_lists_<key>.py``, generated the same way with those switches
-(:data:`GEOMETRY`), which the variant imports in place of
-``sphrun.engine.lists`` (the line ending in :data:`GEOMETRY_IMPORT`).  Every
-variant of one geometry shares it and its numba cache, so a new combination
-of terms does not compile the neighbour search again.
+The neighbour list, the sort, and the kicks and drift with the walls
+(:mod:`sphrun.engine.shared`) depend on the dimension and the periodic axes
+alone: they go into a module of their own, ``sphrun_shared_<key>.py``,
+generated the same way with those switches (:data:`GEOMETRY`), which the
+variant imports in place of ``sphrun.engine.shared`` (the line ending in
+:data:`GEOMETRY_IMPORT`).  Every variant of one geometry shares it and its
+numba cache, so a new combination of terms does not compile them again.
 
 numba's cache does not notice changes in the functions a compiled function
 calls, so the key hashes the variant's header and every file of the
@@ -37,7 +37,7 @@ from .terms import variant
 
 #: the end of the body's switch import, replaced by the variant's constants
 MARK = "# noqa: F401,F403  sphrun: variant switches"
-#: the end of the geometry module's switch import (sphrun/engine/lists.py), replaced by its constants
+#: the end of the geometry module's switch import (sphrun/engine/shared.py), replaced by its constants
 GEOMETRY_MARK = "# noqa: F401  sphrun: geometry switches"
 #: the end of the body's import line from the geometry module, which a variant takes from its own
 GEOMETRY_IMPORT = "# sphrun: geometry module"
@@ -135,22 +135,22 @@ def _marked_line(text: str, mark: str, where: str) -> tuple[list[str], int]:
 
 
 def geometry_source(spec) -> str:
-    """The generated geometry module's text for a spec: sphrun/engine/lists.py with
+    """The generated geometry module's text for a spec: sphrun/engine/shared.py with
     its switches (:data:`GEOMETRY`) set."""
-    text = resources.files("sphrun.engine").joinpath("lists.py").read_text()
-    lines, k = _marked_line(text, GEOMETRY_MARK, "sphrun/engine/lists.py")
+    text = resources.files("sphrun.engine").joinpath("shared.py").read_text()
+    lines, k = _marked_line(text, GEOMETRY_MARK, "sphrun/engine/shared.py")
     consts = variant(spec).constants()
     header = ["# sphrun engine geometry " + ", ".join(f"{n}={consts[n]!r}" for n in GEOMETRY),
               "# generated file: do not edit"] + [f"{n} = {consts[n]!r}" for n in GEOMETRY]
     return "\n".join(lines[:k] + header + lines[k + 1:])
 
 
-def variant_source(spec, geometry: str = "sphrun.engine.lists") -> str:
+def variant_source(spec, geometry: str = "sphrun.engine.shared") -> str:
     """The generated module's text for a spec: the body with its switches set, and
     its neighbour list and sort taken from the module ``geometry``."""
     body = resources.files("sphrun.engine").joinpath("body.py").read_text()
     lines, g = _marked_line(body, GEOMETRY_IMPORT, "sphrun/engine/body.py")
-    lines[g] = lines[g].replace("from sphrun.engine.lists import", f"from {geometry} import", 1)
+    lines[g] = lines[g].replace("from sphrun.engine.shared import", f"from {geometry} import", 1)
     _, k = _marked_line(body, MARK, "sphrun/engine/body.py")
     return "\n".join(lines[:k]) + "\n" + variant(spec).header() + "\n".join(lines[k + 1:])
 
@@ -187,7 +187,7 @@ def engine_module(spec) -> ModuleType:
     if mod is not None:
         return mod
     gsource = geometry_source(key)
-    gname, gpath = _generated("sphrun_lists", gsource)
+    gname, gpath = _generated("sphrun_shared", gsource)
     geo = _geometries.get((gname, gpath))
     if geo is None:
         geo = _geometries[(gname, gpath)] = load_module(gname, gpath, gsource)

@@ -218,7 +218,8 @@ GRAVITY = Switch("gravity", "physics.gravity", of=_present, runtime=True, doc="g
 BUOYANCY = Switch("buoyancy", "physics.buoyancy", of=_present, doc="buoyancy")
 EXTERNAL = Switch("external", "physics.external_forces", of=_present, runtime=True,
                   doc="scripted pushes (a loop over none where off)")
-WALLS = Switch("walls", "boundaries", of=_present, doc="wall collisions")
+WALLS = Switch("walls", "boundaries", of=_present, runtime=True,
+               doc="wall collisions (a runtime switch: the engine tests the pre-drift positions, carried only with walls)")
 ADAPTIVE_H = Switch("adaptive_h", "kernel.adaptive", doc="adaptive smoothing lengths")
 GRAD_H = Switch("grad_h", "kernel.grad_h", doc="smoothing lengths solved with the density, grad-h terms")
 PRESSURE_ENERGY = Switch("pressure_energy", "physics.formulation", of=lambda v: v == "pressure_energy",

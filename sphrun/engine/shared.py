@@ -1,20 +1,25 @@
-"""The neighbour list and the reordering by cell: the part of the engine that
-depends on the dimension and the periodic axes alone.
+"""The part of the engine that depends on the dimension and the periodic axes
+alone: the neighbour list and its test, the reordering by cell, and the
+leap-frog's kicks and drift with the walls.
 
 sphrun.engine.build generates one module per geometry from this file (its
 marked switch import replaced by DIM and PERIODIC_X/Y/Z) and the variants
 import it, so every variant of a geometry shares these kernels and their
-numba cache: a new combination of terms compiles the neighbour search, the
-list test and the sort no more (about a fifth of a variant's compile).
-Imported as it is, it is the general build's (sphrun.engine.switches).
+numba cache: a new combination of terms does not compile them again.  The
+terms these kernels touch are told by their arrays, which have length 0 where
+a variant does not carry them.  Imported as it is, it is the general build's
+(sphrun.engine.switches).
 
 The list layout (build_list): particle i's candidates are
 nb[ns[i]:_list_end(ns, i)], every particle within support + skin of it when
 the list was built from positions xref.
 """
+import math
+
 import numpy as np
 from numba import njit, prange
 
+from sphrun.engine.collide import collide_particle, touches_no_wall
 from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
 from sphrun.engine.switches import DIM, PERIODIC_X, PERIODIC_Y, PERIODIC_Z  # noqa: F401  sphrun: geometry switches
 
@@ -325,3 +330,89 @@ def _moved_apart(x, xref, prm):
         if hi_d > lo_d:
             box += (hi_d - lo_d) ** 2
     return min(np.sqrt(s1) + np.sqrt(s2), np.sqrt(box))
+
+
+# ------------------------------------------------------------ time stepping
+@njit(cache=True, inline="always")
+def _kick_at(i, v, rho, E, a, drho, dE, hdt):
+    """Leap-frog half kick of particle i, paper eq. (21): u, rho, E advanced by
+    hdt = dt/2 with their rates."""
+    for d in range(DIM):
+        v[i, d] += hdt * a[i, d]
+    if drho.shape[0] > 0:  # the continuity equation's density (length 0 where the density is summed)
+        rho[i] += hdt * drho[i]
+    if dE.shape[0] > 0:  # the energy equation's (length 0 without it)
+        E[i] += hdt * dE[i]
+
+
+@njit(cache=True, parallel=True)
+def _kick(v, rho, E, a, drho, dE, ids, nf, dt):
+    """The second half kick of a step (boundary particles, ids >= nf, stay at rest)."""
+    hdt = 0.5 * dt
+    for i in prange(v.shape[0]):
+        if ids[i] >= nf:
+            continue
+        _kick_at(i, v, rho, E, a, drho, dE, hdt)
+
+
+@njit(cache=True, parallel=True)
+def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ds, ids, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, dt, gap, lo,
+                prm):
+    """The first half kick, then positions advanced a whole step with the
+    half-step velocity (plus dt/2 ab with the transport velocity, Adami et al.
+    2013, and the shifting velocity ds of the last evaluation), then walls;
+    along a periodic axis a particle leaving [lo, lo + L) re-enters at the
+    other side.  Boundary particles do not move.  One loop for both: each
+    parallel loop costs microseconds to start, which small scenes feel.
+
+    Which of these a scene has is told by its arrays (xo, ab, ds and the
+    rates of _kick_at have length 0 where it has no walls, transport
+    velocity, shifting, continuity or energy equation): a branch that goes
+    the same way for every particle, so every variant of a geometry shares
+    this kernel.  Each combination computes exactly what its own compiled form would."""
+    nf = prm.n_fluid
+    hdt = 0.5 * dt
+    walls = xo.shape[0] > 0
+    transport = ab.shape[0] > 0
+    shifting = ds.shape[0] > 0
+    for i in prange(x.shape[0]):
+        if ids[i] >= nf:
+            continue
+        _kick_at(i, v, rho, E, a, drho, dE, hdt)
+        for d in range(DIM):
+            if walls:
+                xo[i, d] = x[i, d]
+            if transport and shifting:
+                x[i, d] += dt * (v[i, d] + 0.5 * dt * ab[i, d] + ds[i, d])
+            elif transport:
+                x[i, d] += dt * (v[i, d] + 0.5 * dt * ab[i, d])
+            elif shifting:
+                x[i, d] += dt * (v[i, d] + ds[i, d])
+            else:
+                x[i, d] += dt * v[i, d]
+        if walls and not touches_no_wall(i, x, xo, wp, wnrm, wnv, ws):
+            # (an int64 index: the parfor's own index is unsigned, and numba would compile
+            # collide_particle once for each index type)
+            collide_particle(np.int64(i), x, xo, v, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, gap)
+        if PERIODIC:
+            for d in range(DIM):
+                if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
+                    length = _period(prm, d)
+                    f = (x[i, d] - lo[d]) / length
+                    if f < 0.0 or f >= 1.0:
+                        x[i, d] -= length * math.floor(f)
+                        if x[i, d] >= lo[d] + length:  # rounding of a position just below lo
+                            x[i, d] = lo[d]
+
+
+@njit(cache=True, inline="always")
+def _step(S, K, G, W, prm, dt, gap):
+    """Steps 1 and 2 of advance: the first half kick, the drift and the walls."""
+    _kick_drift(S.x, S.v, S.rho, S.E, S.a, S.drho, S.dE, K.xo, K.ab, K.ds, S.ids, W.point, W.normal, W.nvert,
+                W.verts, W.restitution, W.friction, W.two_sided, W.solid, W.exit_face, dt, gap, G.lo, prm)
+
+
+@njit(cache=True, inline="always")
+def _kick_only(S, prm, dt):
+    """Step 5 of advance: the second half kick."""
+    _kick(S.v, S.rho, S.E, S.a, S.drho, S.dE, S.ids, prm.n_fluid, dt)
