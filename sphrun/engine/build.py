@@ -147,7 +147,7 @@ def geometry_source(spec) -> str:
 
 def variant_source(spec, geometry: str = "sphrun.engine.shared") -> str:
     """The generated module's text for a spec: the body with its switches set, and
-    its neighbour list and sort taken from the module ``geometry``."""
+    its geometry part (sphrun.engine.shared) taken from the module ``geometry``."""
     body = resources.files("sphrun.engine").joinpath("body.py").read_text()
     lines, g = _marked_line(body, GEOMETRY_IMPORT, "sphrun/engine/body.py")
     lines[g] = lines[g].replace("from sphrun.engine.shared import", f"from {geometry} import", 1)
