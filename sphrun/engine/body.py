@@ -60,7 +60,7 @@ from sphrun.engine.pairs import (alpha_rate, antuono_correction, conduction, con
                                  hydrostatic_difference, monaghan_pi, morris_viscosity, shifting_weight,
                                  transport_push, transport_stress)
 from sphrun.engine.shared import (  # sphrun: geometry module
-    BLOCK, _hand_back, _kick_only, _list_end, _moved_apart, _period, _position, _relist, _separation, _sort, _step,
+    BLOCK, _hand_back, _kick_only, _list_end, _moved_apart, _position, _relist, _separation, _sort, _step,
     build_list)
 from sphrun.engine.switches import *  # noqa: F401,F403  sphrun: variant switches
 from sphrun.engine.terms import (AV_SWITCH_CD, AV_SWITCH_NONE, CONDUCTIVITY_NONE, CONDUCTIVITY_PRESSURE,
@@ -80,9 +80,7 @@ PAIR_MATH = {"reassoc", "contract", "nsz"}
 
 # the pair terms need the (predicted) velocity only for these terms
 CONTINUITY = not SUMMATION
-TEMP_FIELD = BUOYANCY and not ENERGY
 NEED_VP = AV or VISC or CONTINUITY or ENERGY or TRANSPORT or SHIFTING
-PERIODIC = PERIODIC_X or PERIODIC_Y or PERIODIC_Z
 # the predicted density is final (no summation, no smoothing lengths from it):
 # the equation of state runs in the predictor's loop
 EOS_IN_PREDICT = not SUMMATION and not ADAPTIVE_H
