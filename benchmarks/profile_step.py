@@ -48,6 +48,7 @@ def main() -> None:
     sim.advance(1e18, 20)
     M = sim.engine
     S, K, G, prm = sim.S, sim.K, sim.G, sim.params
+    W, X = sim.W, sim.X
     cnt = sim.counters.copy()
     obs = np.zeros((4, L.N_OBS))
     ident = np.arange(sim.n)
@@ -63,6 +64,11 @@ def main() -> None:
                                  M.build_list(S.x, S.cell, G, sim.ns, sim.nb, sim.xref, prm, True)),
         "list check": lambda: M._moved_apart(S.x, sim.xref, prm),
         "evaluate": lambda: M._evaluate(S, K, G, sim.W, sim.X, sim.ns, sim.nb, prm, cnt, 0.0, 1e-9),
+        # its pair loop alone (momentum, continuity, energy and the optional terms)
+        "  rates": lambda: M._rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.ze, K.p, K.c, K.hk, sim.ns,
+                                    sim.nb, S.a, S.drho, S.dE, K.nnb, K.ab, K.gr, K.ds, K.bn, S.al, S.dal, K.dc,
+                                    X.lo, X.hi, X.t_start, X.t_end, X.acceleration, W.mirror_point,
+                                    W.mirror_normal, W.image_map, W.image_shift, W.image_walls, prm, 0.0, 1e-9),
         "observe": lambda: M.observe(S, K, G, prm, obs, 0),
         "kick": lambda: M._kick_only(S, prm, 0.0),
         "kick + drift": lambda: M._step(S, K, G, sim.W, prm, 0.0, 1e-9),
@@ -76,7 +82,7 @@ def main() -> None:
         for _ in range(a.repeats):
             f()
         dt = (time.perf_counter() - t0) / a.repeats
-        total += dt if name not in REBUILD else 0.0
+        total += dt if name not in REBUILD and not name.startswith(" ") else 0.0
         print(f"{name:13s} {dt * 1e6:10.1f} us {dt / sim.n * 1e9:8.2f} ns/particle")
     steps = max(10, a.repeats * 5)
     t0 = time.perf_counter()

@@ -98,6 +98,17 @@ NEWTON_TOL = 1e-6
 
 
 @njit(cache=True, inline="always")
+def _entry(nb, k):
+    """Entry k of the neighbour list as an unsigned index.  numba indexes an
+    array with a signed integer through a test for a negative index (x[-1] is
+    the last element): a compare, a mask and an add for every array a pair
+    reads, in every SIMD lane of the pair loops' emulated gathers.  An unsigned
+    index has none, and the 2D rates loop is about 13 % faster (uint32 keeps
+    mixed arithmetic with int64 values integral)."""
+    return np.uint32(nb[k])
+
+
+@njit(cache=True, inline="always")
 def _kernel_w(q, wn):
     """W at q = r/h for this variant's kernel (sphrun.engine.kernels.kernel_w)."""
     return kernel_w(q, wn, DIM, KERNEL)
@@ -220,7 +231,7 @@ def _summation_density(x, m, rhop, hk, Ep, p, pr, ns, nb, mp, mn, iA, ib, iw, pr
             if MIRROR and w >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w, sup2):
                 continue
             for k in range(ns[i] - 1 if MIRROR and w >= 0 else ns[i], _list_end(ns, i)):  # the list (build_list)
-                j = nb[k] if not MIRROR or k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
+                j = _entry(nb, k) if not MIRROR or k >= ns[i] else np.uint32(i)  # (an image pass starts with i's own image)
                 if MIRROR and w >= 0:
                     d0, d1, d2, r2 = _image_separation(xi0, xi1, xi2, x, j, iA, ib, w, L0, L1, L2)
                 else:
@@ -352,7 +363,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, Ep, p, pr, ze, ns, nb, mp, mn, iA, 
                 if MIRROR and w_ >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w_, sup):
                     continue
                 for k in range(ns[i] - 1 if MIRROR and w_ >= 0 else ns[i], _list_end(ns, i)):
-                    j = nb[k] if not MIRROR or k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
+                    j = _entry(nb, k) if not MIRROR or k >= ns[i] else np.uint32(i)  # (an image pass starts with i's own image)
                     if MIRROR and w_ >= 0:
                         d0, d1, d2, r2 = _image_separation(xi0, xi1, xi2, x, j, iA, ib, w_, L0, L1, L2)
                     else:
@@ -493,7 +504,7 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, inwall, ns, nb, prm):
         sw = 0.0
         spw = 0.0
         for k in range(ns[i], _list_end(ns, i)):  # the neighbour list (build_list)
-            j = nb[k]
+            j = _entry(nb, k)
             if ids[j] >= nf:
                 continue
             d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
@@ -542,7 +553,7 @@ def _boundary_normals(x, m, ids, bn, ns, nb, prm):
         if ids[i] >= nf:
             xi0, xi1, xi2 = _position(x, i)
             for k in range(ns[i], _list_end(ns, i)):  # the neighbour list (build_list)
-                j = nb[k]
+                j = _entry(nb, k)
                 if ids[j] < nf:
                     continue
                 d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
@@ -582,7 +593,7 @@ def _transport(x, rhop, m, ns, nb, ab, prm):
         b1 = 0.0
         b2 = 0.0
         for k in range(ns[i], _list_end(ns, i)):  # the neighbour list (build_list)
-            j = nb[k]
+            j = _entry(nb, k)
             d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
             if r2 >= sup2 or r2 == 0.0:
                 continue
@@ -633,7 +644,7 @@ def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
         m12 = 0.0
         m22 = 0.0
         for k in range(ns[i], _list_end(ns, i)):  # the neighbour list (build_list)
-            j = nb[k]
+            j = _entry(nb, k)
             d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
             if r2 >= sup2 or r2 == 0.0:
                 continue
@@ -843,7 +854,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, ze, p, c, hk, ns, nb, a, drho, dE, nn
             if MIRROR and w >= 0 and not _near_image(xi0, xi1, xi2, mp, mn, iw, w, sup2):
                 continue
             for k in range(ns[i] - 1 if MIRROR and w >= 0 else ns[i], _list_end(ns, i)):  # the list (build_list)
-                j = nb[k] if not MIRROR or k >= ns[i] else np.int32(i)  # (an image pass starts with i's own image)
+                j = _entry(nb, k) if not MIRROR or k >= ns[i] else np.uint32(i)  # (an image pass starts with i's own image)
                 if MIRROR and w >= 0:
                     if BOUNDARY_PARTICLES and ids[j] >= nf:
                         continue  # boundary particles have no images
