@@ -177,3 +177,64 @@ def test_a_shear_flow_rebuilds_when_its_layers_have_moved_a_skin_apart():
     span = U * (y.max() - y.min()) * steps * dt  # the spread of the displacements along x at the end
     assert abs(rebuilt - span / skin) <= 1.0
     assert rebuilt < 0.6 * 2.0 * U * y.max() * steps * dt / skin
+
+
+def _layers(blocks, spacing=0.02):
+    """Drifting lattice blocks without forces in a domain that fits them closely
+    (so the cells are those of the support, not of a large empty domain): each
+    block (lo, hi, velocity formulas) is several reduction blocks of the engine."""
+    data = _drifting(["0", "0"])
+    data["domain"] = {"lo": [-0.5, -0.5], "hi": [1.5, 1.7]}
+    data["particles"] = {"spacing": spacing, "blocks": [
+        {"kind": "lattice", "lo": lo, "hi": hi, "fields": {"velocity": vel}} for lo, hi, vel in blocks]}
+    return data
+
+
+def test_a_shear_flow_of_many_blocks_keeps_its_list_while_the_layers_that_can_meet_have_not_moved_apart():
+    """u = U y over 2,500 particles, five of the engine's reduction blocks (runs
+    of the cell order, so bands of the flow): the displacements span U (y1 - y0) t,
+    but two bands within reach of each other span about two fifths of that, so
+    the list lasts about twice as long as the global test would keep it (the
+    rebuilds are under 0.7 times U (y1 - y0) T / skin), and every pair within
+    the support is found at every check."""
+    U, dt = 2.0, 1e-3
+    sim = _sim(_layers([([0.0, 0.0], [1.0, 1.0], [f"{U} * y", "0"])]))
+    assert sim.n == 2500
+    skin = sim.cfg.run.neighbour_skin * 2.0 * sim.h
+    y = sim.field("position")[:, 1]
+    rebuilt = 0
+    for _ in range(30):
+        rep = sim.advance(1e9, 5)
+        assert rep.status == L.S_OK
+        rebuilt += int(rep.obs[:, L.O_REBUILT].sum())
+        _assert_counts_exact(sim)
+    span = U * (y.max() - y.min()) * 150 * dt
+    assert 3 <= rebuilt < 0.7 * span / skin
+
+
+def test_layers_that_approach_each_other_rebuild_the_list_as_they_come_within_reach():
+    """Two blocks of 32 x 32 particles (two reduction blocks each: the bands of
+    one never hold particles of the other), 0.17 m apart, close at 2U.  The
+    global box reaches the skin within two steps, but the bands of the two
+    blocks are not within the list's radius of each other until about step 28,
+    and nothing moves within a block: the list is kept until then and rebuilt
+    from then on, and every pair within the support (those across the gap too,
+    once it closes) is found at every step."""
+    U, dt = 2.0, 1e-3
+    sim = _sim(_layers([([0.0, 0.0], [0.64, 0.64], ["0", f"{U}"]), ([0.0, 0.79], [0.64, 1.43], ["0", f"-{U}"])]))
+    assert sim.n == 2048
+    radius = 2.0 * sim.h + sim.cfg.run.neighbour_skin * 2.0 * sim.h
+    bottom = sim.field("position")[:, 1] < 0.7
+    gaps, rebuilt = [], []
+    for _ in range(40):
+        y = sim.field("position")[:, 1]
+        gaps.append(y[~bottom].min() - y[bottom].max())  # the gap at the step's start
+        rep = sim.advance(1e9, 1)
+        assert rep.status == L.S_OK
+        rebuilt.append(int(rep.obs[:, L.O_REBUILT].sum()))
+        _assert_counts_exact(sim)
+    gaps, rebuilt = np.array(gaps), np.array(rebuilt)
+    assert gaps[-1] < 2.0 * sim.h < radius < gaps[0] - 0.1  # the blocks came within the support of each other
+    far = gaps > radius + 2 * 2.0 * U * dt  # (the test runs on the drifted positions: one step's closing)
+    assert far.sum() >= 20 and rebuilt[far].sum() == 0
+    assert rebuilt[~far].sum() >= 3

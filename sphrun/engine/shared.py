@@ -25,6 +25,7 @@ from sphrun.engine.switches import DIM, PERIODIC_X, PERIODIC_Y, PERIODIC_Z  # no
 
 PERIODIC = PERIODIC_X or PERIODIC_Y or PERIODIC_Z
 BLOCK = 512   # particles per reduction block (fixed: sums do not depend on threads)
+NEAR_GROUPS = 1024  # groups of blocks at most in the local test of _moved_apart (its cost: their square)
 
 
 # ------------------------------------------------------------------ positions
@@ -60,7 +61,7 @@ def _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell, al, dal,
     are copied where the variant carries them: their length is 0 otherwise, a
     test LLVM takes out of the loop."""
     for k in prange(x.shape[0]):
-        o = order[k]
+        o = np.uint32(order[k])  # (unsigned: no test for a negative index in each copy)
         for d in range(DIM):
             x2[k, d] = x[o, d]
             v2[k, d] = v[o, d]
@@ -115,6 +116,7 @@ def _walk(i, x, cell, cell_start, ncell, nb, k, lim, rad2, L0, L1, L2):
     ry = ncell[3] if DIM >= 2 else 0
     rz = ncell[3] if DIM >= 3 else 0
     xi0, xi1, xi2 = _position(x, i)
+    si = np.int64(i)
     cx, cy, cz = cell_coords(cell[i], ncell)
     for oz in range(-rz, rz + 1):
         for oy in range(-ry, ry + 1):
@@ -123,9 +125,11 @@ def _walk(i, x, cell, cell_start, ncell, nb, k, lim, rad2, L0, L1, L2):
                 j = jj
                 if PERIODIC and jj >= j1:
                     j = jj - j1 + j2  # the wrapped part of a periodic row
-                d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, j, L0, L1, L2)
-                nb[k if k < lim else lim] = j
-                k += (r2 < rad2) & (j != i)
+                # unsigned indices (see body._entry: no test for a negative index), and j != i
+                # between two int64 (numba compares an int64 with the parfor's uint64 index as floats)
+                d0, d1, d2, r2 = _separation(xi0, xi1, xi2, x, np.uint32(j), L0, L1, L2)
+                nb[np.uint64(k if k < lim else lim)] = j
+                k += (r2 < rad2) & (j != si)
     return k
 
 
@@ -283,12 +287,24 @@ def _moved_apart(x, xref, prm):
     rest, whose box spans the fluid's displacement once, not twice) keeps its
     list, where the largest displacement alone rebuilt it every skin/2.
     Blocks of BLOCK particles in parallel; maxima, minima and the two largest
-    values do not depend on the order, so neither does the bound."""
+    values do not depend on the order, so neither does the bound.
+
+    Where that bound reaches the skin, a local one follows
+    (:func:`_near_blocks_apart`): a pair missing from the list and now within
+    the support lies in two blocks whose positions' bounding boxes are now
+    within the support of each other, so the largest diagonal of the union of
+    two such blocks' displacement boxes bounds its |d_i - d_j| too.  Blocks
+    are runs of the cell order, so a block is a patch of space: in a shear flow
+    the layers far apart have moved far relative to each other, but those that
+    can meet have not, and the list lasts many times longer.  Returns the
+    smaller bound."""
     n = x.shape[0]
     nb = (n + BLOCK - 1) // BLOCK
     top = np.zeros((nb, 2))
     lo = np.full((nb, DIM), np.inf)
     hi = np.full((nb, DIM), -np.inf)
+    plo = np.full((nb, DIM), np.inf)  # each block's positions' bounding box
+    phi = np.full((nb, DIM), -np.inf)
     for b in prange(nb):
         s1 = 0.0
         s2 = 0.0
@@ -303,6 +319,10 @@ def _moved_apart(x, xref, prm):
                     lo[b, d] = e
                 if e > hi[b, d]:
                     hi[b, d] = e
+                if x[i, d] < plo[b, d]:
+                    plo[b, d] = x[i, d]
+                if x[i, d] > phi[b, d]:
+                    phi[b, d] = x[i, d]
             if s > s1:
                 s2 = s1
                 s1 = s
@@ -329,7 +349,63 @@ def _moved_apart(x, xref, prm):
             hi_d = max(hi_d, hi[b, d])
         if hi_d > lo_d:
             box += (hi_d - lo_d) ** 2
-    return min(np.sqrt(s1) + np.sqrt(s2), np.sqrt(box))
+    bound = min(np.sqrt(s1) + np.sqrt(s2), np.sqrt(box))
+    if bound < prm.skin or nb == 1:
+        return bound
+    return min(bound, _near_blocks_apart(lo, hi, plo, phi, prm))
+
+
+@njit(cache=True, inline="always")
+def _interval_gap(a0, a1, b0, b1, d, prm):
+    """The distance between the intervals [a0, a1] and [b0, b1] of axis d (with
+    their nearest images along a periodic axis, whose positions lie in one
+    period); at most the distance of any point of one to any point of the other."""
+    gap = max(b0 - a1, a0 - b1, 0.0)
+    if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
+        length = _period(prm, d)
+        gap = min(gap, max(b0 + length - a1, a0 - b1 - length, 0.0), max(b0 - length - a1, a0 - b1 + length, 0.0))
+    return gap
+
+
+@njit(cache=True, parallel=True)
+def _near_blocks_apart(dlo, dhi, plo, phi, prm):
+    """The local bound of :func:`_moved_apart`: the largest diagonal of the union
+    of two groups' displacement boxes (dlo, dhi) over the pairs of groups
+    whose position boxes (plo, phi) are within the list's radius of each other
+    (a margin of a skin over the support).  A group is a run of consecutive
+    blocks, as few as keep the groups at most NEAR_GROUPS (the pairs cost their
+    square; larger groups give a looser bound, never a wrong one)."""
+    nb = dlo.shape[0]
+    per = (nb + NEAR_GROUPS - 1) // NEAR_GROUPS
+    ng = (nb + per - 1) // per
+    glo = np.full((ng, DIM), np.inf)
+    ghi = np.full((ng, DIM), -np.inf)
+    qlo = np.full((ng, DIM), np.inf)
+    qhi = np.full((ng, DIM), -np.inf)
+    for g in prange(ng):
+        for b in range(g * per, min(nb, (g + 1) * per)):
+            for d in range(DIM):
+                glo[g, d] = min(glo[g, d], dlo[b, d])
+                ghi[g, d] = max(ghi[g, d], dhi[b, d])
+                qlo[g, d] = min(qlo[g, d], plo[b, d])
+                qhi[g, d] = max(qhi[g, d], phi[b, d])
+    rad2 = prm.list2
+    worst = np.zeros(ng)
+    for g in prange(ng):
+        w = 0.0
+        for c in range(g, ng):
+            gap2 = 0.0
+            for d in range(DIM):
+                gap = _interval_gap(qlo[g, d], qhi[g, d], qlo[c, d], qhi[c, d], d, prm)
+                gap2 += gap * gap
+            if gap2 < rad2:
+                diag2 = 0.0
+                for d in range(DIM):
+                    e = max(ghi[g, d], ghi[c, d]) - min(glo[g, d], glo[c, d])
+                    diag2 += e * e
+                w = max(w, diag2)
+        worst[g] = w
+    return np.sqrt(np.max(worst))
 
 
 # ------------------------------------------------------------ time stepping
