@@ -1354,8 +1354,8 @@ def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_s
     Per step (paper eqs. 21-22):
       1. kick:    u, rho, E += dt/2 * rates(t)
       2. drift:   x += dt * u(t + dt/2); boundary collisions
-      3. if two particles may have moved a skin apart since the neighbour
-         list was built (_moved_apart):
+      3. if two particles that can meet may have moved a skin apart since
+         the neighbour list was built (_moved_apart):
          sort particles by cell (counting sort, into the second buffer) and
          build the list again (after a restore, relist first rebuilds the
          list the checkpointed run had, see _relist)
