@@ -163,7 +163,9 @@ def test_a_shear_flow_rebuilds_when_its_layers_have_moved_a_skin_apart():
     U (y1 - y0) t along x, so the list lasts while that is below the skin (the
     largest displacement alone: U y1 t < skin / 2).  Over T the rebuilds are
     U (y1 - y0) T / skin to within one, about half the count of the
-    largest-displacement test, and every pair within the support is found."""
+    largest-displacement test, and every pair within the support is found.
+    (100 particles, one of the engine's blocks: the local test of _moved_apart
+    is the global one here; see the test of many blocks below.)"""
     U, steps, dt = 2.0, 150, 1e-3
     sim = _sim(_drifting([f"{U} * y", "0"]))
     skin = sim.cfg.run.neighbour_skin * 2.0 * sim.h
