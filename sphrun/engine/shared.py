@@ -47,6 +47,12 @@ def _period(prm, d):
 
 
 @njit(cache=True, inline="always")
+def _periodic(d):
+    """Whether axis d is periodic (this geometry's PERIODIC_X/Y/Z)."""
+    return (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z)
+
+
+@njit(cache=True, inline="always")
 def _position(x, i):
     """x_i, padded with zeros to three components."""
     return x[i, 0], x[i, 1] if DIM >= 2 else 0.0, x[i, 2] if DIM >= 3 else 0.0
@@ -312,7 +318,7 @@ def _moved_apart(x, xref, prm):
             s = 0.0
             for d in range(DIM):
                 e = x[i, d] - xref[i, d]
-                if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
+                if _periodic(d):
                     e = nearest_image(e, _period(prm, d), True)
                 s += e * e
                 if e < lo[b, d]:
@@ -361,7 +367,7 @@ def _interval_gap(a0, a1, b0, b1, d, prm):
     their nearest images along a periodic axis, whose positions lie in one
     period); at most the distance of any point of one to any point of the other."""
     gap = max(b0 - a1, a0 - b1, 0.0)
-    if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
+    if _periodic(d):
         length = _period(prm, d)
         gap = min(gap, max(b0 + length - a1, a0 - b1 - length, 0.0), max(b0 - length - a1, a0 - b1 + length, 0.0))
     return gap
@@ -472,7 +478,7 @@ def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ds, ids, wp, wnrm, wnv, wv, w
             collide_particle(np.int64(i), x, xo, v, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, gap)
         if PERIODIC:
             for d in range(DIM):
-                if (d == 0 and PERIODIC_X) or (d == 1 and PERIODIC_Y) or (d == 2 and PERIODIC_Z):
+                if _periodic(d):
                     length = _period(prm, d)
                     f = (x[i, d] - lo[d]) / length
                     if f < 0.0 or f >= 1.0:
