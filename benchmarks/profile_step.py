@@ -2,6 +2,7 @@
 
     python benchmarks/profile_step.py --dim 2 --particles 100000
     python benchmarks/profile_step.py --stability-1000
+    python benchmarks/profile_step.py --precision float32
 
 Each kernel is called ``--repeats`` times on the state of a scene that has
 already taken 20 steps; the total is compared with a full step.  The list
@@ -36,13 +37,15 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--cell-size", default="auto")
     ap.add_argument("--moving", action="store_true", help="the sheared block (the list is rebuilt)")
+    ap.add_argument("--precision", default="float64", help="float64 or float32")
     ap.add_argument("--stability-1000", action="store_true", help="the paper's 1000-particle 3D stability run")
     a = ap.parse_args()
     if a.stability_1000:
         cfg = load_config(configs_dir() / "paper" / "stability_1000.yaml",
-                          {"time.end": 1e3, "run.cell_size": a.cell_size})
+                          {"time.end": 1e3, "run.cell_size": a.cell_size, "run.precision": a.precision})
     else:
-        cfg = parse_config(B.block_scene(a.dim, a.particles, cell_size=a.cell_size, moving=a.moving))
+        cfg = parse_config(B.block_scene(a.dim, a.particles, cell_size=a.cell_size, moving=a.moving,
+                                         precision=a.precision))
     sim = Simulation(cfg, build_particles(cfg))
     sim.initialize()
     sim.advance(1e18, 20)

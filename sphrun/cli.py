@@ -550,7 +550,7 @@ def bench(
     threads: Optional[int] = typer.Option(None, "--threads", min=1, help="numba threads"),
     cell_size: str = typer.Option("auto", "--cell-size",
                                   help="auto (h in 3D, else 2h), support (2h) or half_support (h)"),
-    precision: str = typer.Option("float64", "--precision", help="float64 or float32 particle arrays"),
+    precision: str = typer.Option("float64", "--precision", help="float64, or float32 particle arrays and pair loops"),
     csv_path: Path = typer.Option(Path("results/bench/bench.csv"), "--csv", help="where to write the table"),
     busy: Optional[int] = typer.Option(None, "--busy", min=0, max=64,
                                        help="start this many CPU-bound processes of its own (0: none) and "

@@ -517,8 +517,9 @@ class Run(_Strict):
     threads: Optional[int] = Field(None, ge=1, description="numba threads; default the cores other work "
                                                            "leaves free, looked at while the run goes on")
     precision: Literal["float64", "float32"] = Field(
-        "float64", description="particle arrays in float64 or float32 (half the memory traffic; sums, "
-                               "parameters and observables stay float64)")
+        "float64", description="float64, or float32: particle arrays in float32 and the pair loops computed "
+                               "in float32 (faster, half the memory traffic); time, the kicks and drift and "
+                               "the observables' sums stay float64")
     cell_size: Literal["auto", "support", "half_support"] = Field(
         "auto", description="neighbour grid cells, walked to build the neighbour list: the list radius "
                             "(1 + skin) 2h (the paper's grid, 3^D cells searched), half of it (5^D cells, "

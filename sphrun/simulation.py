@@ -60,8 +60,8 @@ def engine_inputs(cfg: C.SceneConfig, particles: ParticleSet) -> tuple[EngineSpe
         np.array([f.hi for f in pushes], np.float64).reshape(-1, d),
         np.array([f.t_start for f in pushes], np.float64),
         np.array([f.t_end for f in pushes], np.float64),
-        np.array([f.acceleration for f in pushes], np.float64).reshape(-1, d),
-    )
+        np.array([f.acceleration for f in pushes], np.float32 if spec.float32 else np.float64).reshape(-1, d),
+    )  # (the acceleration enters the rates loop, float32 arithmetic in a float32 variant)
     return spec, prm, X
 
 
@@ -152,7 +152,7 @@ class Simulation:
         n = particles.n
         self.n = n
         self.dim = d
-        f8 = np.float32 if sp.float32 else np.float64  # particle arrays; parameters stay float64
+        f8 = np.float32 if sp.float32 else np.float64  # particle arrays; Params stay float64 (cast where read)
         st = _allocate(sp, State._fields, n, f8)
         st["x"] = np.array(particles.x, dtype=f8, order="C")  # a copy: the engine sorts it in place
         st["v"] = np.array(particles.v, dtype=f8, order="C")
@@ -187,6 +187,9 @@ class Simulation:
         self.xref = np.zeros((n, d), f8)
         self.relist = False  # set where the state is replaced (restore): advance rebuilds the list first
         self.W = self.walls.as_tuple()
+        if sp.float32:  # the mirror images enter the pair loops, float32 arithmetic in a float32 variant
+            self.W = self.W._replace(**{f: getattr(self.W, f).astype(np.float32) for f in
+                                        ("mirror_point", "mirror_normal", "image_map", "image_shift")})
         self.n_fluid = particles.fluid
         self.counters = np.zeros(L.N_COUNTERS)
         self.warnings = np.zeros((L.N_STATUS, 3))  # per check: count, first time, first particle id

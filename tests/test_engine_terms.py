@@ -8,6 +8,7 @@ import re
 import shutil
 import sys
 import typing
+from dataclasses import asdict
 from importlib import resources
 from pathlib import Path
 
@@ -34,9 +35,12 @@ def test_switches_module_is_the_general_build():
 
 def test_every_compile_time_switch_is_read_by_the_body():
     """A constant the body never reads would multiply the variants for nothing, and a
-    runtime switch must not reach the body (or its geometry module) as a constant."""
+    runtime switch must not reach the body (or its geometry module) as a constant.
+    FLOAT32 is read by the generator instead: it rewrites a float32 variant's text
+    (test_a_float32_variant_is_the_body_with_its_literals_and_parameters_cast)."""
     for name in general_spec().constants():
-        assert re.search(rf"\b{name}\b(?! =[^=])", BODY), name
+        if name != "FLOAT32":
+            assert re.search(rf"\b{name}\b(?! =[^=])", BODY), name
     for s in SWITCHES:
         if s.runtime:
             assert not re.search(rf"\b{s.name.upper()}\b", BODY + SHARED), s.name
@@ -139,6 +143,35 @@ def test_generated_source_sets_the_switches_in_place_of_the_marked_import():
     assert build.MARK not in src and "from sphrun.engine.switches import" not in src
     assert "\nDIM = 2\n" in src and "\nSUMMATION = False\n" in src and "\nGRAVITY" not in src
     assert len(src.splitlines()) == len(BODY.splitlines()) - 1 + len(spec.header().splitlines())
+
+
+def test_a_float32_variant_is_the_body_with_its_literals_and_parameters_cast():
+    """run.precision = float32 gives a variant of its own, whose text is the float64
+    variant's with every float literal of the compiled functions and every Params read
+    cast to float32 (_R), but in the functions that keep float64 (time, dt, the
+    observables' sums), in docstrings and comments, and for counts; its helpers
+    (kernels, pair terms, EOS, nearest image, the pair separation) come from float32
+    copies, generated the same way."""
+    f64 = engine_spec(cfg_of(scene(2)))
+    f32 = engine_spec(cfg_of(scene(2, run={"precision": "float32"})))
+    assert f32.float32 and variant(f32) != variant(f64)
+    a, b = build.variant_source(f64), build.variant_source(f32)
+    assert "_R(" not in a and build.REAL32_IMPORT not in a
+    assert b.count(build.REAL32_IMPORT) == 1
+    assert "hinv = _R(1.0) / h" in b and "h = _R(prm.h)" in b and "nf = prm.n_fluid" in b
+    # the same text once the casts are undone, but for the constant and the import
+    undone = re.sub(r"_R\(([^()]*)\)", r"\1", b).replace(build.REAL32_IMPORT + "\n", "")
+    assert undone.replace("FLOAT32 = True", "FLOAT32 = False") == a.replace(repr(asdict(f64)), repr(asdict(f32)))
+    next_dt = b[b.index("def next_dt("):b.index("def _fastest(")]
+    assert "_R(" not in next_dt  # float64 kept (build.FLOAT64_BODY)
+    mod = build.engine_module(f32)  # generated and imported, not compiled
+    src = build.source_of(mod)
+    *copies, geometry = build.needs(mod)
+    assert len(copies) == len(build.REAL32_MODULES) and "_R(" in geometry[2]
+    for name, _, text in copies:
+        assert f"from {name} import" in src
+        original = resources.files("sphrun.engine").joinpath(name.split("_")[2] + ".py").read_text()
+        assert re.sub(r"_R\(([^()]*)\)", r"\1", text).replace(build.REAL32_IMPORT + "\n", "") == original
 
 
 def test_variants_of_one_geometry_share_one_geometry_module():

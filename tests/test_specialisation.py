@@ -94,3 +94,39 @@ def test_float32_build_halves_the_arrays_and_tracks_float64():
     assert dx.max() < 1e-5 * 3.0
     rho = f32.field("density").astype(np.float64)
     np.testing.assert_allclose(rho, f64.field("density"), rtol=1e-4)
+
+
+def _float64_values(fn, *args):
+    """The float64 values numba types in compiled function ``fn`` for these
+    arguments (compiled afresh, so the types are at hand), leaving out literals
+    (cast where they are used), Params reads (cast where they are read) and
+    reads of the float64 arrays given (compared, not computed with)."""
+    from numba import njit, typeof
+    from numba.core import types
+
+    d = njit(**{k: v for k, v in fn.targetoptions.items() if k != "nopython"})(fn.py_func)
+    sig = tuple(typeof(a) for a in args)
+    d.compile(sig)
+    typemap = d.overloads[sig].type_annotation.typemap
+    skip = ("const", "load_attr", "binary_subscr")
+    return sorted(k for k, v in typemap.items() if v == types.float64 and not any(s in k for s in skip))
+
+
+def test_float32_pair_loops_compute_in_float32():
+    """A float32 variant computes its pair loops in float32 (sphrun.engine.build.real32_source):
+    numba types no float64 value in the density sum, the equation of state and the rates
+    loop but time, dt and the fluid-particle count, with every term of the scene on
+    (summation, energy, AV, viscosity, buoyancy, gravity, a push, walls).  A single
+    float64 literal or parameter would make its whole expression float64."""
+    sim = _run(_base(run={"precision": "float32"}, physics__density="summation",
+                     physics__artificial_viscosity={"alpha": 0.5, "beta": 1.0}, **NEUTRAL), steps=2)
+    M, S, K, W, X, prm = sim.engine, sim.S, sim.K, sim.W, sim.X, sim.params
+    walls = (W.mirror_point, W.mirror_normal, W.image_map, W.image_shift, W.image_walls)
+    assert _float64_values(M._summation_density, S.x, S.m, K.rhop, K.hk, K.Ep, K.p, K.pr, sim.ns, sim.nb,
+                           *walls, prm) == []
+    assert _float64_values(M._equation_of_state, K.rhop, K.Ep, K.p, K.c, K.pr, K.om, prm) == []
+    found = _float64_values(M._rates, S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.ze, K.p, K.c, K.hk, sim.ns,
+                            sim.nb, S.a, S.drho, S.dE, K.nnb, K.ab, K.gr, K.ds, K.bn, S.al, S.dal, K.dc,
+                            X.lo, X.hi, X.t_start, X.t_end, X.acceleration, *walls, prm, 0.0, 1e-4)
+    assert set(found) <= {"arg.t", "arg.dt", "t", "dt", "nf"}, found
+    assert "dt" in found  # the check sees float64 where there is some

@@ -16,6 +16,19 @@ variant imports in place of ``sphrun.engine.shared`` (the line ending in
 :data:`GEOMETRY_IMPORT`).  Every variant of one geometry shares it and its
 numba cache, so a new combination of terms does not compile them again.
 
+A float32 variant (``run.precision: float32``) also computes in float32: numba
+types a Python float literal, and the float64 Params, as float64, and one
+float64 operand makes a whole expression float64 (a conversion per value and
+half the SIMD lanes).  :func:`real32_source` rewrites the generated text, so
+that every float literal in the compiled functions, and every ``prm.<field>``
+they read, is cast to float32 (``_R(0.5)``, ``_R(prm.h)``).  This covers the
+pair loops and their helpers (:mod:`~sphrun.engine.kernels`,
+:mod:`~sphrun.engine.pairs`, :mod:`~sphrun.engine.eos`, and
+:func:`~sphrun.engine.grid.nearest_image` with the geometry module's
+``_separation``, from float32 copies generated beside the variant).  The time
+step, the predictor, the kicks and drift, the observables' sums and the grad-h
+Newton iteration keep float64 arithmetic (:data:`FLOAT64_BODY`).
+
 numba's cache does not notice changes in the functions a compiled function
 calls, so the key hashes the variant's header and every file of the
 :mod:`sphrun.engine` package: any edit to what numba compiles (or to the code
@@ -24,14 +37,18 @@ that builds it) gives new module names, and an edit anywhere else none.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib.util
+import io
 import os
 import sys
 import tempfile
+import tokenize
 from importlib import resources
 from pathlib import Path
 from types import ModuleType
+from typing import Optional
 
 from .terms import variant
 
@@ -43,6 +60,22 @@ GEOMETRY_MARK = "# noqa: F401  sphrun: geometry switches"
 GEOMETRY_IMPORT = "# sphrun: geometry module"
 #: the switches the geometry module reads
 GEOMETRY = ("DIM", "PERIODIC_X", "PERIODIC_Y", "PERIODIC_Z")
+
+#: the engine modules whose compiled functions a float32 variant takes from float32 copies
+#: (None: every compiled function of the module; else only these)
+REAL32_MODULES = {"kernels": None, "pairs": None, "eos": None, "grid": ("nearest_image",)}
+#: the body's functions that keep float64 arithmetic in a float32 variant: time
+#: and the time step, the predictor and the Cullen & Dehnen update (steps of dt),
+#: the observables' sums (totals over every particle), the orchestrators, and
+#: the grad-h Newton iteration (its tolerance, 1e-6 of h, is near float32's resolution)
+FLOAT64_BODY = ("_predict", "_grad_h_density", "_cullen_dehnen", "_evaluate", "_reduce_blocks", "observe",
+                "next_dt", "_fastest", "advance")
+#: the geometry module's functions a float32 variant computes in float32 (the pair separation)
+REAL32_GEOMETRY = ("_separation", "_position")
+#: Params fields that are counts, not reals: never cast
+INTEGRAL_PARAMS = ("n_fluid",)
+#: the line a float32 module gains after its imports
+REAL32_IMPORT = "from numpy import float32 as _R  # sphrun: float32 variant"
 
 _loaded: dict = {}
 _sources: dict[str, str] = {}
@@ -134,25 +167,96 @@ def _marked_line(text: str, mark: str, where: str) -> tuple[list[str], int]:
     return lines, marked[0]
 
 
-def geometry_source(spec) -> str:
+def geometry_source(spec, real32: Optional[dict] = None) -> str:
     """The generated geometry module's text for a spec: sphrun/engine/shared.py with
-    its switches (:data:`GEOMETRY`) set."""
+    its switches (:data:`GEOMETRY`) set; for a float32 variant, its pair separation
+    in float32 (:data:`REAL32_GEOMETRY`), importing the float32 copies ``real32``
+    (engine module -> generated name)."""
     text = resources.files("sphrun.engine").joinpath("shared.py").read_text()
     lines, k = _marked_line(text, GEOMETRY_MARK, "sphrun/engine/shared.py")
     consts = variant(spec).constants()
     header = ["# sphrun engine geometry " + ", ".join(f"{n}={consts[n]!r}" for n in GEOMETRY),
               "# generated file: do not edit"] + [f"{n} = {consts[n]!r}" for n in GEOMETRY]
-    return "\n".join(lines[:k] + header + lines[k + 1:])
+    source = "\n".join(lines[:k] + header + lines[k + 1:])
+    if spec.float32:
+        source = real32_source(source, only=REAL32_GEOMETRY, modules=real32)
+    return source
 
 
-def variant_source(spec, geometry: str = "sphrun.engine.shared") -> str:
+def variant_source(spec, geometry: str = "sphrun.engine.shared", real32: Optional[dict] = None) -> str:
     """The generated module's text for a spec: the body with its switches set, and
-    its geometry part (sphrun.engine.shared) taken from the module ``geometry``."""
+    its geometry part (sphrun.engine.shared) taken from the module ``geometry``;
+    for a float32 variant, rewritten by :func:`real32_source` (but for
+    :data:`FLOAT64_BODY`), importing the float32 copies ``real32`` (engine module ->
+    generated name; default: the engine modules themselves)."""
     body = resources.files("sphrun.engine").joinpath("body.py").read_text()
     lines, g = _marked_line(body, GEOMETRY_IMPORT, "sphrun/engine/body.py")
     lines[g] = lines[g].replace("from sphrun.engine.shared import", f"from {geometry} import", 1)
     _, k = _marked_line(body, MARK, "sphrun/engine/body.py")
-    return "\n".join(lines[:k]) + "\n" + variant(spec).header() + "\n".join(lines[k + 1:])
+    source = "\n".join(lines[:k]) + "\n" + variant(spec).header() + "\n".join(lines[k + 1:])
+    if spec.float32:
+        source = real32_source(source, exempt=FLOAT64_BODY, modules=real32)
+    return source
+
+
+def real32_modules() -> list[tuple[str, str, str]]:
+    """(name, path, source) of the float32 copies of :data:`REAL32_MODULES`, generated."""
+    out = []
+    for mod, only in REAL32_MODULES.items():
+        text = resources.files("sphrun.engine").joinpath(f"{mod}.py").read_text()
+        source = real32_source(text, only=only)
+        name, path = _generated(f"sphrun_real32_{mod}", source)
+        out.append((name, path, source))
+    return out
+
+
+def _is_float_literal(text: str) -> bool:
+    """Whether a NUMBER token is a float (``0.5``, ``1e-6``, ``2.``), not an integer or complex."""
+    t = text.lower()
+    return not t.startswith("0x") and not t.endswith("j") and ("." in t or "e" in t)
+
+
+def real32_source(text: str, only=None, exempt=(), modules=None) -> str:
+    """``text`` (an engine module) for a float32 variant: in each top-level function
+    decorated with ``njit`` (those named in ``only``, if given, and not in
+    ``exempt``) every float literal becomes ``_R(literal)`` and every read of a
+    Params field ``prm.<name>`` becomes ``_R(prm.<name>)`` (counts excepted,
+    :data:`INTEGRAL_PARAMS`), with ``_R`` numpy's float32, imported after the
+    module's imports.  ``modules`` maps engine modules (``sphrun.engine.pairs``) to
+    the generated float32 copies the text imports instead.  Tokens are rewritten,
+    not text, so strings, comments and names are left as they are."""
+    tree = ast.parse(text)
+    spans = []
+    for node in tree.body:
+        if not isinstance(node, ast.FunctionDef) or (only is not None and node.name not in only):
+            continue
+        if node.name in exempt:
+            continue
+        decorated = any("njit" in ast.unparse(d) for d in node.decorator_list)
+        if decorated:
+            spans.append((node.lineno, node.end_lineno))
+    inside = lambda row: any(a <= row <= b for a, b in spans)  # noqa: E731
+    edits = []  # (start, end, new text), positions as (row, col)
+    toks = list(tokenize.generate_tokens(io.StringIO(text).readline))
+    for k, tok in enumerate(toks):
+        if not inside(tok.start[0]):
+            continue
+        if tok.type == tokenize.NUMBER and _is_float_literal(tok.string):
+            edits.append((tok.start, tok.end, f"_R({tok.string})"))
+        elif (tok.type == tokenize.NAME and tok.string == "prm" and k + 2 < len(toks)
+              and toks[k + 1].string == "." and toks[k + 2].type == tokenize.NAME
+              and toks[k + 2].string not in INTEGRAL_PARAMS and (k == 0 or toks[k - 1].string != ".")):
+            edits.append((tok.start, toks[k + 2].end, f"_R(prm.{toks[k + 2].string})"))
+    lines = text.split("\n")
+    for (r0, c0), (r1, c1), new in sorted(edits, reverse=True):
+        assert r0 == r1, "a rewritten token spans lines"
+        line = lines[r0 - 1]
+        lines[r0 - 1] = line[:c0] + new + line[c1:]
+    for old, new in (modules or {}).items():
+        lines = [line.replace(f"from {old} import", f"from {new} import") if line.startswith("from ") else line
+                 for line in lines]
+    last = max(n.end_lineno for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom)))
+    return "\n".join(lines[:last] + [REAL32_IMPORT] + lines[last:])
 
 
 def _generated(prefix: str, source: str) -> tuple[str, str]:
@@ -186,18 +290,30 @@ def engine_module(spec) -> ModuleType:
     mod = _loaded.get(key)
     if mod is not None:
         return mod
-    gsource = geometry_source(key)
+    before = real32_modules() if key.float32 else []
+    for name, path, source in before:
+        _load_shared(name, path, source)
+    real32 = {f"sphrun.engine.{m}": name for m, (name, _, _) in zip(REAL32_MODULES, before)}
+    gsource = geometry_source(key, real32)
     gname, gpath = _generated("sphrun_shared", gsource)
-    geo = _geometries.get((gname, gpath))
-    if geo is None:
-        geo = _geometries[(gname, gpath)] = load_module(gname, gpath, gsource)
-    sys.modules[gname] = geo  # the one the variant imports (a test may have loaded another cache folder's)
-    source = variant_source(key, gname)
+    _load_shared(gname, gpath, gsource)
+    source = variant_source(key, gname, real32)
     name, path = _generated("sphrun_engine", source)
     mod = load_module(name, path, source)
     _loaded[key] = mod
     _sources[name] = source
-    _needs[name] = [(gname, gpath, gsource)]
+    _needs[name] = before + [(gname, gpath, gsource)]
+    return mod
+
+
+def _load_shared(name: str, path: str, source: str) -> ModuleType:
+    """A generated module that variants import (geometry, float32 copies), loaded once
+    per process and registered as the one they import (a test may have loaded
+    another cache folder's)."""
+    mod = _geometries.get((name, path))
+    if mod is None:
+        mod = _geometries[(name, path)] = load_module(name, path, source)
+    sys.modules[name] = mod
     return mod
 
 
@@ -208,7 +324,7 @@ def source_of(module: ModuleType) -> str:
 
 def needs(module: ModuleType) -> list[tuple[str, str, str]]:
     """(name, path, source) of the generated modules ``module`` imports (its
-    geometry module), to load before it; none for a module built elsewhere."""
+    float32 copies and its geometry module), in the order to load them; none for a module built elsewhere."""
     return list(_needs.get(module.__name__, ()))
 
 

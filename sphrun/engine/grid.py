@@ -13,8 +13,7 @@ row wraps).  The sort is stable, so the result does not depend on thread count.
 The grid itself (cell sizes, counts) is set up by :func:`sphrun.neighbours.make_grid`.
 """
 
-import math
-
+import numpy as np
 from numba import njit
 
 
@@ -112,7 +111,9 @@ def row_span(cx, cy, cz, ncell, cell_start, px, py, pz):
 
 @njit(cache=True, inline="always")
 def nearest_image(d, length, periodic):
-    """Separation ``d`` along an axis of period ``length`` mapped to [-L/2, L/2)."""
+    """Separation ``d`` along an axis of period ``length`` mapped to [-L/2, L/2).
+    np.floor keeps d's type (math.floor returns an integer: a round trip through
+    int64 per pair, and a float32 d would come back as float64)."""
     if periodic:
-        return d - length * math.floor(d / length + 0.5)
+        return d - length * np.floor(d / length + 0.5)
     return d

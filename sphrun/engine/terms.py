@@ -235,8 +235,8 @@ TRANSPORT = Switch("transport", "physics.transport_velocity", of=_present, doc="
 PERIODIC = Switch("periodic", "domain.periodic", (False, False, False),
                   lambda v: tuple(bool(f) for f in (list(v or []) + [False] * 3)[:3]), doc="periodic axes")
 KERNEL = Switch("kernel", "kernel.kind", CUBIC_SPLINE, lambda v: KERNELS[v], doc="smoothing kernel")
-FLOAT32 = Switch("float32", "run.precision", of=lambda v: v == "float32", runtime=True,
-                 doc="float32 particle arrays (no constant: numba specialises every function on the arrays' type)")
+FLOAT32 = Switch("float32", "run.precision", of=lambda v: v == "float32",
+                 doc="float32 particle arrays, and float32 arithmetic in the pair loops (sphrun.engine.build.real32_source)")
 
 
 def _kernel_title(s) -> str:
@@ -509,8 +509,10 @@ TERMS = (
              Param("period_y", "period along y", "@length", index=1, unit="m"),
              Param("period_z", "period along z", "@length", index=2, unit="m"),
          )),
-    Term("float32", "precision: float32 particle arrays", "-",
-         "state and scratch stored as float32; pair sums, parameters, observables in float64", switch=FLOAT32),
+    Term("float32", "precision: float32 particle arrays and pair loops", "-",
+         "state and scratch stored as float32; the pair loops and the equation of state computed in float32 "
+         "(literals and parameters cast); time, dt, the kicks and drift, the grad-h iteration and the observables' "
+         "sums in float64", switch=FLOAT32),
     Term("integrator", "integrator: leap-frog kick-drift-kick", "eqs. 21-22",
          "u += dt/2 a; x += dt u; predict u, rho, E (eq. 22); rates; u += dt/2 a", params=(
              Param("cfl", "Courant number of the convective limit", "time.cfl", lo=0.0, hi=10.0, open=True),
