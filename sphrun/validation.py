@@ -364,12 +364,25 @@ def _sedov_measure(tr: Trajectory, cfg: C.SceneConfig):
     return sol, energy, rho0, t, r, rho, exact
 
 
+#: the Sedov cases' bound on the total energy's drift (issue target for gas runs without walls)
+SEDOV_DRIFT = 1e-4
+
+
+def _energy_drift(tr: Trajectory) -> float:
+    """(E_end - E_start) / E_start of the total energy, thermal plus kinetic, over the saved frames."""
+    obs = tr.observables
+    etot = obs["thermal_energy"] + obs["kinetic_energy"]
+    return float((etot[-1] - etot[0]) / etot[0])
+
+
 def sedov_error(tr: Trajectory, cfg: C.SceneConfig, measured=None) -> tuple[float, dict]:
     """Relative error of the shock radius (where the azimuthally averaged density
     peaks, between bins by a parabola through the highest three) against
     R = xi0 (E t^2 / rho)^(1/(D+2)) (sphrun.sedov), with E the run's initial total
     energy; the peak density against (gamma + 1)/(gamma - 1) rho, at least 80 %
-    of it (else the case fails); every particle's thermal energy positive.
+    of it (else the case fails); every particle's thermal energy positive; the
+    total energy kept to 1e-4 of itself (the box is periodic, so nothing takes
+    energy by design; the gas issue's target for runs without walls).
 
     Beside them, what the same bins make of the exact solution: its density
     averaged in each bin as equal-mass particles average it (``binned_exact_peak``,
@@ -391,19 +404,23 @@ def sedov_error(tr: Trajectory, cfg: C.SceneConfig, measured=None) -> tuple[floa
     vol = r[within] ** (d - 1)
     l1 = float(np.sum(np.abs(rho[within] - exact[within]) * vol) / np.sum(vol))
     emin = float(np.min(tr.fields["internal_energy"]))
+    drift = _energy_drift(tr)
     details = {"shock_radius": float(r_peak), "shock_radius_exact": radius, "peak_density": float(rho[k]),
                "peak_density_exact": peak_exact, "peak_fraction": float(rho[k] / peak_exact),
                "binned_exact_peak": float(exact.max()),
                "shock_radius_binned_exact": _parabola_peak(r, exact, int(np.argmax(exact))),
                "binned_exact_fraction": float(exact.max() / peak_exact),
                "peak_of_binned_exact": float(rho[k] / exact.max()), "L1_profile": l1,
-               "energy": energy, "min_internal_energy": emin, "time": t}
+               "energy": energy, "energy_drift": drift, "min_internal_energy": emin, "time": t}
     fails = []
     if not rho[k] >= 0.8 * peak_exact:
         fails.append(f"peak density {rho[k] / peak_exact:.0%} of exact < 80 % (the exact solution "
                      f"averaged in the same bins: {exact.max() / peak_exact:.0%})")
     if not emin > 0:
         fails.append(f"thermal energy {emin:.3g} <= 0")
+    if not abs(drift) <= SEDOV_DRIFT:
+        fails.append(f"energy drift {drift:.2g} of the total, beyond {SEDOV_DRIFT:g} (time.cfl sets it: "
+                     "the pair terms conserve energy, the time step does not)")
     details["fails"] = fails
     return err, details
 
@@ -477,10 +494,8 @@ def gresho_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, dict]:
     sel = r < 0.5
     err = float(np.mean(np.abs(vphi - gresho_velocity(r))[sel]))
     rb, vb = _gresho_rings(r[sel], vphi[sel])
-    obs = tr.observables
-    etot = obs["thermal_energy"] + obs["kinetic_energy"]
     d = {"L1_rings": float(np.mean(np.abs(vb - gresho_velocity(rb)))), "peak_velocity": float(vb.max()),
-         "peak_radius": float(rb[int(np.argmax(vb))]), "energy_drift": float((etot[-1] - etot[0]) / etot[0]),
+         "peak_radius": float(rb[int(np.argmax(vb))]), "energy_drift": _energy_drift(tr),
          "time": float(tr.time[-1])}
     if "viscosity_alpha" in tr.fields:
         late = np.asarray(tr.time) > 0.1
@@ -581,14 +596,12 @@ def kelvin_helmholtz_error(tr: Trajectory, cfg: C.SceneConfig) -> tuple[float, d
     refs = kh_references()
     ref = refs[KH_REFERENCE]
     err = _kh_relative_error(t, amp, ref)
-    obs = tr.observables
-    etot = obs["thermal_energy"] + obs["kinetic_energy"]
     d = {"time": float(t[-1]),
          "amplitude": {f"{x:g}": {"sim": float(np.interp(x, t, amp)), "reference": float(np.interp(x, *ref))}
                        for x in (1.0, 1.5, 2.0) if x <= t[-1] + 1e-9},
          "grid_code_error": {name: _kh_relative_error(*curve, ref) for name, curve in refs.items()
                              if name != KH_REFERENCE},
-         "energy_drift": float((etot[-1] - etot[0]) / etot[0])}
+         "energy_drift": _energy_drift(tr)}
     if "internal_energy" in tr.fields:
         d["min_internal_energy"] = float(np.min(tr.fields["internal_energy"]))
     if t[-1] < KH_WINDOW[1] - 1e-9:
@@ -1081,7 +1094,8 @@ CASES: dict[str, Case] = {c.name: c for c in (
          reference="exact solution (symmetric Riemann problem)"),
     Case("sedov_2d", "relative error of the shock radius", 0.02,
          "the target at 100 x 100 particles; also the azimuthally averaged peak density at least 80 % of "
-         "(gamma+1)/(gamma-1) (PySPH 1.0b2's MPM on the same work: 62 %)", sedov_error, sedov_figure,
+         "(gamma+1)/(gamma-1) (PySPH 1.0b2's MPM on the same work: 62 %) and the total energy kept to 1e-4",
+         sedov_error, sedov_figure,
          spacings=(0.02, 0.01, 0.005), reference="Sedov-Taylor similarity solution"),
     Case("gresho", "mean |v_phi - v_exact| over r < 0.5 at t = 1", GRESHO_TOLERANCE,
          GRESHO_SOURCE, gresho_error, gresho_figure, spacings=(0.02, 0.01, 0.005),

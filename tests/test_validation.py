@@ -293,8 +293,9 @@ def test_sedov_blast_radius_and_peak_density_with_resolution(tmp_path):
     """2D Sedov-Taylor blast at 50 x 50 and 100 x 100 particles (hexagonal lattices of as
     many): the shock radius within 2 % of the similarity solution
     R = xi0 (E t^2 / rho)^(1/4) at 100 x 100 (the target), the azimuthally averaged
-    peak density rising with resolution, every particle's energy positive, and the
-    deposited energy the unit E of the set-up."""
+    peak density rising with resolution, every particle's energy positive, the
+    deposited energy the unit E of the set-up, and the total energy kept to 1e-4
+    at 100 x 100 (the gas issue's target for runs without walls)."""
     ms = [V.run_case("sedov_2d", tmp_path / f"s{k}", {"particles.spacing": dx, "output.frames": 1})
           for k, dx in enumerate((0.02, 0.01))]
     assert all(m.status == "completed" for m in ms)
@@ -302,6 +303,7 @@ def test_sedov_blast_radius_and_peak_density_with_resolution(tmp_path):
     assert ms[0].details["peak_fraction"] < ms[1].details["peak_fraction"]
     assert all(m.details["min_internal_energy"] > 0.0 for m in ms)
     assert ms[1].details["energy"] == pytest.approx(1.0, rel=1e-4)
+    assert abs(ms[1].details["energy_drift"]) <= V.SEDOV_DRIFT
 
 
 @pytest.mark.slow

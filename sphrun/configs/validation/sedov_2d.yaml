@@ -28,8 +28,13 @@
 # square lattice eq. 16's symmetric energy form drives a particle's energy
 # below 0 at 50 x 50 (on the hexagonal one it stays positive there: radius
 # -2.5 %, peak 59 %); grad-h terms give 63 %, with conductivity and the
-# viscosity switch 60 %.  The centre empties: h is held at kernel.h_max there
-# (warned of).
+# viscosity switch 60 %.  A glass start (random points relaxed to a density
+# spread of 0.5 %) gives 72 % (76 % at 0.5/1): the lattice is not what holds
+# the mean down.  The centre empties: h is held at kernel.h_max there
+# (warned of).  Courant 0.1: the pair terms conserve the total energy, the
+# time step does not, and the case asks for 1e-4 of it: drift -2.4e-4 at
+# Courant 0.25, -1.0e-4 at 0.15, -5.0e-5 at 0.1 (2,971 steps; radius and
+# peak unchanged, -1.1 % and 73 %).
 name: sedov_2d
 description: "2D Sedov-Taylor point blast, ideal gas, t = 0.1"
 dimension: 2
@@ -53,5 +58,5 @@ physics:
   energy_equation: true
   energy_form: asymmetric
   artificial_viscosity: {alpha: 1.0, beta: 2.0}
-time: {end: 0.1, cfl: 0.25}
+time: {end: 0.1, cfl: 0.1}
 output: {frames: 10}

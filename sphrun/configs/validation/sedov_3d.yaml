@@ -16,7 +16,10 @@
 # 64 % at 30^3 (61 % at 20^3, 73 % at 40^3), and the parabola through them
 # reads its radius 0.9 % short (sphrun.sedov; the case's details).  On a
 # face-centred cubic lattice (arrangement: fcc, 27,436 particles) the radius
-# is -4.3 % and the peak 49 %.
+# is -4.3 % and the peak 49 %.  The total energy drifts by -6.3e-4 in the 128
+# steps at Courant 0.25, beyond the 1e-4 the case checks (the 2D case meets
+# it at Courant 0.1, 2.5 times its steps); this case fails its radius and
+# peak at 30^3 whatever the time step, so it keeps 0.25 and reports all three.
 name: sedov_3d
 description: "3D Sedov-Taylor point blast, ideal gas gamma 5/3, t = 0.05"
 dimension: 3
