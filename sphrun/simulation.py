@@ -60,8 +60,8 @@ def engine_inputs(cfg: C.SceneConfig, particles: ParticleSet) -> tuple[EngineSpe
         np.array([f.hi for f in pushes], np.float64).reshape(-1, d),
         np.array([f.t_start for f in pushes], np.float64),
         np.array([f.t_end for f in pushes], np.float64),
-        np.array([f.acceleration for f in pushes], np.float32 if spec.float32 else np.float64).reshape(-1, d),
-    )  # (the acceleration enters the rates loop, float32 arithmetic in a float32 variant)
+        np.array([f.acceleration for f in pushes], np.float64).reshape(-1, d),
+    )
     return spec, prm, X
 
 
@@ -187,9 +187,10 @@ class Simulation:
         self.xref = np.zeros((n, d), f8)
         self.relist = False  # set where the state is replaced (restore): advance rebuilds the list first
         self.W = self.walls.as_tuple()
-        if sp.float32:  # the mirror images enter the pair loops, float32 arithmetic in a float32 variant
+        if sp.float32:  # what the pair loops read besides the particles: float32 arithmetic there
             self.W = self.W._replace(**{f: getattr(self.W, f).astype(np.float32) for f in
                                         ("mirror_point", "mirror_normal", "image_map", "image_shift")})
+            self.X = self.X._replace(acceleration=self.X.acceleration.astype(np.float32))
         self.n_fluid = particles.fluid
         self.counters = np.zeros(L.N_COUNTERS)
         self.warnings = np.zeros((L.N_STATUS, 3))  # per check: count, first time, first particle id

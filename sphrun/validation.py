@@ -347,6 +347,22 @@ def _parabola_peak(r, y, k):
     return float(r[k] + w * 0.5 * (y[k - 1] - y[k + 1]) / curv)
 
 
+#: the Sedov cases' bound on the total energy's drift (issue target for gas runs without walls)
+SEDOV_DRIFT = 1e-4
+
+
+def _total_energy(tr: Trajectory) -> np.ndarray:
+    """The total energy, thermal plus kinetic, at each saved observables row."""
+    obs = tr.observables
+    return obs["thermal_energy"] + obs["kinetic_energy"]
+
+
+def _energy_drift(tr: Trajectory) -> float:
+    """(E_end - E_start) / E_start of the total energy (:func:`_total_energy`)."""
+    etot = _total_energy(tr)
+    return float((etot[-1] - etot[0]) / etot[0])
+
+
 def _sedov_measure(tr: Trajectory, cfg: C.SceneConfig):
     """What the Sedov case and its figure both read of a run: (similarity solution,
     initial total energy, ambient density, time, bin centres, the azimuthally
@@ -355,24 +371,12 @@ def _sedov_measure(tr: Trajectory, cfg: C.SceneConfig):
 
     sol = SedovSolution(cfg.dimension, cfg.material.eos.gamma)
     rho0 = cfg.particles.blocks[0].density or cfg.material.rho0
-    obs = tr.observables
-    energy = float(obs["thermal_energy"][0] + obs["kinetic_energy"][0])
+    energy = float(_total_energy(tr)[0])
     t = float(tr.time[-1])
     r, rho = sedov_profile(tr)
     w = cfg.particles.spacing
     exact = sol.binned_density(r - 0.5 * w, r + 0.5 * w, energy, t, rho0)
     return sol, energy, rho0, t, r, rho, exact
-
-
-#: the Sedov cases' bound on the total energy's drift (issue target for gas runs without walls)
-SEDOV_DRIFT = 1e-4
-
-
-def _energy_drift(tr: Trajectory) -> float:
-    """(E_end - E_start) / E_start of the total energy, thermal plus kinetic, over the saved frames."""
-    obs = tr.observables
-    etot = obs["thermal_energy"] + obs["kinetic_energy"]
-    return float((etot[-1] - etot[0]) / etot[0])
 
 
 def sedov_error(tr: Trajectory, cfg: C.SceneConfig, measured=None) -> tuple[float, dict]:
