@@ -102,6 +102,31 @@ def test_free_fall_is_exact(dim):
     assert np.abs(e - e[0]).max() < 1e-9 * abs(e[0])
 
 
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_the_wall_distance_is_the_sum_over_the_axes_bit_for_bit(dim):
+    """collide._dot_off, written out for 2D and 3D, is the loop s = 0.0; s += (a_k - p_k) n_k
+    to the last bit (the sign of a zero too): the side of a wall a particle is on,
+    and every contact, decide exactly as with the loop.  Values of every scale,
+    zeros of both signs, and points on the plane."""
+    from sphrun.engine.collide import _dot_off
+
+    rng = np.random.default_rng(dim)
+    n = 400
+    a = rng.normal(size=(n, dim)) * 10.0 ** rng.integers(-8, 4, size=(n, dim))
+    a[::7] = 0.0
+    a[3::7] = -0.0
+    p = np.vstack([rng.normal(size=(5, dim)), a[:3], np.zeros((1, dim))])
+    nrm = rng.normal(size=(p.shape[0], dim))
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    nrm[-1] = -0.0
+    for i in range(n):
+        for w in range(p.shape[0]):
+            s = 0.0
+            for k in range(dim):
+                s += (a[i, k] - p[w, k]) * nrm[w, k]
+            assert np.float64(_dot_off(a, i, p, w, nrm, dim)).tobytes() == np.float64(s).tobytes(), (i, w)
+
+
 @pytest.mark.parametrize("e", [1.0, 0.6, 0.0])
 def test_bounce_on_a_plane_with_restitution(e):
     """Drop from h0 onto a plane: rebound speed = e * impact speed, so the

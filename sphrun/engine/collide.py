@@ -44,7 +44,17 @@ _TOL = 1e-9  # relative tolerance of the extent tests (closes seams between wall
 
 @njit(cache=True, inline="always")
 def _dot_off(a, i, p, w, n, dim):
-    """(a[i] - p[w]) . n[w]"""
+    """(a[i] - p[w]) . n[w], summed in the order of the axes.
+
+    Written out for 2D and 3D: a loop over a dimension known only at run time
+    is not unrolled, and the drift tests every particle against every wall
+    each step (four planes in 2D: 7.1 against 4.4 ns a particle, two threads).
+    The sums are the loop's, from 0.0 and term by term, so every result is as
+    before, bit for bit."""
+    if dim == 2:
+        return 0.0 + (a[i, 0] - p[w, 0]) * n[w, 0] + (a[i, 1] - p[w, 1]) * n[w, 1]
+    if dim == 3:
+        return 0.0 + (a[i, 0] - p[w, 0]) * n[w, 0] + (a[i, 1] - p[w, 1]) * n[w, 1] + (a[i, 2] - p[w, 2]) * n[w, 2]
     s = 0.0
     for k in range(dim):
         s += (a[i, k] - p[w, k]) * n[w, k]
