@@ -256,16 +256,24 @@ def _open_dask(scheduler, scheduler_file, workers, threads, runs):
     # and closes the cluster (instead of every worker printing a traceback).  They are forked
     # from multiprocessing's fork server, started here with SIGINT ignored (which its children
     # keep), so that this process itself ignores SIGINT only for the few ms that start takes,
-    # not for the whole cluster start.
+    # not for the whole cluster start.  SIGINT is also blocked for those ms: Linux keeps a
+    # blocked signal pending even where it is ignored, so a Ctrl-C then reaches this process's
+    # handler once the start is over, rather than being lost (the sweep ran on to its end).
     try:
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        except ValueError:  # not the main thread
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+            raise
+    except ValueError:
         old = None
     try:
         forkserver.ensure_running()
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
     for attempt in (1, 2):  # a worker that dies as it starts (killed, out of memory) fails the
         try:                # whole start ("Nanny failed to start"): try once more, then say so
             with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
