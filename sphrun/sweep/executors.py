@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import threading
 import time as _time
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -259,19 +260,14 @@ def _open_dask(scheduler, scheduler_file, workers, threads, runs):
     # not for the whole cluster start.  SIGINT is also blocked for those ms: Linux keeps a
     # blocked signal pending even where it is ignored, so a Ctrl-C then reaches this process's
     # handler once the start is over, rather than being lost (the sweep ran on to its end).
-    try:
+    main = threading.current_thread() is threading.main_thread()  # only it may set handlers
+    if main:
         mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        try:
-            old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-        except ValueError:  # not the main thread
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-            raise
-    except ValueError:
-        old = None
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         forkserver.ensure_running()
     finally:
-        if old is not None:
+        if main:
             signal.signal(signal.SIGINT, old)
             signal.pthread_sigmask(signal.SIG_SETMASK, mask)
     for attempt in (1, 2):  # a worker that dies as it starts (killed, out of memory) fails the
