@@ -48,10 +48,16 @@ DAMAGE = (OSError, KeyError, ValueError, IndexError, TypeError, AttributeError, 
 
 
 class DamagedTrajectory(OutputError):
-    """A trajectory file that is not whole; names the file and what is wrong."""
+    """A trajectory file that is not whole; names the file and what is wrong
+    (``why``: the error found, where there was one)."""
+
+    def __init__(self, message: str, why: str = ""):
+        super().__init__(message)
+        self.why = why
 
 
-def _why(exc: BaseException) -> str:
+def why_damaged(exc: BaseException) -> str:
+    """What a damaged file raised, in one short line (the exception's type and message)."""
     msg = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
     msg = msg.replace("Unable to synchronously open ", "").replace("Unable to synchronously ", "")
     return f"{type(exc).__name__}: {msg}"[:300]
@@ -65,8 +71,9 @@ def reading(path: str | Path, doing: str = "read") -> Iterator[None]:
     except DamagedTrajectory:
         raise
     except DAMAGE as exc:
-        raise DamagedTrajectory(f"{path}: cannot {doing}: the file is damaged or not a sphrun trajectory "
-                                f"({_why(exc)})") from None
+        why = why_damaged(exc)
+        raise DamagedTrajectory(f"{path}: cannot {doing}: the file is damaged or not a sphrun trajectory ({why})",
+                                why) from None
 
 
 def open_for_reading(path: str | Path, tries: int = 40, wait: float = 0.05) -> h5py.File:

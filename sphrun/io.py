@@ -9,7 +9,9 @@ and the XDMF sidecar (``trajectory.xdmf``) is :mod:`sphrun.xdmf`.
 Particles are written in their original id order.  Frames and observables are
 appended and flushed as the run goes, so a crash or a kill keeps everything
 written up to the last flush, and ``status`` says how the run ended
-(``running``, ``completed``, ``unstable``, ``interrupted``, ``failed``).
+(``running``, ``completed``, ``unstable``, ``interrupted``, ``failed``).  A kill
+in the middle of a flush can leave the XDMF links' metadata half written; a
+resume rebuilds such a file from its data (:mod:`sphrun.repair`).
 The XDMF sidecar is rewritten (atomically) after every frame, so ParaView and
 VisIt open the run directly, also while it runs.  Observables and probe samples
 (:mod:`sphrun.probes`, ``/probes/<name>``) are kept in memory as they come and

@@ -41,8 +41,9 @@ from .boundaries import Walls, build_walls
 from .engine import EngineSpec, bytes_per_particle
 from .simulation import Simulation, engine_spec, neighbour_list_entries
 from .errors import OutputError, SphrunError
-from .integrity import reading, text
+from .integrity import DAMAGE, DamagedTrajectory, reading, text, why_damaged
 from .io import TrajectoryWriter, resumable, write_status
+from .repair import rebuild
 from .safe_yaml import parse as parse_yaml
 from .probes import ProbeSampler, Schedule, check_probes
 from .scenes import build_particles, check_memory, count_particles
@@ -669,17 +670,28 @@ def _check_same_config(run_dir: Path, cfg_text: str, expect_config: Optional[str
 def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seconds, t_wall0,
                    expect_config: Optional[str] = None, ignore_config: bool = False) -> RunResult:
     # everything is checked read-only first: a refused resume leaves the file as it was
-    with reading(path, "resume"), h5py.File(path, "r") as f:
-        arrays, attrs = resumable(f, path)
-        cfg_text = text(f[H.CONFIG][()], H.CONFIG)
-        scene = parse_yaml(cfg_text)
-        completed = text(f[H.PARAMETERS].attrs.get(H.STATUS, ""), "the status") == "completed"
-    source = str(run_dir / "config.yaml")
-    if not ignore_config:
-        _check_same_config(run_dir, cfg_text, expect_config)
-    cfg = C.parse_config(scene, source)
-    if attrs["time"] >= cfg.time.end * (1 - 1e-12) and completed:
-        raise OutputError(f"{run_dir}: the run has reached its end time; nothing to resume")
+    for stale in stale_temporaries(run_dir, ("trajectory.h5",)):  # a rebuild a kill cut short
+        stale.unlink()
+    rebuilt, notes = None, []
+    try:
+        arrays, attrs, cfg_text, scene, completed = _resumable_state(path, path)
+    except DamagedTrajectory as damage:
+        rebuilt, (arrays, attrs, cfg_text, scene, completed) = _rebuilt(path, damage)
+        notes.append(f"{path.name} was damaged ({damage.why}), most likely by a kill while its metadata was "
+                     "being written; rebuilt from its data, which was whole, with its XDMF links made again")
+    try:
+        source = str(run_dir / "config.yaml")
+        if not ignore_config:
+            _check_same_config(run_dir, cfg_text, expect_config)
+        cfg = C.parse_config(scene, source)
+        if attrs["time"] >= cfg.time.end * (1 - 1e-12) and completed:
+            raise OutputError(f"{run_dir}: the run has reached its end time; nothing to resume")
+        if rebuilt is not None:  # the resume goes ahead: the rebuilt file takes the damaged one's place
+            os.replace(rebuilt, path)
+            rebuilt = None
+    finally:
+        if rebuilt is not None:
+            rebuilt.unlink(missing_ok=True)
     # at its end but not marked completed (killed between the last checkpoint and the final
     # status): the run loop below ends at once and writes the status and summary
     governor = ThreadGovernor(cfg.run.threads)
@@ -710,7 +722,43 @@ def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seco
         writer.close()
         raise
     return _drive(cfg, sim, writer, run_dir, obs_before, t_wall0, compile_time, max_steps, on_progress,
-                  chunk_seconds, None, [], sampler, governor)
+                  chunk_seconds, None, notes, sampler, governor)
+
+
+def _resumable_state(path: Path, shown: Path) -> tuple[dict, dict, str, dict, bool]:
+    """(checkpoint arrays, their attributes, the run's config text and its parsed
+    scene, whether it is marked completed) of the trajectory at ``path``, read-only, once it is found
+    whole enough to continue (:func:`sphrun.io.resumable`); DamagedTrajectory
+    naming ``shown`` otherwise."""
+    with reading(shown, "resume"), h5py.File(path, "r") as f:
+        arrays, attrs = resumable(f, shown)
+        cfg_text = text(f[H.CONFIG][()], H.CONFIG)
+        scene = parse_yaml(cfg_text)
+        completed = text(f[H.PARAMETERS].attrs.get(H.STATUS, ""), "the status") == "completed"
+    return arrays, attrs, cfg_text, scene, completed
+
+
+def _rebuilt(path: Path, damage: DamagedTrajectory) -> tuple[Path, tuple[dict, dict, str, dict, bool]]:
+    """The damaged trajectory at ``path`` rebuilt into a temporary file beside it
+    (:func:`sphrun.repair.rebuild`: every object but the XDMF links copied) and
+    found whole (:func:`_resumable_state`): its path and state.  Where the copy
+    cannot be made or is not whole, the damage is in the data: one
+    DamagedTrajectory line saying so, and no temporary file left."""
+    try:
+        tmp = rebuild(path)
+    except DAMAGE as exc:
+        why = why_damaged(exc)
+    else:
+        try:
+            return tmp, _resumable_state(tmp, path)
+        except BaseException as exc:
+            tmp.unlink(missing_ok=True)
+            if not isinstance(exc, DamagedTrajectory):
+                raise
+            why = exc.why
+    what = "that is not mended" if why == damage.why else f"it is not whole either ({why})"
+    raise DamagedTrajectory(f"{damage}; rebuilt from its data, {what}: the run cannot be continued, run it "
+                            "again with --overwrite", damage.why) from None
 
 
 def _drive(cfg, sim: Simulation, writer: TrajectoryWriter, outdir: Path, obs_before: np.ndarray,

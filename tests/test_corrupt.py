@@ -193,6 +193,7 @@ def test_a_damaged_file_is_one_line_never_a_traceback(tmp_path, runs, name):
             assert len(_lines(r)) == 1 and _lines(r)[0].startswith(f"error: {run}"), (cmd, r.output)
             if cmd == "resume":
                 assert _sha(h5) == before, "a refused resume changed the file"
+                assert not list(run.glob(".*.tmp")), "a refused resume left its rebuilt copy"
         else:
             assert r.exit_code in (0, 2), (cmd, r.output)
             if r.exit_code == 2:
@@ -212,6 +213,8 @@ def test_a_changed_checkpoint_is_refused_by_its_checksum(tmp_path, runs):
     run = _damaged(stopped, tmp_path, "checkpoint x moved 1 mm")
     r = runner.invoke(app, ["resume", str(run), "-q"])
     assert r.exit_code == 2 and "does not match the checksum written with it" in r.output, r.output
+    assert "rebuilt from its data, that is not mended: the run cannot be continued, run it again with " \
+           "--overwrite" in r.output.replace("\n", " "), r.output
 
 
 def _frames(h5):

@@ -1,7 +1,9 @@
 """Nothing lost: a run killed at a random point and resumed gives the same
 trajectory, bit for bit, as a run that was never stopped."""
 
+import json
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -250,6 +252,45 @@ def test_signals_at_random_moments_resume_bit_for_bit_or_refuse_in_one_line(tmp_
         _same_as_reference(_frames(out / "trajectory.h5"), reference)
         outcomes[kind] = outcomes.get(kind, 0) + 1
     print(f"\n{TRIALS} trials, all passed: " + ", ".join(f"{v} {k}" for k, v in sorted(outcomes.items())))
+
+
+STRACE = shutil.which("strace")
+
+
+@pytest.mark.skipif(STRACE is None, reason="needs strace, whose fault injection kills the run at one HDF5 write")
+def test_a_kill_at_any_of_the_last_writes_of_a_frames_flush_resumes_bit_for_bit(tmp_path, reference):
+    """SIGKILL as the run enters each of the last HDF5 writes (pwrite64) before the
+    superblock in a frame's flush, by strace's fault injection: the write never
+    reaches the file, as when a kill lands there.  Those writes are the /xdmf
+    group's new metadata, and such a kill leaves it pointing at blocks never
+    written (sphrun.repair): at random writes of this run, 8 kills in 80 did, and
+    `sphrun resume` refused each file.  Now every such folder resumes to the
+    reference bit for bit, the summary naming the rebuild; at least one kill here
+    must need it, or the test no longer reaches the fault it is about."""
+    cfg_path = write_yaml(tmp_path / "s.yaml", _scene())
+    trace = tmp_path / "writes.txt"
+    inject = [STRACE, "-f", "-qq", "-e", "trace=pwrite64"]
+    traced = subprocess.run([*inject, "-o", str(trace), *SPHRUN, "run", str(cfg_path), "-o", str(tmp_path / "traced"),
+                             "-q"], capture_output=True, timeout=600)
+    assert traced.returncode == 0, traced.stderr
+    writes = [line for line in trace.read_text().splitlines() if "pwrite64(" in line]
+    # HDF5 writes the superblock (96 bytes at offset 0: the end of the file's allocated space)
+    # at the end of a flush that allocated; one in the middle of the run, frames and xdmf links there
+    superblock = [k + 1 for k, line in enumerate(writes) if line.endswith(", 96, 0) = 96")]
+    last = superblock[len(superblock) // 2]
+    rebuilt = 0
+    for k in range(last - 6, last):
+        out = tmp_path / f"k{k}"
+        cut = subprocess.run([*inject, "-o", "/dev/null", "-e", f"inject=pwrite64:signal=SIGKILL:when={k}", *SPHRUN,
+                              "run", str(cfg_path), "-o", str(out), "-q"], capture_output=True, text=True, timeout=600)
+        assert cut.returncode == -9, (k, cut.stderr)
+        p = subprocess.run([*SPHRUN, "resume", str(out), "-q"], capture_output=True, text=True, timeout=600)
+        assert p.returncode == 0 and "Traceback" not in p.stderr, (k, p.stderr)
+        _same_as_reference(_frames(out / "trajectory.h5"), reference)
+        notes = json.loads((out / "summary.json").read_text())["warnings"]
+        rebuilt += any("rebuilt from its data" in w for w in notes)
+        assert [p.name for p in out.iterdir() if p.name.endswith(".tmp")] == []
+    assert rebuilt >= 1, f"none of the kills at writes {last - 6}..{last - 1} of {len(writes)} damaged the file"
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGKILL, -9), (signal.SIGINT, 130), (signal.SIGTERM, 143)])
