@@ -64,11 +64,12 @@ def variant_lock(module: ModuleType):
         os.close(fd)   # closing the descriptor releases the lock
 
 
-def compile_in_child(module: ModuleType, source: str, entries: dict[str, tuple]) -> bool:
-    """Compile ``module``'s dispatchers ``entries`` (name -> argument values) in a
-    child process for those arguments' numba types; True where the cache now holds
-    them (compiled by the child, or by another process while this one waited for
-    :func:`variant_lock`), False otherwise."""
+def compile_in_child(module: ModuleType, source: str, entries: dict) -> bool:
+    """Compile ``module``'s dispatchers ``entries`` (name -> argument values, or a
+    numba signature) in a child process, for those arguments' numba types or that
+    signature; True where the cache now holds them (compiled by the child, or by
+    another process while this one waited for :func:`variant_lock`), False
+    otherwise."""
     from sphrun.engine.build import compiled_before
 
     with variant_lock(module):
@@ -77,14 +78,16 @@ def compile_in_child(module: ModuleType, source: str, entries: dict[str, tuple])
         return _compile_in_child(module, source, entries)
 
 
-def _compile_in_child(module: ModuleType, source: str, entries: dict[str, tuple]) -> bool:
+def _compile_in_child(module: ModuleType, source: str, entries: dict) -> bool:
     """The child's compile, unlocked (:func:`compile_in_child`)."""
     from numba import typeof
+    from numba.core.typing import Signature
 
     from sphrun.engine.build import needs
 
     try:
-        sigs = {name: tuple(typeof(a) for a in args) for name, args in entries.items()}
+        sigs = {name: args if isinstance(args, Signature) else tuple(typeof(a) for a in args)
+                for name, args in entries.items()}
         modules = needs(module) + [(module.__name__, module.__file__, source)]
         payload = pickle.dumps((modules, sigs))
     except Exception:   # an argument numba cannot type, or a type that does not pickle

@@ -21,6 +21,7 @@ from . import config as C
 from .boundaries import Walls, build_walls
 from .engine import codes as L
 from .engine.build import CacheRefused, compiled_before, engine_module, source_of
+from .engine.driver import signatures, stepper
 from .engine.kernels import SUPPORT
 from .engine.state import GridArrays, Pushes, Scratch, State
 from .engine.terms import ARRAY, AV_SWITCH_CD, EngineSpec, Params, _lookup, pack_params, switches_of
@@ -219,10 +220,12 @@ class Simulation:
         resume loads, bit for bit."""
         cnt = self.counters
         args = (self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref, False, self.params,
-                cnt, float(cnt[L.C_TIME]), 0, self.obs, self.warnings)
+                cnt, float(cnt[L.C_TIME]), 0, self.obs, self.warnings, True)
+        sigs = signatures(self.engine, args)
         if not compiled_before(self.engine):
-            compile_in_child(self.engine, source_of(self.engine), {"advance": args + (True,)})
-        _, status, bad, self.nb = self.engine.advance(*args, True)
+            compile_in_child(self.engine, source_of(self.engine), sigs)
+        self._advance, self._parts = stepper(self.engine, sigs)
+        _, status, bad, self.nb = self._advance(*args, *self._parts)
         o = self.obs[0]
         cnt[L.C_E0] = o[L.O_EKIN] + o[L.O_ETHERM] + o[L.O_EPOT]
         cnt[L.C_E_SCALE] = max(abs(cnt[L.C_E0]), o[L.O_EKIN], 1e-300)
@@ -234,9 +237,9 @@ class Simulation:
         if not self.initialized:
             self.initialize()
         max_steps = int(min(max_steps, self.obs.shape[0]))
-        steps, status, bad, self.nb = self.engine.advance(
+        steps, status, bad, self.nb = self._advance(
             self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref, self.relist,
-            self.params, self.counters, float(t_stop), max_steps, self.obs, self.warnings, False)
+            self.params, self.counters, float(t_stop), max_steps, self.obs, self.warnings, False, *self._parts)
         self.relist = False
         self.step += int(steps)
         return StepReport(int(steps), int(status), int(bad), self.obs[:steps].copy())

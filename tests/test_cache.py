@@ -192,3 +192,30 @@ def test_a_process_that_waited_for_the_variant_lock_loads_what_the_holder_compil
     assert result == {"ok": True} and len(children) == 1   # the waiter started no child
     assert (tmp_path / "sphrun_test_tiny_lock.lock").exists()
     assert np.array_equal(mod.axpy(2.0, x, x), 3.0 * x) and mod.axpy.stats.cache_hits
+
+
+def test_every_variant_of_a_geometry_steps_with_one_compiled_loop():
+    """The stepping loop (advance) lives in the geometry module and calls the
+    variant's parts through function pointers (sphrun.engine.driver): two variants
+    of one geometry (here with and without density diffusion) run the same
+    compiled advance, loaded from the cache, with parts of their own; the
+    variant's advance is gone from its module."""
+    from conftest import cfg_of
+
+    from sphrun.scenes import build_particles
+    from sphrun.simulation import Simulation
+
+    sims = []
+    for physics in ({}, {"density_diffusion": {"kind": "molteni", "delta": 0.1}}):
+        cfg = cfg_of(scene(2, physics=physics))
+        sim = Simulation(cfg, build_particles(cfg))
+        sim.initialize()
+        assert sim.advance(1e18, 5).steps == 5
+        sims.append(sim)
+    a, b = sims
+    assert a.engine is not b.engine
+    assert a._advance is b._advance and len(a._advance.overloads) == 1
+    assert a._advance.py_func is a.engine.advance.py_func is b.engine.advance.py_func
+    assert a._advance.py_func.__module__.startswith("sphrun_shared_")   # the geometry module's, not the variant's
+    assert all(pa is not pb for pa, pb in zip(a._parts, b._parts))
+    assert not a._advance.stats.cache_misses   # loaded from the cache the child filled, not compiled here

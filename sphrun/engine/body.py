@@ -5,9 +5,11 @@ replacing the marked switch import below with the variant's constants (DIM,
 SUMMATION, ENERGY, ...; see sphrun.engine.terms), so numba folds every
 disabled term out of the compiled code.  Imported as it is, the body is the
 general build of sphrun.engine.switches (every term on, in 3D).  The
-neighbour list, the sort by cell, and the kicks and drift with the walls
-come from sphrun.engine.shared, generated once per geometry (dimension and
-periodic axes) and shared by its variants.
+neighbour list, the sort by cell, the kicks and drift with the walls, and
+the stepping loop itself (advance) come from sphrun.engine.shared, generated
+once per geometry (dimension and periodic axes) and shared by its variants:
+advance calls this module's parts of a step (evaluate, observed, normals,
+limits, at the end) through function pointers (sphrun.engine.driver).
 
 Glossary (the names every pair loop uses, as in sphrun.engine.pairs):
   i, j        the particle and its neighbour (sorted indices); k runs over i's list
@@ -18,9 +20,9 @@ Glossary (the names every pair loop uses, as in sphrun.engine.pairs):
   pij         p_i/rho_i^2 + p_j/rho_j^2 (+ Pi_ij with artificial viscosity)
   hij, eta2   the pair's smoothing length and (eta h_ij)^2
 
-Serial orchestrators (advance, the one entry point, and the functions it
-calls that are marked inline="always": _evaluate, build_list, observe, ...)
-take named containers
+Serial orchestrators (the parts advance calls, and the functions they call
+that are marked inline="always": _evaluate, observe, next_dt, ...) take named
+containers
 (sphrun.engine.state): S and B (State: the particle state sorted by cell, and
 a second buffer the reorder gathers into), K (Scratch), G (GridArrays), W
 (WallArrays), X (Pushes); prm is the immutable Params tuple
@@ -32,24 +34,22 @@ particles with ids >= prm.n_fluid.  Parallel kernels take plain arrays: numba
 0.68 loses prange writes into arrays unpacked from a tuple argument.  Arrays of
 a term that is off have length 0.
 
-The orchestrators are inlined and there is one entry point because numba links
-a copy of each compiled function's callees into it and emits their machine
-code again there: each parallel kernel was emitted into every caller on the
-way up to each of two entry points.  Inlined, the funnel's variant compiles
-in about a fifth less time (benchmarks/compile_time.py), and computes the
-same results bit for bit.
+The orchestrators are inlined into one part each because numba links a copy
+of each compiled function's callees into it and emits their machine code
+again there: each parallel kernel was emitted into every caller on the way
+up to each of two entry points.  Inlined, the funnel's variant compiles in
+about a fifth less time (benchmarks/compile_time.py), and computes the same
+results bit for bit.  A function pointer links nothing: advance does not
+carry the variant's kernels, so it is compiled once for the geometry.
 """
 import math
 
 import numpy as np
 from numba import njit, prange
 
-from sphrun.engine.codes import (C_DT_NEXT, C_E0, C_E_SCALE, C_HCAPPED, C_HMIN, C_LIMIT_NEXT, C_TIME, LIMIT_CONVECTIVE,
-                                 LIMIT_END, LIMIT_FIXED, LIMIT_FORCE, LIMIT_MAX, LIMIT_VISCOUS, O_CFL,
-                                 O_CMAX, O_COURANT, O_DT, O_EKIN, O_EPOT, O_ETHERM, O_LIMIT, O_MOM,
-                                 O_NEIGHBOURS, O_REBUILT, O_RHO_DEV, O_TIME, O_UMAX, S_CFL, S_DENSITY,
-                                 S_DOMAIN, S_DT, S_ENERGY, S_NONFINITE, S_OK, S_POSITIVITY,
-                                 S_WALL, DT_FLOOR)
+from sphrun.engine.codes import (C_HCAPPED, C_HMIN, LIMIT_CONVECTIVE, LIMIT_FIXED, LIMIT_FORCE, LIMIT_MAX,
+                                 LIMIT_VISCOUS, O_CMAX, O_EKIN, O_EPOT, O_ETHERM, O_MOM, O_NEIGHBOURS, O_RHO_DEV,
+                                 O_UMAX, S_DENSITY, S_DOMAIN, S_NONFINITE, S_OK, S_POSITIVITY, S_WALL)
 from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_density_of_pressure,
                                tait_energy, tait_pressure_and_sound_speed)
 from sphrun.engine.grid import nearest_image
@@ -59,9 +59,9 @@ from sphrun.engine.pairs import (alpha_rate, antuono_correction, conduction, con
                                  density_diffusion,
                                  hydrostatic_difference, monaghan_pi, morris_viscosity, shifting_weight,
                                  transport_push, transport_stress)
-from sphrun.engine.shared import (  # sphrun: geometry module
-    BLOCK, _hand_back, _kick_only, _list_end, _moved_apart, _position, _relist, _separation, _sort, _step,
-    build_list)
+# advance and the list's and steps' kernels are also read from a variant module (sphrun.engine.driver, profile_step)
+from sphrun.engine.shared import (  # noqa: F401  # sphrun: geometry module
+    BLOCK, _kick_only, _list_end, _moved_apart, _position, _separation, _sort, _step, advance, build_list)
 from sphrun.engine.switches import *  # noqa: F401,F403  sphrun: variant switches
 from sphrun.engine.terms import (AV_SWITCH_CD, AV_SWITCH_NONE, CONDUCTIVITY_NONE, CONDUCTIVITY_PRESSURE,
                                  DIFFUSION_ANTUONO, DIFFUSION_FOURTAKAS, DIFFUSION_NONE)
@@ -1329,124 +1329,33 @@ def next_dt(prm, counters, umax, cmax, amax):
 
 
 # ------------------------------------------------------------ time stepping
-@njit(cache=True, inline="always")
-def _fastest(v, umax):
-    """Index of the first particle moving at the maximum speed."""
-    for i in range(v.shape[0]):
-        u2 = 0.0
-        for d in range(DIM):
-            u2 += v[i, d] * v[i, d]
-        if math.sqrt(u2) >= umax:
-            return i
-    return 0
+# ------------------------------------------------- the variant's parts of a step
+# advance (the geometry module's, sphrun.engine.shared) is compiled once for a
+# geometry and calls these through function pointers (sphrun.engine.driver): a
+# new variant compiles its own parts and kernels, not the stepping loop again.
+@njit(cache=True)
+def evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
+    """Step 4 of advance: predict, density, EOS and rates at time t (_evaluate)."""
+    _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt)
 
 
 @njit(cache=True)
-def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_steps, obs, wrn, first):
-    """Kick-drift-kick leap-frog steps until time t_stop or max_steps; with
-    ``first``, instead, the state at t = counters[C_TIME] and the first dt,
-    and no step: the loop's body once with dt = 0 and no kicks, drift or
-    checks, the list built from nothing (obs[0] describes the state, with the
-    first dt's limit).  One call site per function keeps numba's work small:
-    each inlined orchestrator is typed and lowered once for each place it is
-    called from.
+def observed(S, K, G, prm, obs, row):
+    """Step 6 of advance: obs[row] and the checks (observe); (status, particle, |a|max)."""
+    return observe(S, K, G, prm, obs, row)
 
-    Per step (paper eqs. 21-22):
-      1. kick:    u, rho, E += dt/2 * rates(t)
-      2. drift:   x += dt * u(t + dt/2); boundary collisions
-      3. if two particles that can meet may have moved a skin apart since
-         the neighbour list was built (_moved_apart):
-         sort particles by cell (counting sort, into the second buffer) and
-         build the list again (after a restore, relist first rebuilds the
-         list the checkpointed run had, see _relist)
-      4. predict u, rho, E at t + dt (eq. 22); density, EOS, rates at t + dt
-      5. kick:    u, rho, E += dt/2 * rates(t + dt)
-      6. observables and stability checks; next dt from the limits (a dt below
-         DT_FLOOR of the end time stops the run: it would not get there)
-    The counters (time, next dt and its limit, energy scale) are updated in
-    place; the state is handed back in S.  A check set to warn (bit ``code`` of
-    prm.warn) does not stop the run: wrn[code] counts its violations and keeps
-    the first time and particle (its id).  Returns (steps taken, status code, sorted
-    index at fault or -1);
-    obs[k] holds step k's observables.  The neighbour list array nb is returned
-    as a fourth value: it is replaced where the list outgrows it.
-    """
-    steps = 0
-    status = S_OK
-    bad = -1
-    t_end = prm.t_end
-    gap = 1e-6 * prm.h  # wall clearance after a contact
-    cur = S
-    buf = B
-    flipped = False
-    if relist:  # the state was restored (or changed) since the list was built
-        nb = _relist(cur, G, ns, nb, xref, prm)
-        if BOUNDARY_PARTICLES:
-            _boundary_normals(cur.x, cur.m, cur.ids, K.bn, ns, nb, prm)
-    warn = int(prm.warn)
-    while first or (steps < max_steps and counters[C_TIME] < t_stop * (1.0 - 1e-12) and status == S_OK):
-        t = counters[C_TIME]
-        dt = 0.0
-        lim = LIMIT_END
-        if not first:
-            dt = counters[C_DT_NEXT]
-            lim = counters[C_LIMIT_NEXT]
-            if t + dt >= t_end * (1.0 - 1e-12):
-                dt = t_end - t
-                lim = LIMIT_END
-            _step(cur, K, G, W, prm, dt, gap)           # 1, 2
-        rebuilt = first or _moved_apart(cur.x, xref, prm) >= prm.skin
-        if rebuilt:
-            _sort(cur, buf, G)                      # 3
-            cur, buf = buf, cur
-            flipped = not flipped
-            nb = build_list(cur.x, cur.cell, G, ns, nb, xref, prm, not first)
-            if BOUNDARY_PARTICLES:
-                _boundary_normals(cur.x, cur.m, cur.ids, K.bn, ns, nb, prm)
-        _evaluate(cur, K, G, W, X, ns, nb, prm, counters, t + dt, dt)  # 4
-        if not first:
-            _kick_only(cur, prm, dt)                # 5
-            t = t + dt if lim != LIMIT_END else t_end
-            counters[C_TIME] = t
-        status, bad, amax = observe(cur, K, G, prm, obs, steps)  # 6
-        umax = obs[steps, O_UMAX]
-        cfl = umax * dt / prm.dx
-        h_now = counters[C_HMIN] if ADAPTIVE_H else prm.h
-        obs[steps, O_TIME] = t
-        obs[steps, O_DT] = dt
-        obs[steps, O_CFL] = 0.0 if first else cfl
-        obs[steps, O_COURANT] = 0.0 if first else (obs[steps, O_CMAX] + umax) * dt / h_now
-        if not first:
-            obs[steps, O_REBUILT] = 1.0 if rebuilt else 0.0
-            if status == S_OK and not cfl <= prm.cfl_max:
-                status = S_CFL
-                bad = _fastest(cur.v, umax)
-            if status == S_OK and prm.e_growth > 0.0:
-                ek = obs[steps, O_EKIN]
-                if ek > counters[C_E_SCALE]:
-                    counters[C_E_SCALE] = ek
-                growth = (ek + obs[steps, O_ETHERM] + obs[steps, O_EPOT] - counters[C_E0]) / counters[C_E_SCALE]
-                if not growth <= prm.e_growth:
-                    status = S_ENERGY
-                    bad = -1
-            if status != S_OK and status != S_NONFINITE and (warn >> status) & 1:
-                if wrn[status, 0] == 0:
-                    wrn[status, 1] = counters[C_TIME]
-                    wrn[status, 2] = cur.ids[bad] if bad >= 0 else -1  # its id: the order changes
-                wrn[status, 0] += 1
-                status = S_OK
-                bad = -1
-        dtn, limn = next_dt(prm, counters, umax, obs[steps, O_CMAX], amax)
-        counters[C_DT_NEXT] = dtn
-        counters[C_LIMIT_NEXT] = limn
-        if first:  # obs[0] describes the state at t and the first dt's limit
-            obs[0, O_LIMIT] = limn
-            break
-        obs[steps, O_LIMIT] = lim
-        if status == S_OK and t < t_end and not dtn > DT_FLOOR * t_end:  # time would not advance: stop
-            status = S_DT
-            bad = -1
-        steps += 1
-    if flipped:
-        _hand_back(cur, buf)
-    return steps, status, bad, nb
+
+@njit(cache=True)
+def normals(x, m, ids, bn, ns, nb, prm):
+    """The boundary particles' normals after a list build (_boundary_normals); nothing
+    in a variant without boundary particles."""
+    if BOUNDARY_PARTICLES:
+        _boundary_normals(x, m, ids, bn, ns, nb, prm)
+
+
+@njit(cache=True)
+def limits(prm, counters, umax, cmax, amax):
+    """(next dt, its limit, the h of the Courant number): next_dt and the smallest
+    h where it varies (counters[C_HMIN], set by _evaluate), else prm.h."""
+    dt, lim = next_dt(prm, counters, umax, cmax, amax)
+    return dt, lim, counters[C_HMIN] if ADAPTIVE_H else prm.h

@@ -69,7 +69,7 @@ REAL32_MODULES = {"kernels": None, "pairs": None, "eos": None, "grid": ("nearest
 #: the observables' sums (totals over every particle), the orchestrators, and
 #: the grad-h Newton iteration (its tolerance, 1e-6 of h, is near float32's resolution)
 FLOAT64_BODY = ("_predict", "_grad_h_density", "_cullen_dehnen", "_evaluate", "_reduce_blocks", "observe",
-                "next_dt", "_fastest", "advance")
+                "next_dt", "evaluate", "observed", "normals", "limits")
 #: the geometry module's functions a float32 variant computes in float32 (the pair separation)
 REAL32_GEOMETRY = ("_separation", "_position")
 #: Params fields that are counts, not reals: never cast

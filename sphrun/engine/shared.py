@@ -1,6 +1,8 @@
 """The part of the engine that depends on the dimension and the periodic axes
-alone: the neighbour list and its test, the reordering by cell, and the
-leap-frog's kicks and drift with the walls.
+alone: the neighbour list and its test, the reordering by cell, the
+leap-frog's kicks and drift with the walls, and the stepping loop (advance),
+which takes a variant's parts of a step as function pointers
+(sphrun.engine.driver).
 
 sphrun.engine.build generates one module per geometry from this file (its
 marked switch import replaced by DIM and PERIODIC_X/Y/Z) and the variants
@@ -19,6 +21,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from sphrun.engine.codes import (C_DT_NEXT, C_E0, C_E_SCALE, C_LIMIT_NEXT, C_TIME, DT_FLOOR, LIMIT_END, O_CFL,
+                                 O_CMAX, O_COURANT, O_DT, O_EKIN, O_EPOT, O_ETHERM, O_LIMIT, O_REBUILT, O_TIME,
+                                 O_UMAX, S_CFL, S_ENERGY, S_NONFINITE, S_OK, S_DT)
 from sphrun.engine.collide import collide_particle, touches_no_wall
 from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
 from sphrun.engine.switches import DIM, PERIODIC_X, PERIODIC_Y, PERIODIC_Z  # noqa: F401  sphrun: geometry switches
@@ -498,3 +503,133 @@ def _step(S, K, G, W, prm, dt, gap):
 def _kick_only(S, prm, dt):
     """Step 5 of advance: the second half kick."""
     _kick(S.v, S.rho, S.E, S.a, S.drho, S.dE, S.ids, prm.n_fluid, dt)
+
+
+# ------------------------------------------------------------ stepping
+@njit(cache=True, inline="always")
+def _fastest(v, umax):
+    """Index of the first particle moving at the maximum speed."""
+    for i in range(v.shape[0]):
+        u2 = 0.0
+        for d in range(DIM):
+            u2 += v[i, d] * v[i, d]
+        if math.sqrt(u2) >= umax:
+            return i
+    return 0
+
+
+@njit(cache=True)
+def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_steps, obs, wrn, first,
+            evaluate, observe, normals, limits):
+    """Kick-drift-kick leap-frog steps until time t_stop or max_steps; with
+    ``first``, instead, the state at t = counters[C_TIME] and the first dt,
+    and no step: the loop's body once with dt = 0 and no kicks, drift or
+    checks, the list built from nothing (obs[0] describes the state, with the
+    first dt's limit).  One call site per function keeps numba's work small:
+    each inlined orchestrator is typed and lowered once for each place it is
+    called from.
+
+    Per step (paper eqs. 21-22):
+      1. kick:    u, rho, E += dt/2 * rates(t)
+      2. drift:   x += dt * u(t + dt/2); boundary collisions
+      3. if two particles that can meet may have moved a skin apart since
+         the neighbour list was built (_moved_apart):
+         sort particles by cell (counting sort, into the second buffer) and
+         build the list again (after a restore, relist first rebuilds the
+         list the checkpointed run had, see _relist)
+      4. predict u, rho, E at t + dt (eq. 22); density, EOS, rates at t + dt
+      5. kick:    u, rho, E += dt/2 * rates(t + dt)
+      6. observables and stability checks; next dt from the limits (a dt below
+         DT_FLOOR of the end time stops the run: it would not get there)
+    The counters (time, next dt and its limit, energy scale) are updated in
+    place; the state is handed back in S.  A check set to warn (bit ``code`` of
+    prm.warn) does not stop the run: wrn[code] counts its violations and keeps
+    the first time and particle (its id).  Returns (steps taken, status code, sorted
+    index at fault or -1);
+    obs[k] holds step k's observables.  The neighbour list array nb is returned
+    as a fourth value: it is replaced where the list outgrows it.
+
+    What depends on the variant's terms comes as compiled functions, called
+    through pointers (numba FunctionType arguments, sphrun.engine.driver): the
+    variant module's ``evaluate`` (step 4), ``observe`` (step 6, its ``observed``),
+    ``normals`` (the boundary particles' normals after a list build) and
+    ``limits`` (the next dt, its limit and the Courant number's h).  So this
+    loop is compiled once for a geometry and its state's types, and every
+    variant of that geometry calls it.
+    """
+    steps = 0
+    status = S_OK
+    bad = -1
+    t_end = prm.t_end
+    gap = 1e-6 * prm.h  # wall clearance after a contact
+    cur = S
+    buf = B
+    flipped = False
+    if relist:  # the state was restored (or changed) since the list was built
+        nb = _relist(cur, G, ns, nb, xref, prm)
+        normals(cur.x, cur.m, cur.ids, K.bn, ns, nb, prm)
+    warn = int(prm.warn)
+    while first or (steps < max_steps and counters[C_TIME] < t_stop * (1.0 - 1e-12) and status == S_OK):
+        t = counters[C_TIME]
+        dt = 0.0
+        lim = LIMIT_END
+        if not first:
+            dt = counters[C_DT_NEXT]
+            lim = counters[C_LIMIT_NEXT]
+            if t + dt >= t_end * (1.0 - 1e-12):
+                dt = t_end - t
+                lim = LIMIT_END
+            _step(cur, K, G, W, prm, dt, gap)           # 1, 2
+        rebuilt = first or _moved_apart(cur.x, xref, prm) >= prm.skin
+        if rebuilt:
+            _sort(cur, buf, G)                      # 3
+            cur, buf = buf, cur
+            flipped = not flipped
+            nb = build_list(cur.x, cur.cell, G, ns, nb, xref, prm, not first)
+            normals(cur.x, cur.m, cur.ids, K.bn, ns, nb, prm)
+        evaluate(cur, K, G, W, X, ns, nb, prm, counters, t + dt, dt)  # 4
+        if not first:
+            _kick_only(cur, prm, dt)                # 5
+            t = t + dt if lim != LIMIT_END else t_end
+            counters[C_TIME] = t
+        status, bad, amax = observe(cur, K, G, prm, obs, steps)  # 6
+        umax = obs[steps, O_UMAX]
+        cfl = umax * dt / prm.dx
+        dtn, limn, h_now = limits(prm, counters, umax, obs[steps, O_CMAX], amax)  # (reads no counter set below)
+        obs[steps, O_TIME] = t
+        obs[steps, O_DT] = dt
+        obs[steps, O_CFL] = 0.0 if first else cfl
+        obs[steps, O_COURANT] = 0.0 if first else (obs[steps, O_CMAX] + umax) * dt / h_now
+        if not first:
+            obs[steps, O_REBUILT] = 1.0 if rebuilt else 0.0
+            if status == S_OK and not cfl <= prm.cfl_max:
+                status = S_CFL
+                bad = _fastest(cur.v, umax)
+            if status == S_OK and prm.e_growth > 0.0:
+                ek = obs[steps, O_EKIN]
+                if ek > counters[C_E_SCALE]:
+                    counters[C_E_SCALE] = ek
+                growth = (ek + obs[steps, O_ETHERM] + obs[steps, O_EPOT] - counters[C_E0]) / counters[C_E_SCALE]
+                if not growth <= prm.e_growth:
+                    status = S_ENERGY
+                    bad = -1
+            if status != S_OK and status != S_NONFINITE and (warn >> status) & 1:
+                if wrn[status, 0] == 0:
+                    wrn[status, 1] = counters[C_TIME]
+                    wrn[status, 2] = cur.ids[bad] if bad >= 0 else -1  # its id: the order changes
+                wrn[status, 0] += 1
+                status = S_OK
+                bad = -1
+        counters[C_DT_NEXT] = dtn
+        counters[C_LIMIT_NEXT] = limn
+        if first:  # obs[0] describes the state at t and the first dt's limit
+            obs[0, O_LIMIT] = limn
+            break
+        obs[steps, O_LIMIT] = lim
+        if status == S_OK and t < t_end and not dtn > DT_FLOOR * t_end:  # time would not advance: stop
+            status = S_DT
+            bad = -1
+        steps += 1
+    if flipped:
+        _hand_back(cur, buf)
+    return steps, status, bad, nb
