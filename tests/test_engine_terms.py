@@ -162,8 +162,8 @@ def test_a_float32_variant_is_the_body_with_its_literals_and_parameters_cast():
     # the same text once the casts are undone, but for the constant and the import
     undone = re.sub(r"_R\(([^()]*)\)", r"\1", b).replace(build.REAL32_IMPORT + "\n", "")
     assert undone.replace("FLOAT32 = True", "FLOAT32 = False") == a.replace(repr(asdict(f64)), repr(asdict(f32)))
-    next_dt = b[b.index("def next_dt("):b.index("def _fastest(")]
-    assert "_R(" not in next_dt  # float64 kept (build.FLOAT64_BODY)
+    for name in ("next_dt", "limits"):  # the time step: float64 kept (build.FLOAT64_BODY)
+        assert "_R(" not in b[b.index(f"def {name}("):].split("\n\n\n")[0], name
     mod = build.engine_module(f32)  # generated and imported, not compiled
     src = build.source_of(mod)
     *copies, geometry = build.needs(mod)
