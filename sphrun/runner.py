@@ -670,7 +670,7 @@ def _check_same_config(run_dir: Path, cfg_text: str, expect_config: Optional[str
 def _resume_locked(run_dir: Path, path: Path, max_steps, on_progress, chunk_seconds, t_wall0,
                    expect_config: Optional[str] = None, ignore_config: bool = False) -> RunResult:
     # everything is checked read-only first: a refused resume leaves the file as it was
-    for stale in stale_temporaries(run_dir, ("trajectory.h5",)):  # a rebuild a kill cut short
+    for stale in stale_temporaries(run_dir, (path.name,)):  # a rebuild a kill cut short
         stale.unlink()
     rebuilt, notes = None, []
     try:

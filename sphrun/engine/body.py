@@ -1328,7 +1328,6 @@ def next_dt(prm, counters, umax, cmax, amax):
     return dt, lim
 
 
-# ------------------------------------------------------------ time stepping
 # ------------------------------------------------- the variant's parts of a step
 # advance (the geometry module's, sphrun.engine.shared) is compiled once for a
 # geometry and calls these through function pointers (sphrun.engine.driver): a
