@@ -1,4 +1,4 @@
-"""Compile a new engine variant in a child process, so that every run executes
+"""Compile a new engine variant in child processes, so that every run executes
 the machine code numba's cache holds.
 
 Why: a variant compiled in the running process does not compute what a later
@@ -15,13 +15,17 @@ the caller with its own linked-in copies, optimised together with it.  Compiled 
 and loaded from the cache here, the first run of a variant and every later run
 execute the same code, and resume is bit for bit for it too.
 
-The parent hands the child the generated module's source and that of the
-generated module it imports (the geometry module of sphrun.engine.shared: the
-texts it already checked, never re-read from disk) and the numba types of the
-entry point's arguments; the child compiles them (numba writes the cache) and exits.  The
-child dies with its parent (Linux: PR_SET_PDEATHSIG), and a signal to the parent
-kills it.  Where the child fails, the parent compiles in-process as before
-(:func:`compile_in_child` returns False) and the run goes on.
+The parent hands the children the generated module's source and that of the
+generated modules it imports (the geometry module of sphrun.engine.shared: the
+texts it already checked, never re-read from disk), then the entry points'
+numba signatures one at a time: :data:`WORKERS` children compile at once, each
+taking the next entry as it finishes one, in the order given
+(sphrun.engine.driver.ORDER: the stepping loop in one child while the other
+compiles the kernels the loop reaches last, then the variant's parts), and
+numba writes the cache.  A child dies with its parent (Linux:
+PR_SET_PDEATHSIG), and a signal to the parent kills it.  Where a child fails,
+the parent compiles in-process as before (:func:`compile_in_child` returns
+False) and the run goes on.
 
 One variant is compiled once, however many processes ask for it at the same
 time (the workers of a sweep, the runs of a batch, a test suite on several
@@ -64,43 +68,100 @@ def variant_lock(module: ModuleType):
         os.close(fd)   # closing the descriptor releases the lock
 
 
+#: processes that compile at once: the two cores of the machines sphrun is measured on
+#: (a compile's order, sphrun.engine.driver.signatures, lets no more than two work at a time)
+WORKERS = 2
+
+
 def compile_in_child(module: ModuleType, source: str, entries: dict) -> bool:
     """Compile ``module``'s dispatchers ``entries`` (name -> argument values, or a
-    numba signature) in a child process, for those arguments' numba types or that
-    signature; True where the cache now holds them (compiled by the child, or by
+    numba signature) in child processes, for those arguments' numba types or that
+    signature; True where the cache now holds them (compiled by the children, or by
     another process while this one waited for :func:`variant_lock`), False
-    otherwise."""
+    otherwise.  :data:`WORKERS` children take the entries in their order, each the
+    next one as it finishes the last."""
     from sphrun.engine.build import compiled_before
 
     with variant_lock(module):
-        if compiled_before(module):   # another process compiled it while this one waited
+        if compiled_before(module, entries):   # another process compiled it while this one waited
             return True
         return _compile_in_child(module, source, entries)
 
 
+#: how a child is started: this checkout's sphrun first on its path, ahead of the folder it runs in
+_CHILD = "import sys; sys.path.insert(0, sys.argv[1]); from sphrun.precompile import main; sys.exit(main())"
+
+
 def _compile_in_child(module: ModuleType, source: str, entries: dict) -> bool:
-    """The child's compile, unlocked (:func:`compile_in_child`)."""
+    """The children's compile, unlocked (:func:`compile_in_child`).  Each child reads
+    the modules to load, then one (name, signature) at a time from its stdin, and
+    writes one byte to its reply pipe as it finishes each."""
     from numba import typeof
     from numba.core.typing import Signature
 
     from sphrun.engine.build import needs
 
     try:
-        sigs = {name: args if isinstance(args, Signature) else tuple(typeof(a) for a in args)
-                for name, args in entries.items()}
-        modules = needs(module) + [(module.__name__, module.__file__, source)]
-        payload = pickle.dumps((modules, sigs))
+        jobs = [(name, args if isinstance(args, Signature) else tuple(typeof(a) for a in args))
+                for name, args in entries.items()]
+        modules = pickle.dumps(needs(module) + [(module.__name__, module.__file__, source)])
+        jobs = [pickle.dumps(job) for job in jobs]
     except Exception:   # an argument numba cannot type, or a type that does not pickle
         return False
     root = str(Path(__file__).resolve().parent.parent)
-    env = dict(os.environ)
-    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    children = []   # (process, its reply pipe's read end)
     try:
-        done = subprocess.run([sys.executable, "-m", "sphrun.precompile"], input=payload, env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
-    except (OSError, ValueError, TypeError):   # no interpreter to start (an embedded Python)
+        for _ in range(min(WORKERS, len(jobs))):
+            r, w = os.pipe()
+            try:
+                child = subprocess.Popen([sys.executable, "-c", _CHILD, root, str(w)], stdin=subprocess.PIPE,
+                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, pass_fds=(w,))
+            except BaseException:
+                os.close(r)
+                raise
+            finally:
+                os.close(w)
+            children.append((child, r))
+        for child, _ in children:
+            child.stdin.write(modules)
+        return _serve(children, jobs)
+    except (OSError, ValueError, TypeError):   # no interpreter to start (an embedded Python), a child gone
         return False
-    return done.returncode == 0
+    finally:
+        for child, r in children:
+            os.close(r)
+            if child.poll() is None:
+                child.kill()
+            child.wait()
+
+
+def _serve(children: list, jobs: list) -> bool:
+    """Hand ``jobs`` (pickled) out to ``children`` in order, the next to whichever
+    finishes first; True once every job is done, False where a child failed."""
+    import select
+
+    jobs = list(jobs)
+    busy = {}
+    for child, r in children:
+        if jobs:
+            child.stdin.write(jobs.pop(0))
+            child.stdin.flush()
+            busy[r] = child
+        else:
+            child.stdin.close()
+    while busy:
+        ready, _, _ = select.select(list(busy), [], [])
+        for r in ready:
+            if os.read(r, 1) != b".":   # the child died (a failed compile): the parent compiles instead
+                return False
+            child = busy.pop(r)
+            if jobs:
+                child.stdin.write(jobs.pop(0))
+                child.stdin.flush()
+                busy[r] = child
+            else:
+                child.stdin.close()
+    return all(child.wait() == 0 for child, _ in children)
 
 
 def _die_with_parent() -> None:
@@ -114,15 +175,23 @@ def _die_with_parent() -> None:
 
 
 def main() -> int:
+    """A compile child: load the modules (pickled on stdin), then compile each
+    (name, signature) read after them, and write a byte to the pipe ``argv[2]``
+    as each is done; exits at the end of stdin."""
     _die_with_parent()
-    modules, sigs = pickle.loads(sys.stdin.buffer.read())
     from sphrun.engine.build import load_module
 
-    for name, path, source in modules:   # the modules it imports first (its geometry module), then itself
+    stdin = sys.stdin.buffer
+    reply = int(sys.argv[2])
+    for name, path, source in pickle.load(stdin):   # the modules it imports first (its geometry module), then itself
         mod = load_module(name, path, source)   # the parent's checked source
-    for entry, sig in sigs.items():
+    while True:
+        try:
+            entry, sig = pickle.load(stdin)
+        except EOFError:
+            return 0
         getattr(mod, entry).compile(sig)
-    return 0
+        os.write(reply, b".")
 
 
 if __name__ == "__main__":

@@ -145,9 +145,9 @@ def test_a_variant_compiled_in_the_child_is_loaded_from_the_cache_here(tmp_path)
 
     mod, source = _tiny_module(tmp_path)
     x = np.arange(4.0)
-    assert not build.compiled_before(mod)
+    assert not build.compiled_before(mod, ("axpy",))
     assert compile_in_child(mod, source, {"axpy": (2.0, x, x)})
-    assert build.compiled_before(mod)
+    assert build.compiled_before(mod, ("axpy",))
     assert np.array_equal(mod.axpy(2.0, x, x), 3.0 * x)
     assert mod.axpy.stats.cache_hits and not mod.axpy.stats.cache_misses
 
@@ -161,7 +161,62 @@ def test_a_child_that_fails_hands_the_compile_back(tmp_path):
 
     mod, source = _tiny_module(tmp_path, "sphrun_test_tiny_fail")
     assert not compile_in_child(mod, source, {"no_such_function": (np.arange(2.0),)})
-    assert not build.compiled_before(mod)
+    assert not build.compiled_before(mod, ("axpy",))
+
+
+def test_the_children_share_out_the_entries_and_every_one_is_compiled(tmp_path, monkeypatch):
+    """precompile.WORKERS children take the entries in order, each the next as it
+    finishes one: with five entries and two children every entry is in the cache
+    afterwards (each child compiled more than one) and loads here without a
+    compile; an entry that fails hands the whole compile back (False)."""
+    import importlib.util
+    import subprocess
+
+    import numpy as np
+
+    from sphrun import precompile
+
+    names = [f"f{k}" for k in range(5)]
+    source = "from numba import njit\n" + "".join(
+        f"\n\n@njit(cache=True)\ndef {n}(x):\n    return x * {k + 2}.0\n" for k, n in enumerate(names))
+    path = tmp_path / "sphrun_test_five.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location("sphrun_test_five", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["sphrun_test_five"] = mod
+    exec(compile(source, str(path), "exec"), mod.__dict__)
+    started = []
+    real = subprocess.Popen
+    monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: started.append(a) or real(*a, **k))
+    x = np.arange(3.0)
+    assert precompile.compile_in_child(mod, source, {n: (x,) for n in names})
+    assert len(started) == precompile.WORKERS == 2
+    assert build.compiled_before(mod, names)
+    for k, n in enumerate(names):
+        assert np.array_equal(getattr(mod, n)(x), (k + 2) * x)
+        fn = getattr(mod, n)
+        assert fn.stats.cache_hits and not fn.stats.cache_misses
+    assert not precompile.compile_in_child(mod, source, {"f0": (x.astype(np.float32),), "nothing": (x,),
+                                                         "f1": (x.astype(np.float32),)})
+
+
+def test_the_kernels_warm_compiles_are_the_ones_advance_calls():
+    """warm (the geometry module's, compiled beside advance) compiles the kernels
+    advance meets last with the argument types advance gives them: after a
+    variant's compile each of those kernels holds one signature in the cache.
+    A second would mean advance compiled its own and warm's work was lost."""
+    from conftest import cfg_of
+
+    from sphrun.scenes import build_particles
+    from sphrun.simulation import Simulation
+
+    cfg = cfg_of(scene(2))
+    sim = Simulation(cfg, build_particles(cfg))
+    sim.initialize()
+    geometry = sys.modules[sim.engine.advance.py_func.__module__]
+    for kernel in ("_moved_apart", "_gather", "_kick"):
+        index = getattr(geometry, kernel)._cache._cache_file._load_index()
+        assert len(index) == 1, (kernel, list(index))
 
 
 def test_a_process_that_waited_for_the_variant_lock_loads_what_the_holder_compiled(tmp_path, monkeypatch):

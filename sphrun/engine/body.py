@@ -61,7 +61,8 @@ from sphrun.engine.pairs import (alpha_rate, antuono_correction, conduction, con
                                  transport_push, transport_stress)
 # advance and the list's and steps' kernels are also read from a variant module (sphrun.engine.driver, profile_step)
 from sphrun.engine.shared import (  # noqa: F401  # sphrun: geometry module
-    BLOCK, _kick_only, _list_end, _moved_apart, _position, _separation, _sort, _step, advance, build_list)
+    BLOCK, _kick_only, _list_end, _moved_apart, _position, _separation, _sort, _step, advance, build_list,
+    warm)
 from sphrun.engine.switches import *  # noqa: F401,F403  sphrun: variant switches
 from sphrun.engine.terms import (AV_SWITCH_CD, AV_SWITCH_NONE, CONDUCTIVITY_NONE, CONDUCTIVITY_PRESSURE,
                                  DIFFUSION_ANTUONO, DIFFUSION_FOURTAKAS, DIFFUSION_NONE)

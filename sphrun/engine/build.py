@@ -274,13 +274,26 @@ def _generated(prefix: str, source: str) -> tuple[str, str]:
     return name, str(path)
 
 
-def compiled_before(module: ModuleType) -> bool:
-    """Whether numba's on-disk cache already holds machine code for this generated
-    module (its index files beside it), so that the first call loads rather than
-    compiles.  Asked before that call; a stale index (another numba) still reads
-    as cached, and then the first call recompiles."""
-    path = Path(module.__file__)
-    return any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
+def compiled_before(module: ModuleType, names=None) -> bool:
+    """Whether numba's on-disk cache already holds machine code for the functions
+    ``names`` of this generated module (default: what a run calls,
+    sphrun.engine.driver.ORDER), so that the first call loads rather than
+    compiles: an index file for each, beside the module that defines it (the
+    geometry module for advance).  A compile writes its kernels' indexes first
+    and an entry's once the entry is done, so a compile under way elsewhere does
+    not read as done.  Asked before that call; a stale index (another numba)
+    still reads as cached, and then the first call recompiles."""
+    from .driver import ORDER
+
+    for name in ORDER if names is None else names:
+        fn = getattr(getattr(module, name, None), "py_func", None)
+        if fn is None:
+            return False
+        path = Path(fn.__code__.co_filename)
+        index = f"{path.stem}.{fn.__qualname__}-{fn.__code__.co_firstlineno}.py*.nbi"
+        if not any((path.parent / "__pycache__").glob(index)):
+            return False
+    return True
 
 
 def engine_module(spec) -> ModuleType:

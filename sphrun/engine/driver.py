@@ -33,6 +33,18 @@ from numba import njit, typeof, types
 #: the variant module's functions advance calls, in the order of its last arguments
 PARTS = ("evaluate", "observed", "normals", "limits")
 
+#: the order in which a variant's functions are compiled, by two processes at
+#: once, each taking the next as it finishes one (sphrun.precompile).  What each
+#: costs on its own (the funnel, 2 cores): advance 24 s with the geometry's
+#: kernels, evaluate 6 s, observed 3 s, the others under 0.5 s.  advance's
+#: compile compiles the kernels it calls in the order it meets them; ``warm``,
+#: in the other process, compiles the ones advance meets last (8 s of them)
+#: first, so that advance finds those in the cache.  Where the other process
+#: is late, advance compiles them itself: the same code, later.  A second
+#: variant of a geometry finds advance and warm in the cache, and compiles
+#: evaluate beside observed.
+ORDER = ("advance", "warm", "evaluate", "observed", "normals", "limits")
+
 _dispatchers: dict = {}
 
 
@@ -61,10 +73,13 @@ def advance_signature(args: tuple, parts: dict):
 def signatures(module: ModuleType, args: tuple) -> dict:
     """name -> signature of every function of the variant ``module`` a run with
     advance's arguments ``args`` (as :func:`advance_signature`) compiles: its
-    parts, and advance (the geometry module's, read through the variant module)."""
-    S, _, K, G, W, X, ns, nb, _, _, prm, counters, _, _, obs, _, _ = args
+    parts, advance, and warm (both the geometry module's, read through the
+    variant module; warm is compiled, never run), in :data:`ORDER`."""
+    S, B, K, G, W, X, ns, nb, xref, _, prm, counters, _, _, obs, _, _ = args
     parts = part_signatures(S, K, G, W, X, ns, nb, prm, counters, obs)
-    return {**parts, "advance": advance_signature(args, parts)}
+    sigs = {**parts, "advance": advance_signature(args, parts),
+            "warm": types.none(typeof(S), typeof(B), typeof(G), typeof(xref), typeof(prm))}
+    return {name: sigs[name] for name in ORDER}
 
 
 def stepper(module: ModuleType, sigs: dict):

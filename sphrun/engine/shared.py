@@ -519,6 +519,20 @@ def _fastest(v, umax):
 
 
 @njit(cache=True)
+def warm(S, B, G, xref, prm):
+    """Never run: compiling it compiles, and caches, the kernels that advance's
+    compile reaches last (the list's test, the sort's gather, the second kick),
+    with the argument types advance gives them.  sphrun.precompile compiles it
+    in a second process while the first compiles advance from its start, so
+    that advance finds these in numba's cache, loads them and links them into
+    its code as it would its own compile of them (sphrun.engine.driver)."""
+    if prm.h < 0.0:   # a test numba cannot fold away, so that the calls are typed (and their kernels compiled)
+        _moved_apart(S.x, xref, prm)
+        _sort(S, B, G)
+        _kick_only(S, prm, 0.0)
+
+
+@njit(cache=True)
 def advance(S, B, K, G, W, X, ns, nb, xref, relist, prm, counters, t_stop, max_steps, obs, wrn, first,
             evaluate, observe, normals, limits):
     """Kick-drift-kick leap-frog steps until time t_stop or max_steps; with
