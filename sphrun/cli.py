@@ -203,7 +203,7 @@ def _engine_note(r) -> str:
 def _stage(sim) -> str:
     """The progress line's text while the engine is set up."""
     return ("loading the cached engine" if sim.engine_cached
-            else "compiling the engine for this scene (about a minute, once; cached for later runs)")
+            else "compiling the engine for this scene (about half a minute, once; cached for later runs)")
 
 
 def _summary(r) -> None:
