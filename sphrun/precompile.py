@@ -69,7 +69,7 @@ def variant_lock(module: ModuleType):
 
 
 #: processes that compile at once: the two cores of the machines sphrun is measured on
-#: (a compile's order, sphrun.engine.driver.signatures, lets no more than two work at a time)
+#: (the order of a compile, sphrun.engine.driver.ORDER, keeps no more than two busy)
 WORKERS = 2
 
 
@@ -142,25 +142,23 @@ def _serve(children: list, jobs: list) -> bool:
 
     jobs = list(jobs)
     busy = {}
-    for child, r in children:
+
+    def give(child, r):   # the next job, or the end of its input
         if jobs:
             child.stdin.write(jobs.pop(0))
             child.stdin.flush()
             busy[r] = child
         else:
             child.stdin.close()
+
+    for child, r in children:
+        give(child, r)
     while busy:
         ready, _, _ = select.select(list(busy), [], [])
         for r in ready:
             if os.read(r, 1) != b".":   # the child died (a failed compile): the parent compiles instead
                 return False
-            child = busy.pop(r)
-            if jobs:
-                child.stdin.write(jobs.pop(0))
-                child.stdin.flush()
-                busy[r] = child
-            else:
-                child.stdin.close()
+            give(busy.pop(r), r)
     return all(child.wait() == 0 for child, _ in children)
 
 
