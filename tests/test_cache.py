@@ -213,9 +213,9 @@ def test_the_kernels_warm_compiles_are_the_ones_advance_calls():
     cfg = cfg_of(scene(2))
     sim = Simulation(cfg, build_particles(cfg))
     sim.initialize()
-    geometry = sys.modules[sim.engine.advance.py_func.__module__]
-    for kernel in ("_moved_apart", "_gather", "_kick"):
-        index = getattr(geometry, kernel)._cache._cache_file._load_index()
+    geometry = sim.engine.advance.py_func.__globals__   # the geometry module this engine imports (not
+    for kernel in ("_moved_apart", "_gather", "_kick"):   # sys.modules': a test may have loaded another folder's)
+        index = geometry[kernel]._cache._cache_file._load_index()
         assert len(index) == 1, (kernel, list(index))
 
 
