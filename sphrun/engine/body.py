@@ -1138,7 +1138,8 @@ def _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
         if not GRAD_SOLVE:
             _summation_density(S.x, S.m, K.rhop, K.hk, K.Ep, K.p, K.pr, ns, nb, W.mirror_point, W.mirror_normal,
                                W.image_map, W.image_shift, W.image_walls, prm)
-        S.rho[:] = K.rhop
+        for i in range(K.rhop.shape[0]):   # (a loop, not a slice copy: numba's shape check of that costs 2.6 s to compile)
+            S.rho[i] = K.rhop[i]
     if not EOS_IN_PREDICT:
         _equation_of_state(K.rhop, K.Ep, K.p, K.c, K.pr, K.om, prm)
     if TRANSPORT:

@@ -102,9 +102,18 @@ def _sort(S, B, G):
 
 
 @njit(cache=True, inline="always")
+def _identity(n):
+    """0, 1, ..., n - 1 (np.arange's values, without compiling numba's np.arange: 0.3 s)."""
+    order = np.empty(n, np.int64)
+    for k in range(n):
+        order[k] = k
+    return order
+
+
+@njit(cache=True, inline="always")
 def _hand_back(S, B):
     """B <- S in the same order (once per call to advance, to hand the state back)."""
-    _gather(np.arange(S.x.shape[0]), S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell, S.al,
+    _gather(_identity(S.x.shape[0]), S.x, S.v, S.rho, S.E, S.T, S.m, S.ids, S.a, S.drho, S.dE, S.cell, S.al,
             S.dal, B.x, B.v, B.rho, B.E, B.T, B.m, B.ids, B.a, B.drho, B.dE, B.cell, B.al, B.dal)
 
 
@@ -173,7 +182,9 @@ def _open_rooms(ns, nb, order, seeded):
     by a larger array where the rooms outgrow it."""
     n = order.shape[0]
     e = n + 1
-    room = np.ones(n, np.int64)  # (the spare slot)
+    room = np.empty(n, np.int64)
+    for k in range(n):
+        room[k] = 1  # (the spare slot)
     if seeded:
         for k in range(n):
             o = order[k]
@@ -207,7 +218,8 @@ def _rehouse(ns, nb):
         return nb, False
     if need > nb.shape[0]:
         grown = np.empty(need + need // 4 + 16, np.int32)
-        grown[:tail] = nb[:tail]
+        for k in range(tail):   # (a loop, not a slice copy: numba's shape check of that costs 2.6 s to compile)
+            grown[k] = nb[k]
         nb = grown
     for i in range(n):
         if ns[e + i] > ns[i + 1] - 1:  # (ns[i + 1] is still the next room's start)
@@ -416,7 +428,13 @@ def _near_blocks_apart(dlo, dhi, plo, phi, prm):
                     diag2 += e * e
                 w = max(w, diag2)
         worst[g] = w
-    return np.sqrt(np.max(worst))
+    most = 0.0
+    for g in range(ng):   # np.max's reduction, NaN kept, without compiling numba's np.max (0.6 s)
+        if worst[g] > most or worst[g] != worst[g]:
+            most = worst[g]
+            if most != most:
+                break
+    return np.sqrt(most)
 
 
 # ------------------------------------------------------------ time stepping
