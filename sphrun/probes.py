@@ -263,6 +263,7 @@ class ProbeSampler:
         self._centre = [0.5 * (s.points.min(axis=0) + s.points.max(axis=0)) for s in self.specs]
         self._half = [0.5 * (s.points.max(axis=0) - s.points.min(axis=0)) + reach for s in self.specs]
         self._offsets = [s.points - c for s, c in zip(self.specs, self._centre)]
+        self._tiles = [_tiles(off, reach) for off in self._offsets]
 
     def _near(self, cols: list[np.ndarray], i: int) -> np.ndarray:
         """Indices (engine order) of the particles within probe i's box, axis by axis."""
@@ -280,6 +281,22 @@ class ProbeSampler:
             cand = np.flatnonzero(inside) if cand is None else cand[inside]
         return cand
 
+    def _weights(self, i: int, rel: np.ndarray) -> np.ndarray:
+        """W of every (point, particle) pair of probe i, (P, n), for the particles at
+        ``rel`` from its centre: evaluated tile by tile (:func:`_tiles`) for the
+        particles in the tile's box widened by the support, 0 for the others (W is
+        exactly 0 beyond its support, so the sums are those over every pair)."""
+        off = self._offsets[i]
+        w = np.zeros((off.shape[0], rel.shape[0]))
+        for points, lo, hi in self._tiles[i]:
+            near = np.flatnonzero(np.all((rel >= lo) & (rel <= hi), axis=1))
+            if near.shape[0] == 0:
+                continue
+            dx = (off[points][:, None, :] - rel[None, near, :]).reshape(-1, self.dim)
+            r = np.sqrt(np.einsum("md,md->m", dx, dx))
+            w[np.ix_(points, near)] = kernel_w(r, self.h, self.dim, self.kind).reshape(points.shape[0], -1)
+        return w
+
     def __call__(self, sim, which: Optional[Sequence[int]] = None) -> list[np.ndarray]:
         """The values of the probes ``which`` (default all), in that order: a float64
         array of shape () for pressure and density, (D,) for velocity."""
@@ -291,7 +308,7 @@ class ProbeSampler:
         nf = int(sim.n_fluid)
         x = arr["position"]
         cols = [np.ascontiguousarray(x[:, k]) for k in range(self.dim)]
-        dxs, vols, qs, lengths = [], [], [], []
+        ws, vols, qs, lengths = [], [], [], []
         for i in which:
             near = self._near(cols, i)
             near = near[ids[near] < nf]                          # fluid only
@@ -302,7 +319,7 @@ class ProbeSampler:
             rel = np.asarray(x[near], np.float64) - self._centre[i]
             if self._periodic:
                 rel -= self.periods * np.round(rel / self._wrap)
-            dxs.append((self._offsets[i][:, None, :] - rel[None, :, :]).reshape(-1, self.dim))   # (P n, D)
+            ws.append(self._weights(i, rel))   # (P, n)
             rho = np.asarray(arr["density"][near], np.float64)
             vols.append(np.asarray(arr["mass"][near], np.float64) / rho)
             spec = self.specs[i]
@@ -312,10 +329,7 @@ class ProbeSampler:
                 qs.append(None)
             else:
                 qs.append(rho if spec.quantity == "density" else np.asarray(arr[spec.quantity][near], np.float64))
-        if dxs:  # the kernel of every (point, particle) pair of every probe, in one call
-            dx = np.concatenate(dxs)
-            w_all = kernel_w(np.sqrt(np.einsum("md,md->m", dx, dx)), self.h, self.dim, self.kind)
-        out, m, j = [], 0, 0
+        out, j = [], 0
         for i, n in zip(which, lengths):
             spec = self.specs[i]
             shape = (spec.components,) if spec.quantity == "velocity" else ()
@@ -323,9 +337,8 @@ class ProbeSampler:
                 out.append(np.array(0.0) if spec.quantity == "flux" else np.full(shape, np.nan))
                 continue
             npt = self._offsets[i].shape[0]
-            wv = w_all[m:m + npt * n].reshape(npt, n) * vols[j]  # (P, n): W V of each point's particles
+            wv = ws[j] * vols[j]  # (P, n): W V of each point's particles
             q = qs[j]
-            m += npt * n
             j += 1
             if spec.quantity == "elevation":
                 out.append(np.array(surface_height(spec.points, wv.sum(axis=1))))
@@ -342,6 +355,22 @@ class ProbeSampler:
             wet = ~np.isnan(v) if v.ndim == 1 else ~np.isnan(v[:, 0])
             out.append(v[wet].mean(axis=0) if wet.any() else np.full(shape, np.nan))
         return out
+
+
+def _tiles(offsets: np.ndarray, reach: float, most: int = 4) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """A probe's points (``offsets`` from its centre) in tiles: boxes of side at
+    least ``reach`` (the kernel's support) and at most ``most`` to an axis, as
+    (the points' indices, the box's corners widened by ``reach``), so that a
+    point's particles are looked for among those near its tile only."""
+    lo, hi = offsets.min(axis=0), offsets.max(axis=0)
+    side = np.maximum((hi - lo) / most, reach)
+    cell = np.minimum(((offsets - lo) / side).astype(np.int64), most - 1)
+    key = np.ravel_multi_index(cell.T, (most,) * offsets.shape[1])
+    tiles = []
+    for k in np.unique(key):
+        points = np.flatnonzero(key == k)
+        tiles.append((points, offsets[points].min(axis=0) - reach, offsets[points].max(axis=0) + reach))
+    return tiles
 
 
 def surface_height(points: np.ndarray, gamma: np.ndarray, level: float = 0.5) -> float:

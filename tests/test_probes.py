@@ -543,3 +543,32 @@ def test_section_points_cover_the_section():
     p, w = section_points(np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.1, 0.01)
     assert np.allclose(p[:, 2], 0.0) and np.all(np.hypot(p[:, 0], p[:, 1]) <= 0.1 + 1e-12)
     assert w.sum() == pytest.approx(np.pi * 0.01) and p.shape[0] > 250
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("shape", ["point", "line", "cloud"])
+def test_tiled_kernel_weights_are_those_of_every_pair(dim, shape):
+    """A probe evaluates W tile by tile, only for the particles near each tile
+    (ProbeSampler._weights): the weights, zeros beyond the support included, are
+    those of the whole (point, particle) table to the bit, for a single point, a
+    line of points and a cloud much wider than the support."""
+    from sphrun.kernels import KERNELS, SUPPORT
+    from sphrun.probes import _tiles
+
+    rng = np.random.default_rng(7 + dim)
+    h = 0.05
+    if shape == "point":
+        off = np.zeros((1, dim))
+    elif shape == "line":
+        off = np.zeros((40, dim))
+        off[:, -1] = np.linspace(-0.3, 0.3, 40)
+    else:
+        off = rng.uniform(-0.4, 0.4, (300, dim))
+    rel = rng.uniform(-0.6, 0.6, (2000, dim))
+    for kind in KERNELS.values():
+        sampler = SimpleNamespace(_offsets=[off], _tiles=[_tiles(off, SUPPORT * h)], h=h, dim=dim, kind=kind)
+        got = ProbeSampler._weights(sampler, 0, rel)
+        dx = (off[:, None, :] - rel[None, :, :]).reshape(-1, dim)
+        want = kernel_w(np.sqrt(np.einsum("md,md->m", dx, dx)), h, dim, kind).reshape(off.shape[0], -1)
+        assert np.array_equal(got, want) and np.count_nonzero(want) > 0
+        assert sum(len(p) for p, _, _ in sampler._tiles[0]) == off.shape[0]   # every point in one tile
