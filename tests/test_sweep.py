@@ -257,6 +257,32 @@ def _rows_when(csv_path, ready, timeout=120.0):
 
 
 @pytest.mark.slow
+def test_a_ctrl_c_while_the_workers_run_leaves_nothing_for_the_resource_tracker(tmp_path):
+    """A Ctrl-C while both workers are in the middle of a run: the cluster kills
+    them, and stderr stays clean.  numba's threading layer used to take a named
+    semaphore in each worker (a multiprocessing lock), which a killed worker never
+    released: multiprocessing's resource tracker then warned of 'leaked semaphore
+    objects' on the sweep's stderr."""
+    import signal
+    import time
+
+    path = make_sweep(tmp_path, grid={"kernel.hdx": [1.3, 2.0]}, set={"time.end": 100.0, "particles.spacing": 0.025})
+    proc = _sweep_process(tmp_path, path, "--workers", "2")
+    try:
+        deadline = time.time() + 120
+        while len(list((tmp_path / "res" / "sw").glob("*/*/trajectory.h5"))) < 2 and time.time() < deadline:
+            time.sleep(0.05)
+        time.sleep(1.0)   # both runs stepping
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130 and "Traceback" not in err, (proc.returncode, err)
+    assert "leaked semaphore" not in err, err
+    assert [r["status"] for r in table(tmp_path / "res" / "sw" / "sweep.csv")] == ["interrupted"] * 2
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
 @pytest.mark.parametrize("when", ["as the table is first written", "while the cluster starts",
                                   "after the first row"])
@@ -283,6 +309,7 @@ def test_a_signal_at_any_moment_of_a_dask_sweep_stops_it_with_the_rest_interrupt
     finally:
         proc.kill()
     assert proc.returncode == code and "Traceback" not in err, (proc.returncode, err)
+    assert "leaked semaphore" not in err, err   # the workers the cluster killed left nothing to clean up
     rows = table(csv_path)
     assert {r["status"] for r in rows} <= {"completed", "interrupted"} and \
         any(r["status"] == "interrupted" for r in rows), [r["status"] for r in rows]

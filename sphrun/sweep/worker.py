@@ -35,6 +35,38 @@ def exc_line(exc: BaseException) -> str:
     return one_line(f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": "))
 
 
+def _in_dask_worker() -> bool:
+    """Whether this runs in a dask worker's task (not in the sweep's own process)."""
+    dist = sys.modules.get("distributed")
+    if dist is None:
+        return False
+    try:
+        dist.get_worker()
+    except ValueError:
+        return False
+    return True
+
+
+def _no_named_semaphore() -> None:
+    """Before numba starts its threads in a dask worker: a no-op in place of the
+    lock numba guards that start with.  Where processes start by fork or the fork
+    server, numba takes a multiprocessing RLock, a named POSIX semaphore
+    registered with multiprocessing's resource tracker.  A worker that the
+    cluster kills (a sweep interrupted while it runs) never releases it, and the
+    tracker then warns of "leaked semaphore objects" on the sweep's stderr.  In
+    a worker the lock guards nothing another process shares: the worker makes
+    its own after the fork server forked it, and starts no process that would
+    inherit it (an engine compile starts fresh interpreters).  numba's thread
+    lock still serialises the start within the worker.  Where numba has no such
+    attribute (another version), nothing changes."""
+    try:
+        from numba.np.ufunc import parallel
+    except ImportError:
+        return
+    if getattr(parallel, "_backend_init_process_lock", 0) is None and hasattr(parallel, "_nop"):
+        parallel._backend_init_process_lock = parallel._nop()
+
+
 class PeakRSS:
     """Peak increase of this process's resident memory while the block runs [MiB].
 
@@ -108,6 +140,8 @@ def run_one(task: dict) -> dict:
     row["host"] = f"{platform.node()}:{os.getpid()}"
     try:
         threads = max(1, min(int(task["threads"]), numba.config.NUMBA_NUM_THREADS))
+        if _in_dask_worker():
+            _no_named_semaphore()
         numba.set_num_threads(threads)
         data = copy.deepcopy(task["config"])
         data.setdefault("run", {})["threads"] = threads
