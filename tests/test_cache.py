@@ -120,12 +120,13 @@ def test_any_permission_mode_is_refused_exactly_when_others_could_write(tmp_path
         assert others and str(target) in str(exc)
 
 
-def _tiny_module(tmp_path, name="sphrun_test_tiny"):
-    """A module of one cached numba function, loaded as the engine's modules are."""
+def _tiny_module(tmp_path, name="sphrun_test_tiny", source=None):
+    """A module of cached numba functions (default one, axpy), loaded as the engine's modules are."""
     import importlib.util
 
-    source = ("from numba import njit\n\n\n@njit(cache=True)\ndef axpy(a, x, y):\n"
-              "    return a * x + y\n")
+    if source is None:
+        source = ("from numba import njit\n\n\n@njit(cache=True)\ndef axpy(a, x, y):\n"
+                  "    return a * x + y\n")
     path = tmp_path / f"{name}.py"
     path.write_text(source)
     spec = importlib.util.spec_from_file_location(name, path)
@@ -166,10 +167,9 @@ def test_a_child_that_fails_hands_the_compile_back(tmp_path):
 
 def test_the_children_share_out_the_entries_and_every_one_is_compiled(tmp_path, monkeypatch):
     """precompile.WORKERS children take the entries in order, each the next as it
-    finishes one: with five entries and two children every entry is in the cache
-    afterwards (each child compiled more than one) and loads here without a
+    finishes one: with five entries and two children (so one of them compiles
+    several) every entry is in the cache afterwards and loads here without a
     compile; an entry that fails hands the whole compile back (False)."""
-    import importlib.util
     import subprocess
 
     import numpy as np
@@ -177,14 +177,8 @@ def test_the_children_share_out_the_entries_and_every_one_is_compiled(tmp_path, 
     from sphrun import precompile
 
     names = [f"f{k}" for k in range(5)]
-    source = "from numba import njit\n" + "".join(
-        f"\n\n@njit(cache=True)\ndef {n}(x):\n    return x * {k + 2}.0\n" for k, n in enumerate(names))
-    path = tmp_path / "sphrun_test_five.py"
-    path.write_text(source)
-    spec = importlib.util.spec_from_file_location("sphrun_test_five", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["sphrun_test_five"] = mod
-    exec(compile(source, str(path), "exec"), mod.__dict__)
+    mod, source = _tiny_module(tmp_path, "sphrun_test_five", "from numba import njit\n" + "".join(
+        f"\n\n@njit(cache=True)\ndef {n}(x):\n    return x * {k + 2}.0\n" for k, n in enumerate(names)))
     started = []
     real = subprocess.Popen
     monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: started.append(a) or real(*a, **k))

@@ -40,10 +40,9 @@ PARTS = ("evaluate", "observed", "normals", "limits")
 #: observed 3.2 s, the others under 0.5 s.  advance's compile compiles the
 #: kernels it calls in the order it meets them; ``warm``, in the other process,
 #: compiles the ones advance meets last first, so that advance finds those in
-#: the cache.  Where the other process
-#: is late, advance compiles them itself: the same code, later.  A second
-#: variant of a geometry finds advance and warm in the cache, and compiles
-#: evaluate beside observed.
+#: the cache.  Where the other process is late, advance compiles them itself:
+#: the same code, later.  A second variant of a geometry finds advance and warm
+#: in the cache, and compiles evaluate beside observed.
 ORDER = ("advance", "warm", "evaluate", "observed", "normals", "limits")
 
 _dispatchers: dict = {}
