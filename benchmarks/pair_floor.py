@@ -31,6 +31,7 @@ from numba import njit, prange
 
 from sphrun import bench as B
 from sphrun.config import parse_config
+from sphrun.engine.jit import from_python
 from sphrun.scenes import build_particles
 from sphrun.simulation import Simulation
 
@@ -112,11 +113,13 @@ def main() -> None:
     out = np.zeros((n, 2))
     args = (S.x, K.vp, K.rhop, K.pr, K.c, S.m, sim.ns, sim.nb, out)
 
+    kernel = from_python(M._rates)   # a kernel only compiled code calls (sphrun.engine.jit)
+
     def rates():
-        M._rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.ze, K.p, K.c, K.hk, sim.ns, sim.nb, S.a,
-                 S.drho, S.dE, K.nnb, K.ab, K.gr, K.ds, K.bn, S.al, S.dal, K.dc, X.lo, X.hi, X.t_start, X.t_end,
-                 X.acceleration, W.mirror_point, W.mirror_normal, W.image_map, W.image_shift, W.image_walls, prm,
-                 0.0, 1e-9)
+        kernel(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.ze, K.p, K.c, K.hk, sim.ns, sim.nb, S.a,
+               S.drho, S.dE, K.nnb, K.ab, K.gr, K.ds, K.bn, S.al, S.dal, K.dc, X.lo, X.hi, X.t_start, X.t_end,
+               X.acceleration, W.mirror_point, W.mirror_normal, W.image_map, W.image_shift, W.image_walls, prm,
+               0.0, 1e-9)
 
     print(f"{a.dim}D, {n:,} particles, {entries:.1f} list entries a particle "
           f"(ns per particle, best of {a.calls} calls in turn)")

@@ -21,6 +21,7 @@ from sphrun import bench as B
 from sphrun import layout as L
 from sphrun.config import load_config, parse_config
 from sphrun.engine.grid import bin_particles
+from sphrun.engine.jit import from_python
 from sphrun.simulation import Simulation
 from sphrun.paper import configs_dir
 from sphrun.scenes import build_particles
@@ -55,6 +56,7 @@ def main() -> None:
     cnt = sim.counters.copy()
     obs = np.zeros((4, L.N_OBS))
     ident = np.arange(sim.n)
+    moved_apart, rates = from_python(M._moved_apart), from_python(M._rates)   # kernels (sphrun.engine.jit)
     kernels = {
         "bin (serial)": lambda: bin_particles(S.x, G.lo, G.inv_cell, G.ncell, S.cell.copy(), G.cell_start,
                                                 G.fill, G.order),
@@ -65,10 +67,10 @@ def main() -> None:
         # the identity here, so the cost of copying it in is part of the figure)
         "list rebuild": lambda: (G.order.__setitem__(slice(None), ident),
                                  M.build_list(S.x, S.cell, G, sim.ns, sim.nb, sim.xref, prm, True)),
-        "list check": lambda: M._moved_apart(S.x, sim.xref, prm),
+        "list check": lambda: moved_apart(S.x, sim.xref, prm),
         "evaluate": lambda: M._evaluate(S, K, G, sim.W, sim.X, sim.ns, sim.nb, prm, cnt, 0.0, 1e-9),
         # its pair loop alone (momentum, continuity, energy and the optional terms)
-        "  rates": lambda: M._rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.ze, K.p, K.c, K.hk, sim.ns,
+        "  rates": lambda: rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.ze, K.p, K.c, K.hk, sim.ns,
                                     sim.nb, S.a, S.drho, S.dE, K.nnb, K.ab, K.gr, K.ds, K.bn, S.al, S.dal, K.dc,
                                     X.lo, X.hi, X.t_start, X.t_end, X.acceleration, W.mirror_point,
                                     W.mirror_normal, W.image_map, W.image_shift, W.image_walls, prm, 0.0, 1e-9),

@@ -9,6 +9,7 @@ import pytest
 from sphrun import validation as V
 from sphrun.config import load_config
 from sphrun.engine import body, pairs
+from sphrun.engine.jit import from_python
 from sphrun.eos import tait_density
 from sphrun.neighbours import brute_force_lists
 from sphrun.scenes import build_particles
@@ -47,7 +48,7 @@ def test_renormalised_density_gradient_is_exact_for_a_linear_field():
     a = np.array([3.0, -2.0, 5.0])
     rho = 1000.0 + x @ a
     gr = np.zeros_like(x)
-    body._density_gradient(x, rho, ps.mass.copy(), np.arange(ps.n), ns, nb, gr, prm)  # the general build
+    from_python(body._density_gradient)(x, rho, ps.mass.copy(), np.arange(ps.n), ns, nb, gr, prm)  # the general build
     assert np.abs(gr - a).max() < 1e-9 * np.abs(a).max()
     # the same sum without L_i at a corner particle: far from exact
     i = int(np.argmin(x.sum(axis=1)))

@@ -53,6 +53,7 @@ from sphrun.engine.codes import (C_HCAPPED, C_HMIN, LIMIT_CONVECTIVE, LIMIT_FIXE
 from sphrun.engine.eos import (IDEAL_GAS, TAIT, ideal_gas_pressure, ideal_gas_sound_speed, tait_density_of_pressure,
                                tait_energy, tait_pressure_and_sound_speed)
 from sphrun.engine.grid import nearest_image
+from sphrun.engine.jit import internal
 from sphrun.engine.kernels import (CUBIC_SPLINE, WENDLAND_C2, cubic_dwdr_over_r_select, kernel_dwdr_over_r, kernel_w,
                                    wendland_dwdr_over_r_in_support)
 from sphrun.engine.pairs import (alpha_rate, antuono_correction, conduction, continuity, cullen_dehnen_alpha,
@@ -208,7 +209,7 @@ N_PART = 16   # partial observables per block
 
 
 # ------------------------------------------------------------------ SPH sums
-@njit(cache=True, parallel=True, fastmath=PAIR_MATH)
+@internal(parallel=True, fastmath=PAIR_MATH)
 def _summation_density(x, m, rhop, hk, Ep, p, pr, ns, nb, mp, mn, iA, ib, iw, prm):
     """Density by summation, paper eq. (2): rho_i = sum_j m_j W_ij (self included);
     with adaptive smoothing lengths W_ij = (W(r, h_i) + W(r, h_j)) / 2; with mirror
@@ -280,7 +281,7 @@ def _store_h(hk, i, h, sig):
     hk[i, 3] = h
 
 
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _smoothing_lengths(m, rho, hk, prm):
     """Adaptive smoothing lengths from the density of the last step (lagged, no
     iteration; Monaghan 1992, Price 2012 J. Comput. Phys. 231):
@@ -300,7 +301,7 @@ def _smoothing_lengths(m, rho, hk, prm):
     return capped
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_MATH)
+@internal(parallel=True, fastmath=PAIR_MATH)
 def _grad_h_density(x, m, rho, rhop, hk, om, Ep, p, pr, ze, ns, nb, mp, mn, iA, ib, iw, prm):
     """Smoothing length and density solved together (Springel & Hernquist 2002,
     Mon. Not. R. Astron. Soc. 333; Price 2012, J. Comput. Phys. 231):
@@ -405,7 +406,7 @@ def _grad_h_density(x, m, rho, rhop, hk, om, Ep, p, pr, ze, ns, nb, mp, mn, iA, 
     return capped
 
 
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _predict(v, rho, E, a, drho, dE, vp, rhop, Ep, p, c, pr, al, dal, prm, dt):
     """Leap-frog predictor, paper eq. (22): velocity, density and energy at the
     new whole step from the half step and the previous rates; then, where the
@@ -447,7 +448,7 @@ def _eos_at(i, rhop, Ep, p, c, pr, gam, rho0, p0, c0):
     pr[i] = p[i] / (rhop[i] * rhop[i])
 
 
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _equation_of_state(rhop, Ep, p, c, pr, om, prm):
     """The equation of state (_eos_at) of every particle, after a summed density;
     with the grad-h terms pr = p / (Omega rho^2).  In the pressure-energy
@@ -466,7 +467,7 @@ def _equation_of_state(rhop, Ep, p, c, pr, om, prm):
             pr[i] = pr[i] / om[i]
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_MATH)
+@internal(parallel=True, fastmath=PAIR_MATH)
 def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, inwall, ns, nb, prm):
     """Pressure of the boundary particles extrapolated from the fluid (Adami, Hu &
     Adams 2012, J. Comput. Phys. 231, eq. 27), for a wall at rest:
@@ -530,7 +531,7 @@ def _boundary_pressure(x, vp, rhop, m, ids, p, c, pr, bn, inwall, ns, nb, prm):
                 vp[i, d] = 0.0
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_MATH)
+@internal(parallel=True, fastmath=PAIR_MATH)
 def _boundary_normals(x, m, ids, bn, ns, nb, prm):
     """The unit normal of each boundary particle, away from the other boundary
     particles: n_w ~ -sum_b grad_w W_wb m_b/rho0 (towards the fluid for the layers
@@ -574,7 +575,7 @@ def _boundary_normals(x, m, ids, bn, ns, nb, prm):
             bn[i, 2] = n2 * nn
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_MATH)
+@internal(parallel=True, fastmath=PAIR_MATH)
 def _transport(x, rhop, m, ns, nb, ab, prm):
     """Transport-velocity acceleration (Adami, Hu & Adams 2013, J. Comput. Phys. 241, eq. 13):
         ab_i = -(p_b/m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij,  V = m/rho.
@@ -611,7 +612,7 @@ def _transport(x, rhop, m, ns, nb, ab, prm):
             ab[i, 2] = kb * b2
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_MATH)
+@internal(parallel=True, fastmath=PAIR_MATH)
 def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
     """Renormalised density gradient of each fluid particle (Antuono et al. 2010;
     Randles & Libersky 1996), for density diffusion of kind antuono:
@@ -692,7 +693,7 @@ def _density_gradient(x, rhop, m, ids, ns, nb, gr, prm):
             gr[i, 2] = g2
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_MATH)
+@internal(parallel=True, fastmath=PAIR_MATH)
 def _rates(x, vp, rhop, Ep, T, m, ids, pr, ze, p, c, hk, ns, nb, a, drho, dE, nnb, ab, gr, ds, bn, al, dal, dc,
            flo, fhi, ft0, ft1, facc, mp, mn, iA, ib, iw, prm, t, dt):
     """Rates of change by gathering over each particle's neighbours.
@@ -1097,7 +1098,7 @@ def _rates(x, vp, rhop, Ep, T, m, ids, pr, ze, p, c, hk, ns, nb, a, drho, dE, nn
         nnb[i] = cnt
 
 
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _cullen_dehnen(al, dal, dc, c, hk, ids, prm, dt):
     """The Cullen & Dehnen (2010) switch, after the rates (pairs.cullen_dehnen_alpha):
     alpha_i from the rate of compression d(div u_i)/dt = (div u_i - dal_i)/dt, where
@@ -1157,7 +1158,7 @@ def _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
 
 
 # ------------------------------------------------------------ observables
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _reduce_blocks(x, v, rho, E, m, ids, a, c, nnb, inwall, part, lo, hi, prm):
     """Per-block partial observables and first offending particle per check
     (fixed blocks: the sums do not depend on the thread count)."""

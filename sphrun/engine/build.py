@@ -218,7 +218,7 @@ def _is_float_literal(text: str) -> bool:
 
 def real32_source(text: str, only=None, exempt=(), modules=None) -> str:
     """``text`` (an engine module) for a float32 variant: in each top-level function
-    decorated with ``njit`` (those named in ``only``, if given, and not in
+    decorated with ``njit`` or ``internal`` (those named in ``only``, if given, and not in
     ``exempt``) every float literal becomes ``_R(literal)`` and every read of a
     Params field ``prm.<name>`` becomes ``_R(prm.<name>)`` (counts excepted,
     :data:`INTEGRAL_PARAMS`), with ``_R`` numpy's float32, imported after the
@@ -232,7 +232,7 @@ def real32_source(text: str, only=None, exempt=(), modules=None) -> str:
             continue
         if node.name in exempt:
             continue
-        decorated = any("njit" in ast.unparse(d) for d in node.decorator_list)
+        decorated = any(ast.unparse(d).startswith(("njit", "internal")) for d in node.decorator_list)
         if decorated:
             spans.append((node.lineno, node.end_lineno))
     inside = lambda row: any(a <= row <= b for a, b in spans)  # noqa: E731

@@ -26,6 +26,7 @@ from sphrun.engine.codes import (C_DT_NEXT, C_E0, C_E_SCALE, C_LIMIT_NEXT, C_TIM
                                  O_UMAX, S_CFL, S_ENERGY, S_NONFINITE, S_OK, S_DT)
 from sphrun.engine.collide import collide_particle, touches_no_wall
 from sphrun.engine.grid import bin_particles, cell_coords, nearest_image, row_span
+from sphrun.engine.jit import internal
 from sphrun.engine.switches import DIM, PERIODIC_X, PERIODIC_Y, PERIODIC_Z  # noqa: F401  sphrun: geometry switches
 
 PERIODIC = PERIODIC_X or PERIODIC_Y or PERIODIC_Z
@@ -64,7 +65,7 @@ def _position(x, i):
 
 
 # ------------------------------------------------------------------ reordering
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _gather(order, x, v, rho, E, T, m, ids, a, drho, dE, cell, al, dal,
             x2, v2, rho2, E2, T2, m2, ids2, a2, drho2, dE2, cell2, al2, dal2):
     """Copy the state into the second buffer in cell order: slot k <- particle
@@ -153,7 +154,7 @@ def _walk(i, x, cell, cell_start, ncell, nb, k, lim, rad2, L0, L1, L2):
     return k
 
 
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _candidates(x, cell, cell_start, ncell, ns, nb, prm):
     """The particles within support + skin of each particle (:func:`_walk`), in
     the order of the cell rows, so each list runs through memory in order:
@@ -172,7 +173,7 @@ def _candidates(x, cell, cell_start, ncell, ns, nb, prm):
             ns[n + 1 + i] = _walk(i, x, cell, cell_start, ncell, nb, ns[i], lim, rad2, L0, L1, L2)
 
 
-@njit(cache=True)
+@internal()
 def _open_rooms(ns, nb, order, seeded):
     """Room in nb for each list (build_list): ``seeded``, the previous list's
     count (ends - starts, in the old order: new index k was old order[k]) plus
@@ -200,7 +201,7 @@ def _open_rooms(ns, nb, order, seeded):
     return nb
 
 
-@njit(cache=True)
+@internal()
 def _rehouse(ns, nb):
     """After a filling pass: each list that outgrew its room (its end, an exact
     count all the same, lies past the room) gets room after the others, and
@@ -232,7 +233,7 @@ def _rehouse(ns, nb):
     return nb, True
 
 
-@njit(cache=True)
+@internal()
 def _close_list(ns, x, xref):
     """The list is whole: ends unmarked (_rehouse), the flag set, xref <- x."""
     n = x.shape[0]
@@ -292,7 +293,7 @@ def _relist(S, G, ns, nb, xref, prm):
     return build_list(xref, S.cell, G, ns, nb, xref, prm, False)
 
 
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _moved_apart(x, xref, prm):
     """A bound on how far any two particles have moved relative to each other
     since the list was built, max_ij |d_i - d_j| with d_i = x_i - xref_i (nearest
@@ -390,7 +391,7 @@ def _interval_gap(a0, a1, b0, b1, d, prm):
     return gap
 
 
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _near_blocks_apart(dlo, dhi, plo, phi, prm):
     """The local bound of :func:`_moved_apart`: the largest diagonal of the union
     of two groups' displacement boxes (dlo, dhi) over the pairs of groups
@@ -450,7 +451,7 @@ def _kick_at(i, v, rho, E, a, drho, dE, hdt):
         E[i] += hdt * dE[i]
 
 
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _kick(v, rho, E, a, drho, dE, ids, nf, dt):
     """The second half kick of a step (boundary particles, ids >= nf, stay at rest)."""
     hdt = 0.5 * dt
@@ -460,7 +461,7 @@ def _kick(v, rho, E, a, drho, dE, ids, nf, dt):
         _kick_at(i, v, rho, E, a, drho, dE, hdt)
 
 
-@njit(cache=True, parallel=True)
+@internal(parallel=True)
 def _kick_drift(x, v, rho, E, a, drho, dE, xo, ab, ds, ids, wp, wnrm, wnv, wv, wr, wf, w2, ws, we, dt, gap, lo,
                 prm):
     """The first half kick, then positions advanced a whole step with the
@@ -536,7 +537,7 @@ def _fastest(v, umax):
     return 0
 
 
-@njit(cache=True)
+@internal()
 def warm(S, B, G, xref, prm):
     """Never run: compiling it compiles, and caches, the kernels that advance's
     compile reaches last (the list's test, the sort's gather, the second kick),
