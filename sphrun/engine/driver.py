@@ -36,8 +36,8 @@ PARTS = ("evaluate", "observed", "normals", "limits")
 #: the order in which a variant's functions are compiled, by two processes at
 #: once, each taking the next as it finishes one (sphrun.precompile).  What each
 #: costs (the funnel from an empty cache, 2 cores): advance 13 s, with the
-#: geometry's kernels but those warm compiled, warm 8.6 s, evaluate 6.7 s,
-#: observed 3.2 s, the others under 0.5 s.  advance's compile compiles the
+#: geometry's kernels but those warm compiled, warm 6.7 s, evaluate 6.6 s,
+#: observed 3.3 s, the others under 0.5 s.  advance's compile compiles the
 #: kernels it calls in the order it meets them; ``warm``, in the other process,
 #: compiles the ones advance meets last first, so that advance finds those in
 #: the cache.  Where the other process is late, advance compiles them itself:

@@ -5,14 +5,16 @@ wrapper, which unboxes each argument from its Python object (one block of code
 per array, per field of a named tuple of arrays), and a C wrapper for function
 pointers.  The engine's kernels take up to 27 arrays and are called by
 ``advance``, ``evaluate`` and the other parts alone, so those wrappers are
-compiled, optimised, emitted and cached for nothing: about a tenth of a new
-geometry's compile.  :func:`internal` compiles a kernel without them.
+compiled, optimised, emitted and cached for nothing.  :func:`internal` compiles
+a kernel without them.
 
 It also keeps numba's automatic parallelisation to the ``prange`` loops the
 code spells out: numba would otherwise make a parallel loop of each
 ``np.zeros``/``np.ones`` (one more parallel region a call, each compiled as a
 kernel of its own) and try to fuse loops, which the kernels do by hand where it
 pays.  Results do not change: an array filled in one thread holds the same values.
+Both together take about a fifth off a new geometry's compile (the funnel from
+an empty cache, benchmarks/compile_time.py: 25.6 s before, 20.4 s after).
 
 A kernel called from Python would jump to a wrapper that is not there, so
 calling one raises ``TypeError``; tests and benchmarks that time or check one
