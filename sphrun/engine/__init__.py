@@ -12,7 +12,10 @@
   :mod:`~sphrun.engine.collide`: the pair terms, kernels, equations of state,
   cell grid and wall collisions the body calls;
 - :mod:`~sphrun.engine.state`, :mod:`~sphrun.engine.codes`: the named
-  containers the body takes and the codes it writes.
+  containers the body takes and the codes it writes;
+- :mod:`~sphrun.engine.jit`: the decorator of the kernels only compiled code
+  calls (no Python wrappers), and :func:`~sphrun.engine.jit.from_python` to call
+  one from a test or benchmark.
 
 The engine takes a spec, parameters, state and walls, never a scene config:
 :mod:`sphrun.simulation` translates a scene into those and drives a run.
