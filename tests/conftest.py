@@ -51,6 +51,22 @@ def cfg_of(data):
     return parse_config(copy.deepcopy(data), "<test>")
 
 
+def source_module(tmp_path: Path, name: str, source: str):
+    """(module, source): ``source`` written to ``tmp_path/<name>.py`` and loaded as
+    the engine's generated modules are (registered in sys.modules, its code's file
+    that path, so numba caches its functions in a __pycache__ beside it)."""
+    import importlib.util
+    import sys
+
+    path = tmp_path / f"{name}.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    exec(compile(source, str(path), "exec"), mod.__dict__)
+    return mod, source
+
+
 def write_yaml(path: Path, data) -> Path:
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from sphrun.engine import build
 
-from conftest import scene, write_yaml
+from conftest import scene, source_module, write_yaml
 
 SPHRUN = [sys.executable, "-m", "sphrun.cli"]
 
@@ -122,18 +122,10 @@ def test_any_permission_mode_is_refused_exactly_when_others_could_write(tmp_path
 
 def _tiny_module(tmp_path, name="sphrun_test_tiny", source=None):
     """A module of cached numba functions (default one, axpy), loaded as the engine's modules are."""
-    import importlib.util
-
     if source is None:
         source = ("from numba import njit\n\n\n@njit(cache=True)\ndef axpy(a, x, y):\n"
                   "    return a * x + y\n")
-    path = tmp_path / f"{name}.py"
-    path.write_text(source)
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    exec(compile(source, str(path), "exec"), mod.__dict__)
-    return mod, source
+    return source_module(tmp_path, name, source)
 
 
 def test_a_variant_compiled_in_the_child_is_loaded_from_the_cache_here(tmp_path):

@@ -1,12 +1,13 @@
 """sphrun.engine.jit: the engine's kernels, compiled without Python wrappers."""
 
-import sys
 import textwrap
 
 import numpy as np
 import pytest
 
 from sphrun.engine.jit import from_python
+
+from conftest import source_module
 
 KERNEL = textwrap.dedent("""
     import numpy as np
@@ -31,24 +32,11 @@ KERNEL = textwrap.dedent("""
 """)
 
 
-def _kernel_module(tmp_path):
-    """The module above, loaded from a file (numba caches it in its __pycache__)."""
-    import importlib.util
-
-    path = tmp_path / "sphrun_test_kernel.py"
-    path.write_text(KERNEL)
-    spec = importlib.util.spec_from_file_location("sphrun_test_kernel", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["sphrun_test_kernel"] = mod
-    spec.loader.exec_module(mod)
-    return mod, path
-
-
 def test_a_kernel_called_from_python_raises_and_from_python_calls_it(tmp_path):
     """A kernel has no CPython wrapper, so a call from Python raises TypeError (not
     a jump to code that is not there); from_python's compiled caller returns its
     value, from machine code that holds no CPython wrapper for it."""
-    mod, _ = _kernel_module(tmp_path)
+    mod, _ = source_module(tmp_path, "sphrun_test_kernel", KERNEL)
     x = np.arange(5.0)
     with pytest.raises(TypeError, match="doubled is an engine kernel that only compiled code calls"):
         mod.doubled(x)
@@ -65,7 +53,7 @@ def test_a_kernels_parallel_loops_are_its_pranges_for_every_signature(tmp_path):
     one thread, not made a parallel loop (numba's default, which compiles a second
     one here), for each signature compiled (numba empties a dict of options it is
     given; the options are an object, so the second compile gets the same)."""
-    mod, _ = _kernel_module(tmp_path)
+    mod, _ = source_module(tmp_path, "sphrun_test_kernel", KERNEL)
     call = from_python(mod.spread)
     for dtype in (np.float64, np.float32):
         out = call(np.arange(3, dtype=dtype))

@@ -48,8 +48,8 @@ def internal(**options):
     """``@njit(cache=True, **options)`` for a kernel that only compiled code calls:
     without the CPython and C wrappers, and with ``parallel=True`` meaning its
     prange loops alone (module docstring)."""
-    options = {"cache": True, **options, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
-    cache = options.pop("cache")
+    cache = options.pop("cache", True)
+    options.update(no_cpython_wrapper=True, no_cfunc_wrapper=True)
     if options.get("parallel") is True:
         options["parallel"] = PRANGE_ONLY
 
