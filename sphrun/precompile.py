@@ -19,11 +19,12 @@ The parent hands the children the generated module's source and that of the
 generated modules it imports (the geometry module of sphrun.engine.shared: the
 texts it already checked, never re-read from disk), then the entry points'
 numba signatures one at a time: :data:`WORKERS` children compile at once, each
-taking the next entry as it finishes one, in the order given
-(sphrun.engine.driver.ORDER: the stepping loop in one child while the other
-compiles the kernels the loop reaches last, then the variant's parts), and
-numba writes the cache.  A child dies with its parent (Linux:
-PR_SET_PDEATHSIG), and a signal to the parent kills it.  Where a child fails,
+taking, as it finishes one, the first entry in the order given whose
+prerequisites are done (sphrun.engine.driver.ORDER and AFTER: the stepping
+loop in one child while the other compiles the kernels the loop reaches last,
+then the variant's kernels two at a time, then its parts), and numba writes
+the cache.  A child dies with its parent (Linux: PR_SET_PDEATHSIG), and a
+signal to the parent kills it.  Where a child fails,
 the parent compiles in-process as before (:func:`compile_in_child` returns
 False) and the run goes on.
 
@@ -73,40 +74,49 @@ def variant_lock(module: ModuleType):
 WORKERS = 2
 
 
-def compile_in_child(module: ModuleType, source: str, entries: dict) -> bool:
+def compile_in_child(module: ModuleType, source: str, entries: dict, after: dict | None = None,
+                     typed: tuple = ()) -> bool:
     """Compile ``module``'s dispatchers ``entries`` (name -> argument values, or a
     numba signature) in child processes, for those arguments' numba types or that
     signature; True where the cache now holds them (compiled by the children, or by
     another process while this one waited for :func:`variant_lock`), False
     otherwise.  :data:`WORKERS` children take the entries in their order, each the
-    next one as it finishes the last."""
-    from sphrun.engine.build import compiled_before
+    next one it may start as it finishes the last: ``after`` maps an entry to the
+    entries that must be compiled before it starts (those not among ``entries``
+    do not count).  The entries named in ``typed`` are typed, not compiled
+    (sphrun.engine.jit.type_calls: what they call is compiled), and left out of
+    what the cache must hold."""
+    from numba import typeof
+    from numba.core.typing import Signature
 
+    from sphrun.engine.build import cache_holds
+
+    try:
+        sigs = {name: args if isinstance(args, Signature) else tuple(typeof(a) for a in args)
+                for name, args in entries.items()}
+    except Exception:   # an argument numba cannot type
+        return False
     with variant_lock(module):
-        if compiled_before(module, entries):   # another process compiled it while this one waited
-            return True
-        return _compile_in_child(module, source, entries)
+        if all(cache_holds(module, name, sig) for name, sig in sigs.items() if name not in typed):
+            return True   # another process compiled them while this one waited
+        return _compile_in_child(module, source, sigs, after or {}, typed)
 
 
 #: how a child is started: this checkout's sphrun first on its path, ahead of the folder it runs in
 _CHILD = "import sys; sys.path.insert(0, sys.argv[1]); from sphrun.precompile import main; sys.exit(main())"
 
 
-def _compile_in_child(module: ModuleType, source: str, entries: dict) -> bool:
-    """The children's compile, unlocked (:func:`compile_in_child`).  Each child reads
-    the modules to load, then one (name, signature) at a time from its stdin, and
+def _compile_in_child(module: ModuleType, source: str, sigs: dict, after: dict, typed: tuple = ()) -> bool:
+    """The children's compile of ``sigs`` (name -> numba signature, or argument
+    types), unlocked (:func:`compile_in_child`).  Each child reads the modules to
+    load, then one (name, signature, typed only) at a time from its stdin, and
     writes one byte to its reply pipe as it finishes each."""
-    from numba import typeof
-    from numba.core.typing import Signature
-
     from sphrun.engine.build import needs
 
     try:
-        jobs = [(name, args if isinstance(args, Signature) else tuple(typeof(a) for a in args))
-                for name, args in entries.items()]
+        jobs = [(name, pickle.dumps((name, sig, name in typed))) for name, sig in sigs.items()]
         modules = pickle.dumps(needs(module) + [(module.__name__, module.__file__, source)])
-        jobs = [pickle.dumps(job) for job in jobs]
-    except Exception:   # an argument numba cannot type, or a type that does not pickle
+    except Exception:   # a type that does not pickle
         return False
     root = str(Path(__file__).resolve().parent.parent)
     children = []   # (process, its reply pipe's read end)
@@ -124,7 +134,7 @@ def _compile_in_child(module: ModuleType, source: str, entries: dict) -> bool:
             children.append((child, r))
         for child, _ in children:
             child.stdin.write(modules)
-        return _serve(children, jobs)
+        return _serve(children, jobs, after)
     except (OSError, ValueError, TypeError):   # no interpreter to start (an embedded Python), a child gone
         return False
     finally:
@@ -135,30 +145,52 @@ def _compile_in_child(module: ModuleType, source: str, entries: dict) -> bool:
             child.wait()
 
 
-def _serve(children: list, jobs: list) -> bool:
-    """Hand ``jobs`` (pickled) out to ``children`` in order, the next to whichever
-    finishes first; True once every job is done, False where a child failed."""
+def next_job(pending: list, unfinished: set, after: dict):
+    """The first of ``pending`` (names, in order) none of whose prerequisites
+    (``after``: name -> names) is ``unfinished`` (pending or being compiled), or
+    None while each waits for one."""
+    for name in pending:
+        if not unfinished.intersection(after.get(name, ())):
+            return name
+    return None
+
+
+def _serve(children: list, jobs: list, after: dict) -> bool:
+    """Hand ``jobs`` ((name, pickled job)) out to ``children``: to each idle child
+    the :func:`next_job`, where there is one (else it waits for a busy child to
+    finish); True once every job is done, False where a child failed."""
     import select
 
-    jobs = list(jobs)
-    busy = {}
+    blobs = dict(jobs)
+    pending = [name for name, _ in jobs]
+    busy = {}   # reply pipe -> (child, the name of its job)
+    idle = list(children)
 
-    def give(child, r):   # the next job, or the end of its input
-        if jobs:
-            child.stdin.write(jobs.pop(0))
+    def give():   # each idle child its next job, or the end of its input once none is left
+        while idle and pending:
+            name = next_job(pending, set(pending) | {n for _, n in busy.values()}, after)
+            if name is None:
+                return
+            child, r = idle.pop(0)
+            pending.remove(name)
+            child.stdin.write(blobs[name])
             child.stdin.flush()
-            busy[r] = child
-        else:
-            child.stdin.close()
+            busy[r] = (child, name)
+        if not pending:
+            for child, _ in idle:
+                child.stdin.close()
+            idle.clear()
 
-    for child, r in children:
-        give(child, r)
+    give()
     while busy:
         ready, _, _ = select.select(list(busy), [], [])
         for r in ready:
             if os.read(r, 1) != b".":   # the child died (a failed compile): the parent compiles instead
                 return False
-            give(busy.pop(r), r)
+            idle.append((busy.pop(r)[0], r))
+        give()
+    if pending:   # jobs that wait on one another (or on themselves): never compiled
+        return False
     return all(child.wait() == 0 for child, _ in children)
 
 
@@ -173,22 +205,36 @@ def _die_with_parent() -> None:
 
 
 def main() -> int:
-    """A compile child: load the modules (pickled on stdin), then compile each
-    (name, signature) read after them, and write a byte to the pipe ``argv[2]``
-    as each is done; exits at the end of stdin."""
+    """A compile child: load the modules (pickled on stdin), then compile (or
+    type) each (name, signature, typed only) read after them, and write a byte
+    to the pipe ``argv[2]`` as each is done; exits at the end of stdin.  With
+    ``SPHRUN_COMPILE_LOG`` set, it appends a line to that file as it finishes
+    each: its pid, the entry, and the times it started and finished it
+    (benchmarks/compile_time.py --timeline)."""
     _die_with_parent()
     from sphrun.engine.build import load_module
+    from sphrun.engine.jit import type_calls
 
+    import time
+
+    log = os.environ.get("SPHRUN_COMPILE_LOG")
     stdin = sys.stdin.buffer
     reply = int(sys.argv[2])
     for name, path, source in pickle.load(stdin):   # the modules it imports first (its geometry module), then itself
         mod = load_module(name, path, source)   # the parent's checked source
     while True:
         try:
-            entry, sig = pickle.load(stdin)
+            entry, sig, typed = pickle.load(stdin)
         except EOFError:
             return 0
-        getattr(mod, entry).compile(sig)
+        start = time.time()
+        if typed:
+            type_calls(getattr(mod, entry), sig)
+        else:
+            getattr(mod, entry).compile(sig)
+        if log:
+            with open(log, "a") as f:
+                f.write(f"{os.getpid()} {entry} {start:.3f} {time.time():.3f}\n")
         os.write(reply, b".")
 
 

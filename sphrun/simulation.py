@@ -20,8 +20,8 @@ import numpy as np
 from . import config as C
 from .boundaries import Walls, build_walls
 from .engine import codes as L
-from .engine.build import CacheRefused, compiled_before, engine_module, source_of
-from .engine.driver import signatures, stepper
+from .engine.build import CacheRefused, cache_holds, compiled_before, engine_module, source_of
+from .engine.driver import AFTER, WARMS, signatures, stepper
 from .engine.kernels import SUPPORT
 from .engine.state import GridArrays, Pushes, Scratch, State
 from .engine.terms import ARRAY, AV_SWITCH_CD, EngineSpec, Params, _lookup, pack_params, switches_of
@@ -222,8 +222,13 @@ class Simulation:
         args = (self.S, self.B, self.K, self.G, self.W, self.X, self.ns, self.nb, self.xref, False, self.params,
                 cnt, float(cnt[L.C_TIME]), 0, self.obs, self.warnings, True)
         sigs = signatures(self.engine, args)
-        if not compiled_before(self.engine):
-            compile_in_child(self.engine, source_of(self.engine), sigs)
+        # what the cache lacks (what it holds is not loaded in the children only to be loaded here
+        # again), and the warm functions of those
+        todo = {name for name in sigs if name not in WARMS and not cache_holds(self.engine, name, sigs[name])}
+        todo |= {name for name, target in WARMS.items() if target in todo}
+        if todo:
+            compile_in_child(self.engine, source_of(self.engine), {n: s for n, s in sigs.items() if n in todo},
+                             AFTER, tuple(WARMS))
         self._advance, self._parts = stepper(self.engine, sigs)
         _, status, bad, self.nb = self._advance(*args, *self._parts)
         o = self.obs[0]

@@ -10,6 +10,7 @@ import sys
 
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
+from numba import typeof
 
 from sphrun.engine import build
 
@@ -158,10 +159,11 @@ def test_a_child_that_fails_hands_the_compile_back(tmp_path):
 
 
 def test_the_children_share_out_the_entries_and_every_one_is_compiled(tmp_path, monkeypatch):
-    """precompile.WORKERS children take the entries in order, each the next as it
-    finishes one: with five entries and two children (so one of them compiles
-    several) every entry is in the cache afterwards and loads here without a
-    compile; an entry that fails hands the whole compile back (False)."""
+    """precompile.WORKERS children take the entries in order, each the next it may
+    start as it finishes one: with five entries and two children (so one of them
+    compiles several), the first waiting for the last two, every entry is in the
+    cache afterwards and loads here without a compile; an entry that fails hands
+    the whole compile back (False), and so do entries that wait on one another."""
     import subprocess
 
     import numpy as np
@@ -175,7 +177,7 @@ def test_the_children_share_out_the_entries_and_every_one_is_compiled(tmp_path, 
     real = subprocess.Popen
     monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: started.append(a) or real(*a, **k))
     x = np.arange(3.0)
-    assert precompile.compile_in_child(mod, source, {n: (x,) for n in names})
+    assert precompile.compile_in_child(mod, source, {n: (x,) for n in names}, after={"f0": ("f3", "f4")})
     assert len(started) == precompile.WORKERS == 2
     assert build.compiled_before(mod, names)
     for k, n in enumerate(names):
@@ -184,13 +186,50 @@ def test_the_children_share_out_the_entries_and_every_one_is_compiled(tmp_path, 
         assert fn.stats.cache_hits and not fn.stats.cache_misses
     assert not precompile.compile_in_child(mod, source, {"f0": (x.astype(np.float32),), "nothing": (x,),
                                                          "f1": (x.astype(np.float32),)})
+    x32 = x.astype(np.float32)
+    assert not precompile.compile_in_child(mod, source, {"f2": (x32,), "f3": (x32,)},
+                                           after={"f2": ("f3",), "f3": ("f2",)})
+    assert not build.cache_holds(mod, "f2", (typeof(x32),)) and build.cache_holds(mod, "f2", (typeof(x),))
+
+
+def test_a_compile_hands_out_evaluate_once_its_warm_functions_are_done():
+    """next_job, with the engine's order (sphrun.engine.driver.ORDER and AFTER),
+    for a second variant of a geometry (advance and warm in the cache): the two
+    children type warm_rates and warm_kernels; the first to finish takes observed
+    (and then the others but evaluate), as evaluate waits for warm_kernels, which
+    the other takes once that is done.  A
+    prerequisite that is not compiled at all does not hold anything up."""
+    from sphrun.engine.driver import AFTER, ORDER
+    from sphrun.precompile import next_job
+
+    pending = [n for n in ORDER if n not in ("advance", "warm")]
+    running = set()
+
+    def take():
+        name = next_job(pending, set(pending) | running, AFTER)
+        if name is not None:
+            pending.remove(name)
+            running.add(name)
+        return name
+
+    assert (take(), take()) == ("warm_rates", "warm_kernels")
+    running.discard("warm_rates")
+    assert take() == "observed"
+    assert (take(), take(), take()) == ("normals", "limits", None)   # evaluate waits for warm_kernels
+    running.discard("warm_kernels")
+    assert take() == "evaluate"
+    assert next_job(["evaluate", "limits"], {"evaluate", "limits"}, AFTER) == "evaluate"
+    assert next_job(["a", "b"], {"a", "b"}, {"a": ("b",), "b": ("a",)}) is None
 
 
 def test_the_kernels_warm_compiles_are_the_ones_advance_calls():
-    """warm (the geometry module's, compiled beside advance) compiles the kernels
-    advance meets last with the argument types advance gives them: after a
-    variant's compile each of those kernels holds one signature in the cache.
-    A second would mean advance compiled its own and warm's work was lost."""
+    """warm (the geometry module's, typed beside advance's compile) compiles the
+    kernels advance meets last with the argument types advance gives them, and
+    warm_rates and warm_kernels those of evaluate: after a variant's compile each
+    of those kernels holds one signature in the cache.  A second would mean
+    advance or evaluate compiled its own and the warm function's work was lost.
+    The warm functions themselves are typed, never compiled: nothing of theirs
+    is cached."""
     from conftest import cfg_of
 
     from sphrun.scenes import build_particles
@@ -203,6 +242,38 @@ def test_the_kernels_warm_compiles_are_the_ones_advance_calls():
     for kernel in ("_moved_apart", "_gather", "_kick"):   # sys.modules': a test may have loaded another folder's)
         index = geometry[kernel]._cache._cache_file._load_index()
         assert len(index) == 1, (kernel, list(index))
+    for kernel in ("_rates", "_predict"):
+        index = getattr(sim.engine, kernel)._cache._cache_file._load_index()
+        assert len(index) == 1, (kernel, list(index))
+    for warm in ("warm", "warm_rates", "warm_kernels"):
+        assert not getattr(sim.engine, warm).signatures
+        assert not build.compiled_before(sim.engine, (warm,))   # no index of its own
+
+
+def test_a_run_compiles_what_the_cache_lacks_and_the_warm_functions_of_that(monkeypatch):
+    """initialize hands the compile children only the entries the cache does not
+    hold for their signatures, with the warm functions that serve those (typed
+    only): with evaluate missing, evaluate, warm_rates and warm_kernels, and not
+    advance or warm; with nothing missing, no compile at all."""
+    from conftest import cfg_of
+
+    import sphrun.simulation as simulation
+    from sphrun.scenes import build_particles
+
+    cfg = cfg_of(scene(2))
+    simulation.Simulation(cfg, build_particles(cfg)).initialize()   # (compiled here, or cached before)
+    asked = []
+    real_holds, real_compile = simulation.cache_holds, simulation.compile_in_child
+    monkeypatch.setattr(simulation, "compile_in_child", lambda mod, src, entries, after, typed: asked.append(
+        (list(entries), after, typed)) or real_compile(mod, src, entries, after, typed))
+    simulation.Simulation(cfg, build_particles(cfg)).initialize()
+    assert asked == []
+    monkeypatch.setattr(simulation, "cache_holds", lambda mod, name, sig: name != "evaluate" and real_holds(
+        mod, name, sig))
+    simulation.Simulation(cfg, build_particles(cfg)).initialize()
+    ((entries, after, typed),) = asked
+    assert entries == ["warm_rates", "warm_kernels", "evaluate"]
+    assert after["evaluate"] == ("warm_rates", "warm_kernels") and set(typed) == {"warm", "warm_rates", "warm_kernels"}
 
 
 def test_a_process_that_waited_for_the_variant_lock_loads_what_the_holder_compiled(tmp_path, monkeypatch):
@@ -228,7 +299,8 @@ def test_a_process_that_waited_for_the_variant_lock_loads_what_the_holder_compil
         waiter.start()
         waiter.join(0.5)
         assert waiter.is_alive() and not result          # blocked on the lock
-        assert precompile._compile_in_child(mod, source, {"axpy": (2.0, x, x)})   # the holder compiles
+        sig = (typeof(2.0), typeof(x), typeof(x))
+        assert precompile._compile_in_child(mod, source, {"axpy": sig}, {})   # the holder compiles
     waiter.join(60)
     assert result == {"ok": True} and len(children) == 1   # the waiter started no child
     assert (tmp_path / "sphrun_test_tiny_lock.lock").exists()

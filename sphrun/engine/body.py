@@ -1120,11 +1120,10 @@ def _cullen_dehnen(al, dal, dc, c, hk, ids, prm, dt):
 
 
 @njit(cache=True, inline="always")
-def _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
-    """Predict, then density, EOS and rates at time t on the sorted state.
-
-    dt is the step that led to t (0 at the start: the predictor is the identity).
-    """
+def _before_rates(S, K, W, ns, nb, prm, counters, dt):
+    """Step 4 up to the rates: the predictor, the smoothing lengths and density,
+    the equation of state, and what the rates read besides (transport velocity,
+    boundary particles' pressure, density gradient)."""
     _predict(S.v, S.rho, S.E, S.a, S.drho, S.dE, K.vp, K.rhop, K.Ep, K.p, K.c, K.pr, S.al, S.dal, prm, dt)
     if ADAPTIVE_H:
         if GRAD_SOLVE:
@@ -1149,12 +1148,33 @@ def _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
         _boundary_pressure(S.x, K.vp, K.rhop, S.m, S.ids, K.p, K.c, K.pr, K.bn, K.inwall, ns, nb, prm)
     if DENSITY_DIFFUSION == DIFFUSION_ANTUONO:
         _density_gradient(S.x, K.rhop, S.m, S.ids, ns, nb, K.gr, prm)
+
+
+@njit(cache=True, inline="always")
+def _all_rates(S, K, W, X, ns, nb, prm, t, dt):
+    """Step 4's pair loop: the rates of every term (_rates)."""
     _rates(S.x, K.vp, K.rhop, K.Ep, S.T, S.m, S.ids, K.pr, K.ze, K.p, K.c, K.hk, ns, nb, S.a, S.drho, S.dE, K.nnb,
            K.ab, K.gr, K.ds, K.bn, S.al, S.dal, K.dc,
            X.lo, X.hi, X.t_start, X.t_end, X.acceleration, W.mirror_point, W.mirror_normal, W.image_map,
            W.image_shift, W.image_walls, prm, t, dt)
+
+
+@njit(cache=True, inline="always")
+def _after_rates(S, K, prm, dt):
+    """Step 4 after the rates: the Cullen & Dehnen switch's alpha."""
     if CD_SWITCH:
         _cullen_dehnen(S.al, S.dal, K.dc, K.c, K.hk, S.ids, prm, dt)
+
+
+@njit(cache=True, inline="always")
+def _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
+    """Predict, then density, EOS and rates at time t on the sorted state.
+
+    dt is the step that led to t (0 at the start: the predictor is the identity).
+    """
+    _before_rates(S, K, W, ns, nb, prm, counters, dt)
+    _all_rates(S, K, W, X, ns, nb, prm, t, dt)
+    _after_rates(S, K, prm, dt)
 
 
 # ------------------------------------------------------------ observables
@@ -1339,6 +1359,28 @@ def next_dt(prm, counters, umax, cmax, amax):
 def evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt):
     """Step 4 of advance: predict, density, EOS and rates at time t (_evaluate)."""
     _evaluate(S, K, G, W, X, ns, nb, prm, counters, t, dt)
+
+
+@internal(cache=False)
+def warm_rates(S, K, G, W, X, ns, nb, prm, counters, t, dt):
+    """Never run nor compiled: typing it (sphrun.engine.jit.type_calls) compiles,
+    and caches, the rates' kernel (_rates) with the argument types evaluate gives
+    it.  sphrun.precompile types it in one process while the other types
+    warm_kernels, and compiles evaluate after both (sphrun.engine.driver.AFTER),
+    so that evaluate loads its kernels from numba's cache and links them into its
+    code as its own compile of them would."""
+    if prm.h < 0.0:   # a test numba cannot fold away, so that the calls are typed (and their kernels compiled)
+        _all_rates(S, K, W, X, ns, nb, prm, t, dt)
+
+
+@internal(cache=False)
+def warm_kernels(S, K, G, W, X, ns, nb, prm, counters, t, dt):
+    """Never run nor compiled: typing it compiles, and caches, evaluate's kernels
+    but the rates' (see warm_rates): the predictor, density, equation of state
+    and the others."""
+    if prm.h < 0.0:
+        _before_rates(S, K, W, ns, nb, prm, counters, dt)
+        _after_rates(S, K, prm, dt)
 
 
 @njit(cache=True)

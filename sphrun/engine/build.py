@@ -276,16 +276,17 @@ def _generated(prefix: str, source: str) -> tuple[str, str]:
 
 def compiled_before(module: ModuleType, names=None) -> bool:
     """Whether numba's on-disk cache already holds machine code for the functions
-    ``names`` of this generated module (default: what a run calls,
-    sphrun.engine.driver.ORDER), so that the first call loads rather than
+    ``names`` of this generated module (default: what a run compiles,
+    sphrun.engine.driver.ORDER but the warm functions, which are typed, never
+    compiled), so that the first call loads rather than
     compiles: an index file for each, beside the module that defines it (the
     geometry module for advance).  A compile writes its kernels' indexes first
     and an entry's once the entry is done, so a compile under way elsewhere does
     not read as done.  Asked before that call; a stale index (another numba)
     still reads as cached, and then the first call recompiles."""
-    from .driver import ORDER
+    from .driver import ORDER, WARMS
 
-    for name in ORDER if names is None else names:
+    for name in [n for n in ORDER if n not in WARMS] if names is None else names:
         fn = getattr(getattr(module, name, None), "py_func", None)
         if fn is None:
             return False
@@ -294,6 +295,23 @@ def compiled_before(module: ModuleType, names=None) -> bool:
         if not any((path.parent / "__pycache__").glob(index)):
             return False
     return True
+
+
+def cache_holds(module: ModuleType, name: str, sig) -> bool:
+    """Whether numba's on-disk cache holds machine code of ``module``'s function
+    ``name`` for the signature ``sig``, fresh for its source (its index lists the
+    key numba's first compile for ``sig`` looks up): that compile loads rather
+    than compiles.  A stale or missing index, or a function numba does not
+    cache, reads as not held."""
+    fn = getattr(module, name, None)
+    cache = getattr(fn, "_cache", None)
+    if cache is None or not hasattr(cache, "_index_key"):
+        return False
+    try:
+        key = cache._index_key(sig, fn.targetctx.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:   # an index another numba wrote
+        return False
 
 
 def engine_module(spec) -> ModuleType:

@@ -30,20 +30,36 @@ from types import ModuleType
 
 from numba import njit, typeof, types
 
+from .jit import parallel_runtime
+
 #: the variant module's functions advance calls, in the order of its last arguments
 PARTS = ("evaluate", "observed", "normals", "limits")
 
 #: the order in which a variant's functions are compiled, by two processes at
-#: once, each taking the next as it finishes one (sphrun.precompile).  What each
-#: costs (the funnel from an empty cache, 2 cores): advance 13 s, with the
-#: geometry's kernels but those warm compiled, warm 6.7 s, evaluate 6.6 s,
-#: observed 3.3 s, the others under 0.5 s.  advance's compile compiles the
-#: kernels it calls in the order it meets them; ``warm``, in the other process,
-#: compiles the ones advance meets last first, so that advance finds those in
-#: the cache.  Where the other process is late, advance compiles them itself:
-#: the same code, later.  A second variant of a geometry finds advance and warm
-#: in the cache, and compiles evaluate beside observed.
-ORDER = ("advance", "warm", "evaluate", "observed", "normals", "limits")
+#: once, each taking the first it may start (:data:`AFTER`) as it finishes one
+#: (sphrun.precompile).  advance's compile compiles the kernels it calls in the
+#: order it meets them; ``warm``, typed in the other process, compiles the ones
+#: advance meets last, so that advance finds those in the cache.  Where the other
+#: process is late, advance compiles them itself: the same code, later.
+#: evaluate's kernels are compiled the same way, by ``warm_rates`` (the rates'
+#: pair loop, the largest) and ``warm_kernels`` (the others), and evaluate after
+#: both, so that a second variant of a geometry (advance in the cache) compiles
+#: them two at a time, then observed beside evaluate's own compile.  What each
+#: took (the funnel from an empty cache, 2 cores, ``benchmarks/compile_time.py
+#: --timeline``): advance 13.8 s, with the kernels it compiles, beside warm
+#: 6.4 s, warm_rates 3.4 s, warm_kernels 0.9 s, evaluate 2.4 s, observed 3.9 s,
+#: the others under 0.5 s.
+ORDER = ("advance", "warm", "warm_rates", "warm_kernels", "observed", "evaluate", "normals", "limits")
+
+#: name -> the functions of :data:`ORDER` whose compile must be done before its
+#: own starts: evaluate loads the kernels the warm functions compiled, rather
+#: than compiling them again beside them
+AFTER = {"evaluate": ("warm_rates", "warm_kernels")}
+
+#: the warm functions, typed and not compiled (sphrun.engine.jit.type_calls), and
+#: the function of :data:`ORDER` whose kernels each compiles: a run needs one
+#: where that function is not in the cache
+WARMS = {"warm": "advance", "warm_rates": "evaluate", "warm_kernels": "evaluate"}
 
 _dispatchers: dict = {}
 
@@ -73,12 +89,14 @@ def advance_signature(args: tuple, parts: dict):
 def signatures(module: ModuleType, args: tuple) -> dict:
     """name -> signature of every function of the variant ``module`` a run with
     advance's arguments ``args`` (as :func:`advance_signature`) compiles: its
-    parts, advance, and warm (both the geometry module's, read through the
-    variant module; warm is compiled, never run), in :data:`ORDER`."""
+    parts, advance and warm (both the geometry module's, read through the
+    variant module), and warm_rates and warm_kernels (the warm functions are
+    typed, never compiled nor run: :data:`WARMS`), in :data:`ORDER`."""
     S, B, K, G, W, X, ns, nb, xref, _, prm, counters, _, _, obs, _, _ = args
     parts = part_signatures(S, K, G, W, X, ns, nb, prm, counters, obs)
     sigs = {**parts, "advance": advance_signature(args, parts),
-            "warm": types.none(typeof(S), typeof(B), typeof(G), typeof(xref), typeof(prm))}
+            "warm": types.none(typeof(S), typeof(B), typeof(G), typeof(xref), typeof(prm)),
+            "warm_rates": parts["evaluate"], "warm_kernels": parts["evaluate"]}
     return {name: sigs[name] for name in ORDER}
 
 
@@ -87,6 +105,7 @@ def stepper(module: ModuleType, sigs: dict):
     that one signature, which checks the arguments' types and converts the parts
     to their function types; from numba's cache where a process compiled it)
     and the variant's parts, each compiled for its signature."""
+    parallel_runtime()   # before their cached code is loaded (sphrun.engine.jit.parallel_runtime)
     parts = []
     for name in PARTS:
         fn = getattr(module, name)

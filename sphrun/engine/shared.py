@@ -537,14 +537,15 @@ def _fastest(v, umax):
     return 0
 
 
-@internal()
+@internal(cache=False)
 def warm(S, B, G, xref, prm):
-    """Never run: compiling it compiles, and caches, the kernels that advance's
-    compile reaches last (the list's test, the sort's gather, the second kick),
-    with the argument types advance gives them.  sphrun.precompile compiles it
-    in a second process while the first compiles advance from its start, so
-    that advance finds these in numba's cache, loads them and links them into
-    its code as it would its own compile of them (sphrun.engine.driver)."""
+    """Never run nor compiled: typing it (sphrun.engine.jit.type_calls) compiles,
+    and caches, the kernels that advance's compile reaches last (the list's
+    test, the sort's gather, the second kick), with the argument types advance
+    gives them.  sphrun.precompile types it in a second process while the first
+    compiles advance from its start, so that advance finds these in numba's
+    cache, loads them and links them into its code as it would its own compile
+    of them (sphrun.engine.driver)."""
     if prm.h < 0.0:   # a test numba cannot fold away, so that the calls are typed (and their kernels compiled)
         _moved_apart(S.x, xref, prm)
         _sort(S, B, G)
