@@ -17,6 +17,11 @@ the figure is a new variant's beside one the cache already holds (a sweep's
 second combination of terms):
 
     python benchmarks/compile_time.py --after --set 'physics.density_diffusion={kind: molteni}' /tmp/old .
+
+``--timeline`` also prints, for a checkout whose compile children log their
+work (sphrun.precompile, ``SPHRUN_COMPILE_LOG``), each child's entries with
+the seconds from the start of ``initialize()`` at which it started and
+finished each.
 """
 
 from __future__ import annotations
@@ -38,9 +43,9 @@ from sphrun.simulation import Simulation
 import json
 cfg = load_config(sys.argv[2], json.loads(sys.argv[3]))
 sim = Simulation(cfg, build_particles(cfg))
-t = time.perf_counter()
+t, start = time.perf_counter(), time.time()
 sim.initialize()
-print(time.perf_counter() - t)
+print(start, time.perf_counter() - t)
 """
 
 
@@ -53,6 +58,7 @@ def main() -> None:
                     help="a config override of the timed scene (the value is YAML)")
     ap.add_argument("--after", action="store_true",
                     help="compile the scene without the overrides into the same cache first, untimed")
+    ap.add_argument("--timeline", action="store_true", help="print what each compile child did when")
     a = ap.parse_args()
     import json
 
@@ -64,14 +70,21 @@ def main() -> None:
         for c in a.checkouts:
             with tempfile.TemporaryDirectory(prefix="sphrun-compile-") as cache:
                 env = dict(os.environ, SPHRUN_CACHE_DIR=cache)
+                log = Path(cache) / "timeline.txt"
                 if a.after:
                     subprocess.run([sys.executable, "-c", CHILD, str(c.resolve()), str(a.scene), "{}"], env=env,
                                    capture_output=True, text=True, check=True)
+                if a.timeline:
+                    env["SPHRUN_COMPILE_LOG"] = str(log)
                 out = subprocess.run([sys.executable, "-c", CHILD, str(c.resolve()), str(a.scene), json.dumps(sets)],
                                      env=env, capture_output=True, text=True, check=True)
-            t = float(out.stdout.split()[-1])
-            times[c].append(t)
-            print(f"round {r + 1}  {c}  {t:.1f} s", flush=True)
+                start, t = (float(v) for v in out.stdout.split()[-2:])
+                times[c].append(t)
+                print(f"round {r + 1}  {c}  {t:.1f} s", flush=True)
+                if a.timeline and log.exists():
+                    for line in log.read_text().splitlines():
+                        pid, entry, t0, t1 = line.split()
+                        print(f"    child {pid}  {entry:14s} {float(t0) - start:6.2f} -> {float(t1) - start:6.2f} s")
     for c, ts in times.items():
         print(f"median  {c}  {statistics.median(ts):.1f} s  ({len(ts)} rounds)")
 

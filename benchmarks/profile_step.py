@@ -3,9 +3,10 @@
     python benchmarks/profile_step.py --dim 2 --particles 100000
     python benchmarks/profile_step.py --stability-1000
     python benchmarks/profile_step.py --precision float32
+    python benchmarks/profile_step.py --config configs/funnel.yaml --steps 3000
 
 Each kernel is called ``--repeats`` times on the state of a scene that has
-already taken 20 steps; the total is compared with a full step.  The list
+already taken ``--steps`` steps (20); the total is compared with a full step.  The list
 build runs at most every few steps (the full step's line says how often).  Times are
 per call and per particle (all threads together).
 """
@@ -40,8 +41,12 @@ def main() -> None:
     ap.add_argument("--moving", action="store_true", help="the sheared block (the list is rebuilt)")
     ap.add_argument("--precision", default="float64", help="float64 or float32")
     ap.add_argument("--stability-1000", action="store_true", help="the paper's 1000-particle 3D stability run")
+    ap.add_argument("--config", help="a scene's YAML config instead of the block")
+    ap.add_argument("--steps", type=int, default=20, help="steps taken before the kernels are timed")
     a = ap.parse_args()
-    if a.stability_1000:
+    if a.config:
+        cfg = load_config(a.config, {"run.precision": a.precision})
+    elif a.stability_1000:
         cfg = load_config(configs_dir() / "paper" / "stability_1000.yaml",
                           {"time.end": 1e3, "run.cell_size": a.cell_size, "run.precision": a.precision})
     else:
@@ -49,7 +54,7 @@ def main() -> None:
                                          precision=a.precision))
     sim = Simulation(cfg, build_particles(cfg))
     sim.initialize()
-    sim.advance(1e18, 20)
+    sim.advance(1e18, a.steps)
     M = sim.engine
     S, K, G, prm = sim.S, sim.K, sim.G, sim.params
     W, X = sim.W, sim.X
