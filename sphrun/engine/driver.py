@@ -48,7 +48,9 @@ PARTS = ("evaluate", "observed", "normals", "limits")
 #: took (the funnel from an empty cache, 2 cores, ``benchmarks/compile_time.py
 #: --timeline``): advance 13.8 s, with the kernels it compiles, beside warm
 #: 6.4 s, warm_rates 3.4 s, warm_kernels 0.9 s, evaluate 2.4 s, observed 3.9 s,
-#: the others under 0.5 s.
+#: the others under 0.5 s; with summation density as a second variant,
+#: warm_rates 3.6 s beside warm_kernels 2.9 s, then evaluate 2.1 s beside
+#: observed 3.3 s.
 ORDER = ("advance", "warm", "warm_rates", "warm_kernels", "observed", "evaluate", "normals", "limits")
 
 #: name -> the functions of :data:`ORDER` whose compile must be done before its
