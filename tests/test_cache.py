@@ -177,8 +177,14 @@ def test_the_children_share_out_the_entries_and_every_one_is_compiled(tmp_path, 
     real = subprocess.Popen
     monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: started.append(a) or real(*a, **k))
     x = np.arange(3.0)
+    log = tmp_path / "timeline.txt"
+    monkeypatch.setenv("SPHRUN_COMPILE_LOG", str(log))   # each child's "pid entry start end" lines
     assert precompile.compile_in_child(mod, source, {n: (x,) for n in names}, after={"f0": ("f3", "f4")})
     assert len(started) == precompile.WORKERS == 2
+    lines = (line.split() for line in log.read_text().splitlines())
+    when = {entry: (float(t0), float(t1)) for _, entry, t0, t1 in lines}
+    assert sorted(when) == sorted(names)
+    assert when["f0"][0] >= max(when["f3"][1], when["f4"][1])   # f0 started once f3 and f4 were done
     assert build.compiled_before(mod, names)
     for k, n in enumerate(names):
         assert np.array_equal(getattr(mod, n)(x), (k + 2) * x)
@@ -196,9 +202,9 @@ def test_a_compile_hands_out_evaluate_once_its_warm_functions_are_done():
     """next_job, with the engine's order (sphrun.engine.driver.ORDER and AFTER),
     for a second variant of a geometry (advance and warm in the cache): the two
     children type warm_rates and warm_kernels; the first to finish takes observed
-    (and then the others but evaluate), as evaluate waits for warm_kernels, which
-    the other takes once that is done.  A
-    prerequisite that is not compiled at all does not hold anything up."""
+    (and then the others but evaluate), as evaluate waits for warm_kernels; the
+    other takes evaluate once that is done.  A prerequisite that is not compiled
+    at all does not hold anything up."""
     from sphrun.engine.driver import AFTER, ORDER
     from sphrun.precompile import next_job
 
