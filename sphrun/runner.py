@@ -547,9 +547,9 @@ def _run_locked(cfg, outdir, overwrite, max_steps, source, config_path, on_progr
                                      signum) from None
             raise StoppedAtStart(f"{outdir}: stopped by {name} while the run was set up, before any frame; "
                                  "run it again (--overwrite)", signum) from None
-        if on_start is not None:
-            on_start(sim)
         try:
+            if on_start is not None:   # (inside: a signal can land in the caller's progress line too)
+                on_start(sim)
             sampler = _probe_sampler(cfg, sim, writer, source)
             t0 = _time.perf_counter()
             rep = sim.initialize()

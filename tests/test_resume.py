@@ -293,6 +293,22 @@ def test_a_kill_at_any_of_the_last_writes_of_a_frames_flush_resumes_bit_for_bit(
     assert rebuilt >= 1, f"none of the kills at writes {last - 6}..{last - 1} of {len(writes)} damaged the file"
 
 
+def test_a_signal_while_the_start_is_reported_stops_the_run_as_in_the_engines_start_up(tmp_path):
+    """A SIGTERM that lands in the start-up callback (the CLI's progress line, just
+    after the trajectory file is made) stops the run as one in the engine's
+    start-up does: StoppedAtStart with its one-line reason, and the file marked
+    interrupted, not a traceback."""
+    import os
+
+    from sphrun.runner import StoppedAtStart, run
+
+    cfg = cfg_of(scene(2, time__end=0.01))
+    with pytest.raises(StoppedAtStart, match="stopped by SIGTERM during the engine's start-up, before the first"):
+        run(cfg, tmp_path / "r", on_start=lambda sim: os.kill(os.getpid(), signal.SIGTERM))
+    with h5py.File(tmp_path / "r" / "trajectory.h5", "r") as f:
+        assert f["parameters"].attrs["status"] == "interrupted"
+
+
 @pytest.mark.parametrize("sig, code", [(signal.SIGKILL, -9), (signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_in_the_engines_start_up_leaves_a_folder_every_command_reads(tmp_path, sig, code):
     """Signalled once the file exists but before its first frame (the engine's
