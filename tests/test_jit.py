@@ -64,6 +64,7 @@ def test_a_kernels_parallel_loops_are_its_pranges_for_every_signature(tmp_path):
 
 
 WARMED = textwrap.dedent("""
+    from numba import njit
     from sphrun.engine.jit import internal
 
 
@@ -73,7 +74,7 @@ WARMED = textwrap.dedent("""
             x[i] *= a
 
 
-    @njit_inline
+    @njit(inline="always")
     def orchestrate(x, a):
         scaled(x, a)
 
@@ -82,7 +83,7 @@ WARMED = textwrap.dedent("""
     def warm(x, a):
         if a < 0.0:
             orchestrate(x, a)
-""").replace("@njit_inline", "@__import__('numba').njit(inline='always')")
+""")
 
 
 def test_typing_a_warm_function_compiles_what_it_calls_and_nothing_of_its_own(tmp_path):
